@@ -1,0 +1,24 @@
+//! omnibot: a sandbox for a three-wheeled omnidirectional ("Kiwi drive") robot driven by the adaptive
+//! backstepping controller of Huang & Tsai (model (1)–(4), control law (8), update laws (12)–(14),
+//! e-modification (16)–(18); corrections in `shared/paper/NOTES.md`).
+//!
+//! Rooms, each owning one thing (see DESIGN.md):
+//! - [`robot`]: parameters, P(θ), the motor model;
+//! - [`reference`]: trajectories giving (Z_r, Ż_r, Z̈_r);
+//! - [`control`]: the `Controller` trait, adaptive and fixed backstepping, voltage scripts;
+//! - [`plant`]: the `Plant` trait and the analytic model (4);
+//! - [`scene`]: RON scene files and their validation;
+//! - [`sim`]: the fixed-step loop tying them together;
+//! - [`metrics`], [`telemetry`]: what a run reports;
+//! - [`bench`]: the speed benchmark behind `omnibot bench`.
+
+pub mod bench;
+pub mod control;
+pub mod fastmath;
+pub mod metrics;
+pub mod plant;
+pub mod reference;
+pub mod robot;
+pub mod scene;
+pub mod sim;
+pub mod telemetry;

@@ -1,0 +1,184 @@
+//! Per-robot figures of a run, accumulated online tick by tick (no telemetry needs to be kept):
+//! RMS position error (whole run, last half, after the robot's first event), final errors, settling
+//! time, voltage effort and saturation, straightness of pose-goal paths, final estimates.
+
+use serde::Serialize;
+
+/// Position band of the settling time (m).
+pub const SETTLE_POSITION_M: f64 = 0.01;
+/// Heading band of the settling time (rad): 1°.
+pub const SETTLE_HEADING_RAD: f64 = std::f64::consts::PI / 180.0;
+
+/// Accumulates one robot's figures.
+#[derive(Debug, Clone, Default)]
+pub struct Accumulator {
+    half_s: f64,
+    event_s: Option<f64>,
+    sum_sq: f64,
+    n: u64,
+    sum_sq_half: f64,
+    n_half: u64,
+    sum_sq_after: f64,
+    n_after: u64,
+    settle_since: Option<f64>,
+    max_dev_m: Option<f64>,
+    max_applied_v: f64,
+    max_requested_v: f64,
+    over_ticks: u64,
+    control_ticks: u64,
+    final_pos_m: f64,
+    final_heading_rad: f64,
+}
+
+impl Accumulator {
+    /// `duration_s` splits the run in halves; `first_event_s` starts the after-event window.
+    pub fn new(duration_s: f64, first_event_s: Option<f64>) -> Self {
+        Self { half_s: 0.5 * duration_s, event_s: first_event_s, ..Default::default() }
+    }
+
+    /// One sample of the tracking error: position error norm (m), wrapped heading error (rad),
+    /// and the sideways deviation from the start–goal segment (m) for pose goals.
+    pub fn observe(&mut self, t_s: f64, pos_err_m: f64, heading_err_rad: f64, deviation_m: Option<f64>) {
+        let sq = pos_err_m * pos_err_m;
+        self.sum_sq += sq;
+        self.n += 1;
+        if t_s >= self.half_s {
+            self.sum_sq_half += sq;
+            self.n_half += 1;
+        }
+        if self.event_s.is_some_and(|e| t_s >= e) {
+            self.sum_sq_after += sq;
+            self.n_after += 1;
+        }
+        let inside = pos_err_m <= SETTLE_POSITION_M && heading_err_rad.abs() <= SETTLE_HEADING_RAD;
+        if !inside {
+            self.settle_since = None;
+        } else if self.settle_since.is_none() {
+            self.settle_since = Some(t_s);
+        }
+        if let Some(d) = deviation_m {
+            self.max_dev_m = Some(self.max_dev_m.map_or(d, |m| m.max(d)));
+        }
+        self.final_pos_m = pos_err_m;
+        self.final_heading_rad = heading_err_rad;
+    }
+
+    /// One control tick's voltages.
+    pub fn observe_control(&mut self, applied_v: &[f64; 3], requested_v: &[f64; 3], over_limit: bool) {
+        self.control_ticks += 1;
+        self.over_ticks += u64::from(over_limit);
+        for (a, r) in applied_v.iter().zip(requested_v) {
+            self.max_applied_v = self.max_applied_v.max(a.abs());
+            self.max_requested_v = self.max_requested_v.max(r.abs());
+        }
+    }
+
+    /// The figures so far.
+    pub fn figures(&self) -> Figures {
+        let rms = |s: f64, n: u64| if n == 0 { 0.0 } else { (s / n as f64).sqrt() };
+        Figures {
+            rms_position_error_m: rms(self.sum_sq, self.n),
+            rms_position_error_last_half_m: rms(self.sum_sq_half, self.n_half),
+            rms_position_error_after_event_m: self.event_s.map(|_| rms(self.sum_sq_after, self.n_after)),
+            final_position_error_m: self.final_pos_m,
+            final_heading_error_rad: self.final_heading_rad,
+            settling_time_s: self.settle_since,
+            max_abs_voltage_v: self.max_applied_v,
+            max_requested_voltage_v: self.max_requested_v,
+            saturated_fraction: if self.control_ticks == 0 { 0.0 } else { self.over_ticks as f64 / self.control_ticks as f64 },
+            max_path_deviation_m: self.max_dev_m,
+        }
+    }
+}
+
+/// The figures of one robot (the summary adds its name and estimates).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Figures {
+    pub rms_position_error_m: f64,
+    pub rms_position_error_last_half_m: f64,
+    /// RMS from the robot's first event (a payload, a friction change, a new goal) to the end; null without events.
+    pub rms_position_error_after_event_m: Option<f64>,
+    pub final_position_error_m: f64,
+    pub final_heading_error_rad: f64,
+    /// From when the error entered 1 cm and 1° for good; null if it never stayed.
+    pub settling_time_s: Option<f64>,
+    pub max_abs_voltage_v: f64,
+    pub max_requested_voltage_v: f64,
+    /// Share of control ticks whose request exceeded the voltage limit.
+    pub saturated_fraction: f64,
+    /// Largest distance from the start–goal segment; null unless the reference is a pose goal.
+    pub max_path_deviation_m: Option<f64>,
+}
+
+/// Distance from `p` to the segment a–b (m).
+pub fn distance_to_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    let len2 = dx * dx + dy * dy;
+    let s = if len2 > 0.0 { (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    let (qx, qy) = (a[0] + s * dx - p[0], a[1] + s * dy - p[1]);
+    (qx * qx + qy * qy).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn settling_time_is_the_last_entry_into_the_band() {
+        let mut a = Accumulator::new(10.0, None);
+        for (t, e) in [(0.0, 0.5), (1.0, 0.005), (2.0, 0.02), (3.0, 0.004), (4.0, 0.001)] {
+            a.observe(t, e, 0.0, None);
+        }
+        assert_eq!(a.figures().settling_time_s, Some(3.0));
+        a.observe(5.0, 0.0, 0.1, None); // heading leaves the band
+        assert_eq!(a.figures().settling_time_s, None);
+    }
+
+    #[test]
+    fn rms_windows_split_at_half_and_at_the_event() {
+        let mut a = Accumulator::new(4.0, Some(3.0));
+        for (t, e) in [(0.0, 4.0), (1.0, 4.0), (2.0, 1.0), (3.0, 1.0)] {
+            a.observe(t, e, 0.0, None);
+        }
+        let f = a.figures();
+        assert!((f.rms_position_error_m - (34.0f64 / 4.0).sqrt()).abs() < 1e-12);
+        assert_eq!(f.rms_position_error_last_half_m, 1.0);
+        assert_eq!(f.rms_position_error_after_event_m, Some(1.0));
+    }
+
+    #[test]
+    fn segment_distance_is_perpendicular_inside_and_to_the_end_outside() {
+        assert_eq!(distance_to_segment([0.5, 0.2], [0.0, 0.0], [1.0, 0.0]), 0.2);
+        assert!((distance_to_segment([2.0, 0.0], [0.0, 0.0], [1.0, 0.0]) - 1.0).abs() < 1e-12);
+    }
+}
+
+/// The summary of a run (`summary.json`; other tools read these keys).
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub scene: String,
+    pub plant: String,
+    pub sim_time_s: f64,
+    pub steps: u64,
+    pub wall_time_s: f64,
+    pub seed: u64,
+    pub dt_s: f64,
+    pub control_rate_hz: f64,
+    pub robots: Vec<RobotSummary>,
+}
+
+/// One robot's line of the summary.
+#[derive(Debug, Clone, Serialize)]
+pub struct RobotSummary {
+    pub name: String,
+    pub controller: String,
+    #[serde(flatten)]
+    pub figures: Figures,
+    /// Final estimates; null for controllers without any.
+    pub m_hat: Option<f64>,
+    pub j_hat: Option<f64>,
+    pub k_hat: Option<f64>,
+    /// The true mass and inertia at the end (after any payload events).
+    pub mass_kg: f64,
+    pub inertia_kg_m2: f64,
+}

@@ -1,0 +1,58 @@
+//! Plants: what the controller drives. The `Plant` trait (apply voltages, advance dt, read state,
+//! change mass and friction) and the analytic model (4) integrated with RK4 (`analytic`).
+//!
+//! A plant owns the true state and the true parameters; it never sees a controller or a reference.
+
+mod analytic;
+
+pub use analytic::AnalyticPlant;
+
+use crate::robot::Vec3;
+
+/// The true state of one robot.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RobotState {
+    /// Z₁ = (x, y, θ): metres, radians (θ is continuous, not wrapped).
+    pub pose: Vec3,
+    /// Z₂ = (ẋ, ẏ, θ̇): m/s, rad/s, in the world frame.
+    pub twist: Vec3,
+}
+
+/// Wheel–ground friction of the analytic model (NOTES.md): f̄ = Pᵀ·F_W + [Σ F_Ti·t_i ; 0].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Friction {
+    /// No friction.
+    None,
+    /// F_Wi = F_Ti = `force_n` on every wheel at all times: the paper's "all friction forces are 5 N"
+    /// read literally. It cancels in x, y and leaves a constant torque 3·force·L.
+    Constant { force_n: f64 },
+    /// Coulomb forces of fixed size opposing each wheel's rolling (F_W) and transverse (F_T) speed,
+    /// smoothed as F·tanh(v / v_s) near zero speed.
+    Coulomb { wheel_n: f64, transverse_n: f64, smoothing_mps: f64 },
+}
+
+/// Why a plant could not advance.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    #[error("robot {robot}: the plant diverged at t = {t_s:.4} s (state {state})")]
+    Diverged { robot: usize, t_s: f64, state: String },
+}
+
+/// A simulated plant holding one or more robots.
+pub trait Plant: Send {
+    /// "analytic", "rapier", ...
+    fn name(&self) -> &'static str;
+    fn robot_count(&self) -> usize;
+    /// The true state of robot `robot`.
+    fn state(&self, robot: usize) -> RobotState;
+    /// Voltages held on robot `robot`'s motors until changed (V).
+    fn set_voltages(&mut self, robot: usize, u_v: [f64; 3]);
+    /// Advances every robot by `dt_s`.
+    fn step(&mut self, dt_s: f64) -> Result<(), PlantError>;
+    /// The true mass (kg) and inertia (kg·m²) of robot `robot`.
+    fn mass_properties(&self, robot: usize) -> (f64, f64);
+    /// Changes robot `robot`'s true mass and inertia (a payload put on or taken off).
+    fn set_mass_properties(&mut self, robot: usize, mass_kg: f64, inertia_kg_m2: f64);
+    /// Changes the friction under robot `robot`.
+    fn set_friction(&mut self, robot: usize, friction: Friction);
+}

@@ -1,0 +1,190 @@
+//! Reference trajectories: each gives (Z_r, Ż_r, Z̈_r) at time t, as control law (8) needs.
+//!
+//! Owns the paper's references (fixed pose, §4.3 line, §4.4 ellipse), a figure-eight, and C² paths
+//! through poses with speed and acceleration limits (`path`), which also make the "smooth goal".
+//! Pure functions of time once built; knows nothing of plants or controllers.
+
+mod path;
+
+pub use path::{Limits, Path, PathError};
+
+use crate::robot::Vec3;
+use nalgebra::Vector2;
+
+/// One sample of a reference: pose, velocity and acceleration (SI units, heading in rad).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RefSample {
+    pub z: Vec3,
+    pub dz: Vec3,
+    pub ddz: Vec3,
+}
+
+impl RefSample {
+    /// A pose held still.
+    pub fn hold(z: Vec3) -> Self {
+        Self { z, dz: Vec3::zeros(), ddz: Vec3::zeros() }
+    }
+}
+
+/// How a curve's heading is chosen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Heading {
+    /// θ_r constant (rad), as in the paper's line and ellipse (π/2).
+    Fixed(f64),
+    /// θ_r follows the direction of travel plus an offset (rad). Wrapped to (−π, π].
+    Tangent { offset_rad: f64 },
+}
+
+/// A reference trajectory.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Reference {
+    /// A fixed pose: the stabilization (regulation) problem, a raw step if the robot starts elsewhere.
+    Pose(Vec3),
+    /// §4.3: p(t) = origin + velocity·t.
+    Line { origin_m: Vector2<f64>, velocity_mps: Vector2<f64>, heading: Heading },
+    /// §4.4: p(t) = centre + (r₁·cos(φ₀ + ω t), r₂·sin(φ₀ + ω t)).
+    Ellipse { center_m: Vector2<f64>, radii_m: Vector2<f64>, omega_rad_s: f64, phase_rad: f64, heading: Heading },
+    /// Lemniscate of Gerono: p(t) = centre + (a·sin(ω t), (b/2)·sin(2ω t)), a figure-eight of width 2a, height b.
+    FigureEight { center_m: Vector2<f64>, size_m: Vector2<f64>, omega_rad_s: f64, heading: Heading },
+    /// A C² path through poses with limits (also a "smooth goal": a path of two poses).
+    Path(Path),
+}
+
+impl Reference {
+    /// (Z_r, Ż_r, Z̈_r) at `t_s`.
+    pub fn sample(&self, t_s: f64) -> RefSample {
+        match self {
+            Reference::Pose(z) => RefSample::hold(*z),
+            Reference::Line { origin_m, velocity_mps, heading } => {
+                let p = origin_m + velocity_mps * t_s;
+                curve_sample([p, *velocity_mps, Vector2::zeros(), Vector2::zeros()], *heading)
+            }
+            Reference::Ellipse { center_m, radii_m, omega_rad_s: w, phase_rad, heading } => {
+                let (s, c) = (phase_rad + w * t_s).sin_cos();
+                let (a, b) = (radii_m.x, radii_m.y);
+                let w2 = w * w;
+                curve_sample(
+                    [
+                        center_m + Vector2::new(a * c, b * s),
+                        Vector2::new(-a * w * s, b * w * c),
+                        Vector2::new(-a * w2 * c, -b * w2 * s),
+                        Vector2::new(a * w2 * w * s, -b * w2 * w * c),
+                    ],
+                    *heading,
+                )
+            }
+            Reference::FigureEight { center_m, size_m, omega_rad_s: w, heading } => {
+                let (s1, c1) = (w * t_s).sin_cos();
+                let (s2, c2) = (2.0 * w * t_s).sin_cos();
+                let (a, hb) = (size_m.x, 0.5 * size_m.y);
+                let w2 = w * w;
+                curve_sample(
+                    [
+                        center_m + Vector2::new(a * s1, hb * s2),
+                        Vector2::new(a * w * c1, 2.0 * hb * w * c2),
+                        Vector2::new(-a * w2 * s1, -4.0 * hb * w2 * s2),
+                        Vector2::new(-a * w2 * w * c1, -8.0 * hb * w2 * w * c2),
+                    ],
+                    *heading,
+                )
+            }
+            Reference::Path(path) => path.sample(t_s),
+        }
+    }
+
+    /// The final pose of a pose goal (a fixed pose or a path), used for straightness metrics.
+    pub fn goal(&self) -> Option<Vec3> {
+        match self {
+            Reference::Pose(z) => Some(*z),
+            Reference::Path(p) => Some(p.end_pose()),
+            _ => None,
+        }
+    }
+}
+
+/// Builds a sample from the xy position and its first three derivatives and a heading rule.
+fn curve_sample(d: [Vector2<f64>; 4], heading: Heading) -> RefSample {
+    let [p, v, a, j] = d;
+    let (th, dth, ddth) = match heading {
+        Heading::Fixed(th) => (th, 0.0, 0.0),
+        Heading::Tangent { offset_rad } => {
+            // θ = atan2(ẏ, ẋ): θ̇ = (ẋÿ − ẏẍ)/|v|², θ̈ by the quotient rule (needs the jerk).
+            let n = v.norm_squared();
+            if n < 1e-18 {
+                (offset_rad, 0.0, 0.0)
+            } else {
+                let cross = v.x * a.y - v.y * a.x;
+                let dcross = v.x * j.y - v.y * j.x;
+                let dn = 2.0 * v.dot(&a);
+                let dth = cross / n;
+                let ddth = (dcross * n - cross * dn) / (n * n);
+                (crate::robot::wrap_angle(v.y.atan2(v.x) + offset_rad), dth, ddth)
+            }
+        }
+    };
+    RefSample { z: Vec3::new(p.x, p.y, th), dz: Vec3::new(v.x, v.y, dth), ddz: Vec3::new(a.x, a.y, ddth) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Central differences of the pose and velocity must match the analytic derivatives.
+    fn assert_derivatives_consistent(r: &Reference, t0: f64, t1: f64) {
+        let h = 1e-5;
+        let mut t = t0;
+        while t < t1 {
+            let s = r.sample(t);
+            let (sm, sp) = (r.sample(t - h), r.sample(t + h));
+            for k in 0..3 {
+                let mut dz = (sp.z[k] - sm.z[k]) / (2.0 * h);
+                if k == 2 {
+                    dz = crate::robot::wrap_angle(sp.z[k] - sm.z[k]) / (2.0 * h);
+                }
+                let ddz = (sp.dz[k] - sm.dz[k]) / (2.0 * h);
+                assert!((dz - s.dz[k]).abs() < 1e-5, "dz[{k}] at t={t}: fd {dz} vs {}", s.dz[k]);
+                assert!((ddz - s.ddz[k]).abs() < 1e-4, "ddz[{k}] at t={t}: fd {ddz} vs {}", s.ddz[k]);
+            }
+            t += 0.0371;
+        }
+    }
+
+    #[test]
+    fn curves_have_consistent_derivatives() {
+        let e = Reference::Ellipse {
+            center_m: Vector2::new(0.1, -0.2),
+            radii_m: Vector2::new(0.2, 0.3),
+            omega_rad_s: 0.3,
+            phase_rad: 0.4,
+            heading: Heading::Tangent { offset_rad: 0.2 },
+        };
+        assert_derivatives_consistent(&e, 0.0, 25.0);
+        let f = Reference::FigureEight {
+            center_m: Vector2::zeros(),
+            size_m: Vector2::new(0.8, 0.5),
+            omega_rad_s: 0.25,
+            heading: Heading::Tangent { offset_rad: 0.0 },
+        };
+        assert_derivatives_consistent(&f, 0.0, 30.0);
+        let l = Reference::Line {
+            origin_m: Vector2::zeros(),
+            velocity_mps: Vector2::new(0.03, 0.03),
+            heading: Heading::Fixed(std::f64::consts::FRAC_PI_2),
+        };
+        assert_derivatives_consistent(&l, 0.0, 5.0);
+    }
+
+    #[test]
+    fn paper_ellipse_starts_at_r1_and_runs_counter_clockwise() {
+        let e = Reference::Ellipse {
+            center_m: Vector2::zeros(),
+            radii_m: Vector2::new(0.2, 0.3),
+            omega_rad_s: 0.3,
+            phase_rad: 0.0,
+            heading: Heading::Fixed(std::f64::consts::FRAC_PI_2),
+        };
+        let s = e.sample(0.0);
+        assert!((s.z - Vec3::new(0.2, 0.0, std::f64::consts::FRAC_PI_2)).norm() < 1e-12);
+        assert!(s.dz[1] > 0.0);
+    }
+}

@@ -1,0 +1,66 @@
+//! Telemetry as CSV: one row per robot per recorded tick, in SI units, long format (a `robot` column),
+//! so that pandas, R or a spreadsheet can pivot it. Numbers are printed in Rust's shortest round-trip
+//! form, so equal runs give byte-equal files.
+
+use crate::sim::Row;
+use std::io::{self, Write};
+
+/// The header of telemetry.csv.
+pub const HEADER: &str = "t_s,robot,x_m,y_m,theta_rad,vx_mps,vy_mps,omega_rad_s,x_ref_m,y_ref_m,theta_ref_rad,\
+e_x_m,e_y_m,e_theta_rad,u1_v,u2_v,u3_v,u1_req_v,u2_req_v,u3_req_v,over_limit,m_hat_kg,j_hat_kg_m2,k_hat_n,mass_kg,inertia_kg_m2";
+
+/// Writes telemetry rows to any writer.
+pub struct CsvWriter<W: Write> {
+    out: W,
+    names: Vec<String>,
+}
+
+impl<W: Write> CsvWriter<W> {
+    /// Writes the header; `names` are the robots' names by index.
+    pub fn new(mut out: W, names: Vec<String>) -> io::Result<Self> {
+        writeln!(out, "{HEADER}")?;
+        Ok(Self { out, names })
+    }
+
+    pub fn write(&mut self, r: &Row) -> io::Result<()> {
+        let (p, v, z) = (r.state.pose, r.state.twist, r.reference.z);
+        let (u, q) = (r.output.applied_v, r.output.requested_v);
+        let name = self.names.get(r.robot).map(String::as_str).unwrap_or("?");
+        write!(
+            self.out,
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            r.t_s,
+            name,
+            p.x,
+            p.y,
+            p.z,
+            v.x,
+            v.y,
+            v.z,
+            z.x,
+            z.y,
+            z.z,
+            r.error.x,
+            r.error.y,
+            r.error.z,
+            u[0],
+            u[1],
+            u[2],
+            q[0],
+            q[1],
+            q[2],
+            u8::from(r.output.over_limit)
+        )?;
+        match r.estimates {
+            Some(e) => write!(self.out, ",{},{},{}", e.m_hat_kg, e.j_hat_kg_m2, e.k_hat_n)?,
+            None => write!(self.out, ",,,")?,
+        }
+        writeln!(self.out, ",{},{}", r.mass_kg, r.inertia_kg_m2)
+    }
+
+    /// Flushes and returns the writer.
+    pub fn finish(mut self) -> io::Result<W> {
+        self.out.flush()?;
+        Ok(self.out)
+    }
+}
