@@ -47,7 +47,11 @@ pub fn bench(scene: &Scene, plant: PlantChoice, runs: usize) -> Result<BenchResu
         plant_name = sim.plant().name().to_string();
     }
     rates.sort_by(f64::total_cmp);
-    let median = if runs % 2 == 1 { rates[runs / 2] } else { 0.5 * (rates[runs / 2 - 1] + rates[runs / 2]) };
+    let median = if runs % 2 == 1 {
+        rates[runs / 2]
+    } else {
+        0.5 * (rates[runs / 2 - 1] + rates[runs / 2])
+    };
     Ok(BenchResult {
         plant: plant_name,
         scene: scene.display_name().to_string(),

@@ -2,7 +2,7 @@
 //! vectorises. Both are deterministic (plain IEEE arithmetic, no FMA contraction) and tested against
 //! the standard library to within a few ulps of absolute error.
 
-const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
+const LN2_HI: f64 = 6.931_471_803_691_238e-1;
 const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
 const LOG2_E: f64 = std::f64::consts::LOG2_E;
 /// 2^(j/8), j = 0..7 (checked against `powf` in the tests).
@@ -27,7 +27,12 @@ fn exp_nonpositive(z: f64) -> f64 {
     let r = z - kf * (LN2_HI / 8.0) - kf * (LN2_LO / 8.0);
     let k = kf as i64;
     let (q, j) = (k >> 3, (k & 7) as usize);
-    let p = 1.0 + r * (1.0 + r * (0.5 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (1.0 / 6.0
+                    + r * (1.0 / 24.0
+                        + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
     // 2^q with q ∈ [−58, 0] is a normal number: build it from its exponent bits.
     p * EXP2_EIGHTHS[j] * f64::from_bits(((q + 1023) as u64) << 52)
 }
@@ -79,11 +84,25 @@ mod tests {
             let x = i as f64 * 6.1e-5 * (1.0 + (i as f64).abs() * 1e-6);
             worst = worst.max((tanh(x) - x.tanh()).abs());
         }
-        for x in [0.0, -0.0, 1e-300, -1e-12, 18.9, 19.0, 19.99, 20.0, 25.0, -1e9, f64::MAX] {
+        for x in [
+            0.0,
+            -0.0,
+            1e-300,
+            -1e-12,
+            18.9,
+            19.0,
+            19.99,
+            20.0,
+            25.0,
+            -1e9,
+            f64::MAX,
+        ] {
             worst = worst.max((tanh(x) - x.tanh()).abs());
         }
         assert!(worst < 1e-15, "worst abs error {worst:e}");
-        let mut lanes = [0.0, -0.0, 1e-300, -1e-12, 0.37, -5.5, 19.99, 20.0, -25.0, 1e9, 3.0, -0.001];
+        let mut lanes = [
+            0.0, -0.0, 1e-300, -1e-12, 0.37, -5.5, 19.99, 20.0, -25.0, 1e9, 3.0, -0.001,
+        ];
         let want = lanes.map(f64::tanh);
         tanh_n(&mut lanes);
         for (g, w) in lanes.iter().zip(want) {
@@ -111,7 +130,10 @@ mod tests {
             for d in [0.0, 1e-9, -3e-4, 0.0199, -0.0199, 0.05, -1.0] {
                 let (rs, rc) = rotate_sin_cos(s, c, d);
                 let (es, ec) = (th + d).sin_cos();
-                assert!((rs - es).abs() < 2e-15 && (rc - ec).abs() < 2e-15, "θ={th} δ={d}");
+                assert!(
+                    (rs - es).abs() < 2e-15 && (rc - ec).abs() < 2e-15,
+                    "θ={th} δ={d}"
+                );
             }
         }
     }

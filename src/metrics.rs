@@ -33,12 +33,24 @@ pub struct Accumulator {
 impl Accumulator {
     /// `duration_s` splits the run in halves; `first_event_s` starts the after-event window.
     pub fn new(duration_s: f64, first_event_s: Option<f64>) -> Self {
-        Self { half_s: 0.5 * duration_s, event_s: first_event_s, ..Default::default() }
+        Self {
+            half_s: 0.5 * duration_s,
+            event_s: first_event_s,
+            ..Default::default()
+        }
     }
 
     /// One sample of the tracking error: position error norm (m), wrapped heading error (rad),
+    /// the error that settling is judged on (to the goal for pose goals, else the same),
     /// and the sideways deviation from the start–goal segment (m) for pose goals.
-    pub fn observe(&mut self, t_s: f64, pos_err_m: f64, heading_err_rad: f64, deviation_m: Option<f64>) {
+    pub fn observe(
+        &mut self,
+        t_s: f64,
+        pos_err_m: f64,
+        heading_err_rad: f64,
+        settle_err: (f64, f64),
+        deviation_m: Option<f64>,
+    ) {
         let sq = pos_err_m * pos_err_m;
         self.sum_sq += sq;
         self.n += 1;
@@ -50,7 +62,7 @@ impl Accumulator {
             self.sum_sq_after += sq;
             self.n_after += 1;
         }
-        let inside = pos_err_m <= SETTLE_POSITION_M && heading_err_rad.abs() <= SETTLE_HEADING_RAD;
+        let inside = settle_err.0 <= SETTLE_POSITION_M && settle_err.1.abs() <= SETTLE_HEADING_RAD;
         if !inside {
             self.settle_since = None;
         } else if self.settle_since.is_none() {
@@ -64,7 +76,12 @@ impl Accumulator {
     }
 
     /// One control tick's voltages.
-    pub fn observe_control(&mut self, applied_v: &[f64; 3], requested_v: &[f64; 3], over_limit: bool) {
+    pub fn observe_control(
+        &mut self,
+        applied_v: &[f64; 3],
+        requested_v: &[f64; 3],
+        over_limit: bool,
+    ) {
         self.control_ticks += 1;
         self.over_ticks += u64::from(over_limit);
         for (a, r) in applied_v.iter().zip(requested_v) {
@@ -79,13 +96,19 @@ impl Accumulator {
         Figures {
             rms_position_error_m: rms(self.sum_sq, self.n),
             rms_position_error_last_half_m: rms(self.sum_sq_half, self.n_half),
-            rms_position_error_after_event_m: self.event_s.map(|_| rms(self.sum_sq_after, self.n_after)),
+            rms_position_error_after_event_m: self
+                .event_s
+                .map(|_| rms(self.sum_sq_after, self.n_after)),
             final_position_error_m: self.final_pos_m,
             final_heading_error_rad: self.final_heading_rad,
             settling_time_s: self.settle_since,
             max_abs_voltage_v: self.max_applied_v,
             max_requested_voltage_v: self.max_requested_v,
-            saturated_fraction: if self.control_ticks == 0 { 0.0 } else { self.over_ticks as f64 / self.control_ticks as f64 },
+            saturated_fraction: if self.control_ticks == 0 {
+                0.0
+            } else {
+                self.over_ticks as f64 / self.control_ticks as f64
+            },
             max_path_deviation_m: self.max_dev_m,
         }
     }
@@ -100,7 +123,8 @@ pub struct Figures {
     pub rms_position_error_after_event_m: Option<f64>,
     pub final_position_error_m: f64,
     pub final_heading_error_rad: f64,
-    /// From when the error entered 1 cm and 1° for good; null if it never stayed.
+    /// From when the error entered 1 cm and 1° for good (the error to the goal for pose goals, to the
+    /// reference otherwise); null if it never stayed.
     pub settling_time_s: Option<f64>,
     pub max_abs_voltage_v: f64,
     pub max_requested_voltage_v: f64,
@@ -114,7 +138,11 @@ pub struct Figures {
 pub fn distance_to_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let len2 = dx * dx + dy * dy;
-    let s = if len2 > 0.0 { (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    let s = if len2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let (qx, qy) = (a[0] + s * dx - p[0], a[1] + s * dy - p[1]);
     (qx * qx + qy * qy).sqrt()
 }
@@ -126,11 +154,17 @@ mod tests {
     #[test]
     fn settling_time_is_the_last_entry_into_the_band() {
         let mut a = Accumulator::new(10.0, None);
-        for (t, e) in [(0.0, 0.5), (1.0, 0.005), (2.0, 0.02), (3.0, 0.004), (4.0, 0.001)] {
-            a.observe(t, e, 0.0, None);
+        for (t, e) in [
+            (0.0, 0.5),
+            (1.0, 0.005),
+            (2.0, 0.02),
+            (3.0, 0.004),
+            (4.0, 0.001),
+        ] {
+            a.observe(t, e, 0.0, (e, 0.0), None);
         }
         assert_eq!(a.figures().settling_time_s, Some(3.0));
-        a.observe(5.0, 0.0, 0.1, None); // heading leaves the band
+        a.observe(5.0, 0.0, 0.1, (0.0, 0.1), None); // heading leaves the band
         assert_eq!(a.figures().settling_time_s, None);
     }
 
@@ -138,7 +172,7 @@ mod tests {
     fn rms_windows_split_at_half_and_at_the_event() {
         let mut a = Accumulator::new(4.0, Some(3.0));
         for (t, e) in [(0.0, 4.0), (1.0, 4.0), (2.0, 1.0), (3.0, 1.0)] {
-            a.observe(t, e, 0.0, None);
+            a.observe(t, e, 0.0, (e, 0.0), None);
         }
         let f = a.figures();
         assert!((f.rms_position_error_m - (34.0f64 / 4.0).sqrt()).abs() < 1e-12);

@@ -16,7 +16,11 @@ const SIN_60: f64 = 0.866_025_403_784_438_6;
 const COS_60: f64 = 0.5;
 
 /// Body angles φ_i of the three wheels (rad).
-pub const WHEEL_ANGLES_RAD: [f64; 3] = [0.0, 2.0 * std::f64::consts::FRAC_PI_3, 4.0 * std::f64::consts::FRAC_PI_3];
+pub const WHEEL_ANGLES_RAD: [f64; 3] = [
+    0.0,
+    2.0 * std::f64::consts::FRAC_PI_3,
+    4.0 * std::f64::consts::FRAC_PI_3,
+];
 
 /// Physical parameters of one Kiwi-drive robot. Defaults are the paper's (§4) with a ±24 V supply.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -88,7 +92,8 @@ pub fn p_matrix(theta_rad: f64, base_radius_m: f64) -> Mat3 {
 /// P⁻¹(θ) = diag(2/3, 2/3, 1/(3L²))·Pᵀ(θ) (NOTES.md; matches the paper's printed inverse).
 pub fn p_inverse(theta_rad: f64, base_radius_m: f64) -> Mat3 {
     let l = base_radius_m;
-    Mat3::from_diagonal(&Vec3::new(2.0 / 3.0, 2.0 / 3.0, 1.0 / (3.0 * l * l))) * p_matrix(theta_rad, l).transpose()
+    Mat3::from_diagonal(&Vec3::new(2.0 / 3.0, 2.0 / 3.0, 1.0 / (3.0 * l * l)))
+        * p_matrix(theta_rad, l).transpose()
 }
 
 /// (Pᵀ(θ))⁻¹ = P(θ)·diag(2/3, 2/3, 1/(3L²)), used by control law (8).
@@ -131,7 +136,13 @@ pub fn rotate(theta_rad: f64, v: Vector2<f64>) -> Vector2<f64> {
 pub fn wrap_angle(a_rad: f64) -> f64 {
     use std::f64::consts::{PI, TAU};
     let w = a_rad - TAU * (a_rad / TAU).round();
-    if w <= -PI { w + TAU } else if w > PI { w - TAU } else { w }
+    if w <= -PI {
+        w + TAU
+    } else if w > PI {
+        w - TAU
+    } else {
+        w
+    }
 }
 
 #[cfg(test)]

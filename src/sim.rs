@@ -31,7 +31,11 @@ pub enum SimError {
     #[error(transparent)]
     Plant(#[from] PlantError),
     #[error("event at t = {t_s} s for robot \"{robot}\": {source}")]
-    Event { t_s: f64, robot: String, source: PathError },
+    Event {
+        t_s: f64,
+        robot: String,
+        source: PathError,
+    },
 }
 
 /// One telemetry row: what robot `robot` sensed, was asked and did at `t_s`.
@@ -55,7 +59,8 @@ struct SimRobot {
     reference: Reference,
     output: ControlOutput,
     metrics: Accumulator,
-    /// Start and goal of the current pose goal, for the straightness figure.
+    /// The current pose goal, for settling, and its start, for the straightness figure.
+    goal: Option<Vec3>,
     segment: Option<([f64; 2], [f64; 2])>,
 }
 
@@ -83,7 +88,11 @@ pub struct Sim {
 
 impl Sim {
     /// Builds a run of `scene`; `duration_s` overrides the scene's duration.
-    pub fn new(scene: &Scene, plant: PlantChoice, duration_s: Option<f64>) -> Result<Sim, SimError> {
+    pub fn new(
+        scene: &Scene,
+        plant: PlantChoice,
+        duration_s: Option<f64>,
+    ) -> Result<Sim, SimError> {
         let duration_s = duration_s.unwrap_or(scene.duration_s);
         if !(duration_s.is_finite() && duration_s > 0.0) {
             return Err(SimError::BadDuration(duration_s));
@@ -94,31 +103,56 @@ impl Sim {
         };
         let plant: Box<dyn Plant> = match plant {
             PlantChoice::Rapier => return Err(SimError::RapierNotBuilt),
-            PlantChoice::Scene | PlantChoice::Analytic => Box::new(AnalyticPlant::new(scene.robots.iter().map(|r| {
-                (r.params.to_params(), friction, RobotState { pose: r.start.to_vec(), twist: Vec3::zeros() })
-            }))),
+            PlantChoice::Scene | PlantChoice::Analytic => {
+                Box::new(AnalyticPlant::new(scene.robots.iter().map(|r| {
+                    (
+                        r.params.to_params(),
+                        friction,
+                        RobotState {
+                            pose: r.start.to_vec(),
+                            twist: Vec3::zeros(),
+                        },
+                    )
+                })))
+            }
         };
         let events: Vec<Event> = scene
             .events
             .iter()
-            .map(|e| Event { at_s: e.at_s, robot: e.robot.as_ref().and_then(|n| names.iter().position(|m| m == n)), action: e.action.clone() })
+            .map(|e| Event {
+                at_s: e.at_s,
+                robot: e
+                    .robot
+                    .as_ref()
+                    .and_then(|n| names.iter().position(|m| m == n)),
+                action: e.action.clone(),
+            })
             .collect();
         let mut robots = Vec::with_capacity(scene.robots.len());
         for (i, spec) in scene.robots.iter().enumerate() {
             let params = spec.params.to_params();
             let start = spec.start.to_vec();
             let reference = match &spec.reference {
-                Some(r) => r.build(start).map_err(|source| SimError::Event { t_s: 0.0, robot: names[i].clone(), source })?,
+                Some(r) => r.build(start).map_err(|source| SimError::Event {
+                    t_s: 0.0,
+                    robot: names[i].clone(),
+                    source,
+                })?,
                 None => Reference::Pose(start),
             };
-            let segment = reference.goal().map(|g| ([start.x, start.y], [g.x, g.y]));
-            let first_event_s = events.iter().find(|e| e.robot.is_none_or(|r| r == i)).map(|e| e.at_s);
+            let goal = reference.goal();
+            let segment = goal.map(|g| ([start.x, start.y], [g.x, g.y]));
+            let first_event_s = events
+                .iter()
+                .find(|e| e.robot.is_none_or(|r| r == i))
+                .map(|e| e.at_s);
             robots.push(SimRobot {
                 name: names[i].clone(),
                 controller: build_controller(&spec.controller, &params),
                 reference,
                 output: ControlOutput::default(),
                 metrics: Accumulator::new(duration_s, first_event_s),
+                goal,
                 segment,
             });
         }
@@ -176,8 +210,8 @@ impl Sim {
         }
         let t = self.time_s();
         self.apply_events(t)?;
-        let control = self.step % self.steps_per_control == 0;
-        let record_now = self.step % self.steps_per_record == 0;
+        let control = self.step.is_multiple_of(self.steps_per_control);
+        let record_now = self.step.is_multiple_of(self.steps_per_record);
         let control_dt = self.steps_per_control as f64 * self.dt_s;
         for (i, r) in self.robots.iter_mut().enumerate() {
             // sense, reference
@@ -185,15 +219,35 @@ impl Sim {
             let reference = r.reference.sample(t);
             // control (zero-order hold between ticks), actuate
             if control {
-                let input = ControlInput { t_s: t, dt_s: control_dt, pose: state.pose, twist: state.twist, reference };
+                let input = ControlInput {
+                    t_s: t,
+                    dt_s: control_dt,
+                    pose: state.pose,
+                    twist: state.twist,
+                    reference,
+                };
                 r.output = r.controller.update(&input);
-                r.metrics.observe_control(&r.output.applied_v, &r.output.requested_v, r.output.over_limit);
+                r.metrics.observe_control(
+                    &r.output.applied_v,
+                    &r.output.requested_v,
+                    r.output.over_limit,
+                );
                 self.plant.set_voltages(i, r.output.applied_v);
             }
             let error = observe(r, t, &state, &reference);
             if record_now {
                 let (mass_kg, inertia_kg_m2) = self.plant.mass_properties(i);
-                record(&Row { t_s: t, robot: i, state, reference, error, output: r.output, estimates: r.controller.estimates(), mass_kg, inertia_kg_m2 });
+                record(&Row {
+                    t_s: t,
+                    robot: i,
+                    state,
+                    reference,
+                    error,
+                    output: r.output,
+                    estimates: r.controller.estimates(),
+                    mass_kg,
+                    inertia_kg_m2,
+                });
             }
         }
         // step
@@ -206,7 +260,17 @@ impl Sim {
                 let reference = r.reference.sample(t);
                 let error = observe(r, t, &state, &reference);
                 let (mass_kg, inertia_kg_m2) = self.plant.mass_properties(i);
-                record(&Row { t_s: t, robot: i, state, reference, error, output: r.output, estimates: r.controller.estimates(), mass_kg, inertia_kg_m2 });
+                record(&Row {
+                    t_s: t,
+                    robot: i,
+                    state,
+                    reference,
+                    error,
+                    output: r.output,
+                    estimates: r.controller.estimates(),
+                    mass_kg,
+                    inertia_kg_m2,
+                });
             }
         }
         Ok(())
@@ -225,16 +289,27 @@ impl Sim {
                 match &e.action {
                     ActionSpec::SetMass(v) => self.plant.set_mass_properties(i, *v, j),
                     ActionSpec::SetInertia(v) => self.plant.set_mass_properties(i, m, *v),
-                    ActionSpec::AddPayload { mass_kg, inertia_kg_m2 } => self.plant.set_mass_properties(i, m + mass_kg, j + inertia_kg_m2),
+                    ActionSpec::AddPayload {
+                        mass_kg,
+                        inertia_kg_m2,
+                    } => self
+                        .plant
+                        .set_mass_properties(i, m + mass_kg, j + inertia_kg_m2),
                     ActionSpec::SetFriction(f) => self.plant.set_friction(i, f.to_friction()),
                     ActionSpec::NewGoal { pose, limits } => {
                         let r = &mut self.robots[i];
                         let from = r.reference.sample(t).z;
                         let goal = pose.to_vec();
-                        let path = Path::through(&[from, goal], limits.to_limits(), t)
-                            .map_err(|source| SimError::Event { t_s: t, robot: r.name.clone(), source })?;
+                        let path = Path::through(&[from, goal], limits.to_limits(), t).map_err(
+                            |source| SimError::Event {
+                                t_s: t,
+                                robot: r.name.clone(),
+                                source,
+                            },
+                        )?;
                         let p = self.plant.state(i).pose;
                         r.segment = Some(([p.x, p.y], [goal.x, goal.y]));
+                        r.goal = Some(path.end_pose());
                         r.reference = Reference::Path(path);
                         r.controller.on_new_reference();
                     }
@@ -283,7 +358,16 @@ impl Sim {
 fn observe(r: &mut SimRobot, t: f64, state: &RobotState, reference: &RefSample) -> Vec3 {
     let mut e = state.pose - reference.z;
     e[2] = wrap_angle(e[2]);
-    let dev = r.segment.map(|(a, b)| distance_to_segment([state.pose.x, state.pose.y], a, b));
-    r.metrics.observe(t, e.xy().norm(), e[2], dev);
+    let dev = r
+        .segment
+        .map(|(a, b)| distance_to_segment([state.pose.x, state.pose.y], a, b));
+    let settle = match r.goal {
+        Some(g) => (
+            (state.pose.xy() - g.xy()).norm(),
+            wrap_angle(state.pose[2] - g[2]),
+        ),
+        None => (e.xy().norm(), e[2]),
+    };
+    r.metrics.observe(t, e.xy().norm(), e[2], settle, dev);
     e
 }

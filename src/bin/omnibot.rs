@@ -13,7 +13,11 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 #[derive(Parser)]
-#[command(name = "omnibot", version, about = "Kiwi-drive omnidirectional robot sandbox with the paper's adaptive backstepping controller")]
+#[command(
+    name = "omnibot",
+    version,
+    about = "Kiwi-drive omnidirectional robot sandbox with the paper's adaptive backstepping controller"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -39,9 +43,7 @@ enum Command {
         plant: Option<PlantArg>,
     },
     /// Parse and validate a scene without running it.
-    Check {
-        scene: PathBuf,
-    },
+    Check { scene: PathBuf },
     /// Measure simulation speed on the paper's ellipse (60 s); use a release build.
     Bench {
         /// Print the results as JSON lines.
@@ -61,7 +63,11 @@ enum PlantArg {
 
 fn positive_seconds(s: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
-    if v.is_finite() && v > 0.0 { Ok(v) } else { Err(format!("must be a finite number of seconds > 0, got {s}")) }
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("must be a finite number of seconds > 0, got {s}"))
+    }
 }
 
 /// An error and the exit code it deserves: 2 for bad input, 1 for a run that failed.
@@ -71,11 +77,17 @@ struct Failure {
 }
 
 fn bad_input(e: impl Into<anyhow::Error>) -> Failure {
-    Failure { code: 2, error: e.into() }
+    Failure {
+        code: 2,
+        error: e.into(),
+    }
 }
 
 fn failed(e: impl Into<anyhow::Error>) -> Failure {
-    Failure { code: 1, error: e.into() }
+    Failure {
+        code: 1,
+        error: e.into(),
+    }
 }
 
 fn sim_failure(e: SimError) -> Failure {
@@ -88,7 +100,13 @@ fn sim_failure(e: SimError) -> Failure {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { scene, out, json, duration, plant } => run(&scene, out.as_deref(), json, duration, plant),
+        Command::Run {
+            scene,
+            out,
+            json,
+            duration,
+            plant,
+        } => run(&scene, out.as_deref(), json, duration, plant),
         Command::Check { scene } => check(&scene),
         Command::Bench { json, runs } => bench(json, runs as usize),
     };
@@ -126,27 +144,47 @@ struct OutDir {
 
 impl OutDir {
     fn create(dir: &Path, names: Vec<String>) -> Result<Self, Failure> {
-        std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create the output directory", dir.display())).map_err(bad_input)?;
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create the output directory", dir.display()))
+            .map_err(bad_input)?;
         let tmp = dir.join("telemetry.csv.partial");
-        let file = std::fs::File::create(&tmp).with_context(|| format!("{}: cannot write", tmp.display())).map_err(bad_input)?;
-        let telemetry = CsvWriter::new(BufWriter::new(file), names).with_context(|| format!("{}: cannot write", tmp.display())).map_err(bad_input)?;
-        Ok(Self { dir: dir.to_path_buf(), telemetry })
+        let file = std::fs::File::create(&tmp)
+            .with_context(|| format!("{}: cannot write", tmp.display()))
+            .map_err(bad_input)?;
+        let telemetry = CsvWriter::new(BufWriter::new(file), names)
+            .with_context(|| format!("{}: cannot write", tmp.display()))
+            .map_err(bad_input)?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            telemetry,
+        })
     }
 
     fn finish(self, summary: &Summary) -> anyhow::Result<()> {
         let tmp = self.dir.join("telemetry.csv.partial");
-        self.telemetry.finish().with_context(|| format!("{}: cannot write", tmp.display()))?;
-        std::fs::rename(&tmp, self.dir.join("telemetry.csv")).with_context(|| format!("{}: cannot rename", tmp.display()))?;
+        self.telemetry
+            .finish()
+            .with_context(|| format!("{}: cannot write", tmp.display()))?;
+        std::fs::rename(&tmp, self.dir.join("telemetry.csv"))
+            .with_context(|| format!("{}: cannot rename", tmp.display()))?;
         let json_tmp = self.dir.join("summary.json.partial");
         let mut text = serde_json::to_string_pretty(summary)?;
         text.push('\n');
-        std::fs::write(&json_tmp, text).with_context(|| format!("{}: cannot write", json_tmp.display()))?;
-        std::fs::rename(&json_tmp, self.dir.join("summary.json")).with_context(|| format!("{}: cannot rename", json_tmp.display()))?;
+        std::fs::write(&json_tmp, text)
+            .with_context(|| format!("{}: cannot write", json_tmp.display()))?;
+        std::fs::rename(&json_tmp, self.dir.join("summary.json"))
+            .with_context(|| format!("{}: cannot rename", json_tmp.display()))?;
         Ok(())
     }
 }
 
-fn run(path: &Path, out: Option<&Path>, json: bool, duration: Option<f64>, plant: Option<PlantArg>) -> Result<(), Failure> {
+fn run(
+    path: &Path,
+    out: Option<&Path>,
+    json: bool,
+    duration: Option<f64>,
+    plant: Option<PlantArg>,
+) -> Result<(), Failure> {
     let scene = Scene::load(path).map_err(bad_input)?;
     let choice = match plant {
         None => PlantChoice::Scene,
@@ -179,12 +217,14 @@ fn run(path: &Path, out: Option<&Path>, json: bool, duration: Option<f64>, plant
             }
         };
         if let Err(e) = sim.advance(&mut record) {
-            drop(record);
             bar.finish_and_clear();
             if let Some(o) = out_dir {
                 // Keep what was recorded: it shows how the run went wrong.
                 let _ = o.telemetry.finish();
-                eprintln!("note: telemetry up to the failure is in {}", o.dir.join("telemetry.csv.partial").display());
+                eprintln!(
+                    "note: telemetry up to the failure is in {}",
+                    o.dir.join("telemetry.csv.partial").display()
+                );
             }
             return Err(sim_failure(e));
         }
@@ -200,7 +240,9 @@ fn run(path: &Path, out: Option<&Path>, json: bool, duration: Option<f64>, plant
     }
     bar.finish_and_clear();
     if let Some(e) = write_error {
-        return Err(failed(anyhow::Error::new(e).context("cannot write telemetry")));
+        return Err(failed(
+            anyhow::Error::new(e).context("cannot write telemetry"),
+        ));
     }
     let summary = sim.summary(start.elapsed().as_secs_f64());
     if let Some(o) = out_dir {
@@ -212,7 +254,10 @@ fn run(path: &Path, out: Option<&Path>, json: bool, duration: Option<f64>, plant
     } else {
         print_table(&summary);
         if let Some(dir) = out {
-            println!("wrote {0}/telemetry.csv and {0}/summary.json", dir.display());
+            println!(
+                "wrote {0}/telemetry.csv and {0}/summary.json",
+                dir.display()
+            );
         }
     }
     Ok(())
@@ -233,7 +278,20 @@ fn print_table(s: &Summary) {
         s.sim_time_s / s.wall_time_s.max(1e-9)
     );
     let header = [
-        "robot", "ctrl", "rms mm", "rms½ mm", "final mm", "final °", "settle s", "max|U| V", "req V", "sat %", "dev mm", "m̂ kg", "Ĵ kg·m²", "k̂ N",
+        "robot",
+        "ctrl",
+        "rms mm",
+        "rms½ mm",
+        "final mm",
+        "final °",
+        "settle s",
+        "max|U| V",
+        "req V",
+        "sat %",
+        "dev mm",
+        "m̂ kg",
+        "Ĵ kg·m²",
+        "k̂ N",
     ];
     let rows: Vec<Vec<String>> = s
         .robots
@@ -265,24 +323,45 @@ fn print_table(s: &Summary) {
         }
     }
     let line = |cells: Vec<String>| {
-        let parts: Vec<String> = cells.iter().zip(&widths).enumerate().map(|(i, (c, w))| if i < 2 { format!("{c:<w$}") } else { format!("{c:>w$}") }).collect();
+        let parts: Vec<String> = cells
+            .iter()
+            .zip(&widths)
+            .enumerate()
+            .map(|(i, (c, w))| {
+                if i < 2 {
+                    format!("{c:<w$}")
+                } else {
+                    format!("{c:>w$}")
+                }
+            })
+            .collect();
         println!("{}", parts.join("  "));
     };
     line(header.iter().map(|h| h.to_string()).collect());
     for row in rows {
         line(row);
     }
-    if s.robots.iter().any(|r| r.figures.rms_position_error_after_event_m.is_some()) {
+    if s.robots
+        .iter()
+        .any(|r| r.figures.rms_position_error_after_event_m.is_some())
+    {
         for r in &s.robots {
-            println!("  {}: rms error after its first event {} mm", r.name, opt(r.figures.rms_position_error_after_event_m, 1e3, 3));
+            println!(
+                "  {}: rms error after its first event {} mm",
+                r.name,
+                opt(r.figures.rms_position_error_after_event_m, 1e3, 3)
+            );
         }
     }
 }
 
 fn bench(json: bool, runs: usize) -> Result<(), Failure> {
-    let scene = Scene::parse(omnibot::bench::BENCH_SCENE, "paper-ellipse.ron (built in)").map_err(failed)?;
+    let scene = Scene::parse(omnibot::bench::BENCH_SCENE, "paper-ellipse.ron (built in)")
+        .map_err(failed)?;
     if cfg!(debug_assertions) && !json {
-        eprintln!("note: this is a debug build; run `cargo run --release -- bench` for figures worth reporting");
+        eprintln!(
+            "note: this is a debug build; run `cargo run --release -- bench` for figures worth reporting"
+        );
     }
     let r = omnibot::bench::bench(&scene, PlantChoice::Analytic, runs).map_err(sim_failure)?;
     let mut stdout = std::io::stdout().lock();

@@ -18,7 +18,10 @@ pub struct Gains {
 impl Default for Gains {
     /// The paper's gains (§4): K_p = diag(5, 5, 5), K = diag(250, 250, 250).
     fn default() -> Self {
-        Gains { k_p: Vec3::repeat(5.0), k: Vec3::repeat(250.0) }
+        Gains {
+            k_p: Vec3::repeat(5.0),
+            k: Vec3::repeat(250.0),
+        }
     }
 }
 
@@ -108,13 +111,40 @@ pub struct Backstepping {
 
 impl Backstepping {
     /// The adaptive controller of the paper: law (8) with update laws (12)–(14) or (16)–(18).
-    pub fn adaptive(model: RobotParams, gains: Gains, sign: SignMode, saturation: Saturation, initial: Estimates, adapt: AdaptOptions) -> Self {
-        Self { model, gains, sign, saturation, est: initial, adapt: Some(adapt) }
+    pub fn adaptive(
+        model: RobotParams,
+        gains: Gains,
+        sign: SignMode,
+        saturation: Saturation,
+        initial: Estimates,
+        adapt: AdaptOptions,
+    ) -> Self {
+        Self {
+            model,
+            gains,
+            sign,
+            saturation,
+            est: initial,
+            adapt: Some(adapt),
+        }
     }
 
     /// The non-adaptive baseline: law (8) with m̂, Ĵ, k̂ held at `fixed`.
-    pub fn fixed(model: RobotParams, gains: Gains, sign: SignMode, saturation: Saturation, fixed: Estimates) -> Self {
-        Self { model, gains, sign, saturation, est: fixed, adapt: None }
+    pub fn fixed(
+        model: RobotParams,
+        gains: Gains,
+        sign: SignMode,
+        saturation: Saturation,
+        fixed: Estimates,
+    ) -> Self {
+        Self {
+            model,
+            gains,
+            sign,
+            saturation,
+            est: fixed,
+            adapt: None,
+        }
     }
 
     /// Z_e (heading wrapped) and η of (6).
@@ -136,16 +166,27 @@ impl Backstepping {
         f
     }
 
-    fn adapt(&mut self, opts: AdaptOptions, input: &ControlInput, eta: &Vec3, u_req: &Vec3, saturated: bool) {
+    fn adapt(
+        &mut self,
+        opts: AdaptOptions,
+        input: &ControlInput,
+        eta: &Vec3,
+        u_req: &Vec3,
+        saturated: bool,
+    ) {
         let kp = self.gains.k_p;
         let a = input.reference.ddz;
         let n2 = eta.norm();
         let n1 = eta.abs().sum();
         let tau = opts.tau.unwrap_or(0.0);
         // (12)/(16), (13)/(17), (14)/(18)
-        let mut dm = opts.lambda_m * (-(eta[0] * a[0] + eta[1] * a[1]) + kp[0] * eta[0] * eta[0] + kp[1] * eta[1] * eta[1])
+        let mut dm = opts.lambda_m
+            * (-(eta[0] * a[0] + eta[1] * a[1])
+                + kp[0] * eta[0] * eta[0]
+                + kp[1] * eta[1] * eta[1])
             - opts.lambda_m * tau * n2 * self.est.m_hat_kg;
-        let mut dj = opts.lambda_j * (-eta[2] * a[2] + kp[2] * eta[2] * eta[2]) - opts.lambda_j * tau * n2 * self.est.j_hat_kg_m2;
+        let mut dj = opts.lambda_j * (-eta[2] * a[2] + kp[2] * eta[2] * eta[2])
+            - opts.lambda_j * tau * n2 * self.est.j_hat_kg_m2;
         let mut dk = opts.lambda_k * n1 - opts.lambda_k * tau * n2 * self.est.k_hat_n;
         if saturated {
             match opts.anti_windup {
@@ -153,7 +194,8 @@ impl Backstepping {
                 AntiWindup::Freeze => (dm, dj, dk) = (0.0, 0.0, 0.0),
                 AntiWindup::Project => {
                     // d|U|²/dθ̂ = 2·Uᵀ·(Pᵀ)⁻¹α⁻¹·∂F/∂θ̂; keep only updates that do not raise it.
-                    let map = p_transpose_inverse(input.pose[2], self.model.base_radius_m) / self.model.alpha_n_per_v;
+                    let map = p_transpose_inverse(input.pose[2], self.model.base_radius_m)
+                        / self.model.alpha_n_per_v;
                     let dfdm = Vec3::new(a[0] - kp[0] * eta[0], a[1] - kp[1] * eta[1], 0.0);
                     let dfdj = Vec3::new(0.0, 0.0, a[2] - kp[2] * eta[2]);
                     let dfdk = -eta.map(|e| self.sign.apply(e));
@@ -170,8 +212,10 @@ impl Backstepping {
             }
         }
         let dt = input.dt_s;
-        self.est.m_hat_kg = (self.est.m_hat_kg + dm * dt).clamp(opts.m_range_kg.0, opts.m_range_kg.1);
-        self.est.j_hat_kg_m2 = (self.est.j_hat_kg_m2 + dj * dt).clamp(opts.j_range_kg_m2.0, opts.j_range_kg_m2.1);
+        self.est.m_hat_kg =
+            (self.est.m_hat_kg + dm * dt).clamp(opts.m_range_kg.0, opts.m_range_kg.1);
+        self.est.j_hat_kg_m2 =
+            (self.est.j_hat_kg_m2 + dj * dt).clamp(opts.j_range_kg_m2.0, opts.j_range_kg_m2.1);
         self.est.k_hat_n = (self.est.k_hat_n + dk * dt).clamp(opts.k_range_n.0, opts.k_range_n.1);
     }
 }
@@ -188,14 +232,19 @@ impl Controller for Backstepping {
     fn update(&mut self, input: &ControlInput) -> ControlOutput {
         let (_, eta) = self.errors(input);
         let f = self.generalized_force(input, &eta);
-        let u_req = p_transpose_inverse(input.pose[2], self.model.base_radius_m) * f / self.model.alpha_n_per_v;
+        let u_req = p_transpose_inverse(input.pose[2], self.model.base_radius_m) * f
+            / self.model.alpha_n_per_v;
         let (u, over) = self.saturation.apply(u_req, self.model.voltage_limit_v);
         // Anti-windup acts only when saturation really changed the output.
         let saturated = over && self.saturation != Saturation::None;
         if let Some(opts) = self.adapt {
             self.adapt(opts, input, &eta, &u_req, saturated);
         }
-        ControlOutput { applied_v: u.into(), requested_v: u_req.into(), over_limit: over }
+        ControlOutput {
+            applied_v: u.into(),
+            requested_v: u_req.into(),
+            over_limit: over,
+        }
     }
 
     fn estimates(&self) -> Option<Estimates> {
@@ -203,7 +252,11 @@ impl Controller for Backstepping {
     }
 
     fn kind(&self) -> &'static str {
-        if self.adapt.is_some() { "adaptive" } else { "fixed" }
+        if self.adapt.is_some() {
+            "adaptive"
+        } else {
+            "fixed"
+        }
     }
 }
 
@@ -213,14 +266,34 @@ mod tests {
     use crate::reference::RefSample;
 
     fn input(pose: Vec3, twist: Vec3, reference: RefSample) -> ControlInput {
-        ControlInput { t_s: 0.0, dt_s: 1e-3, pose, twist, reference }
+        ControlInput {
+            t_s: 0.0,
+            dt_s: 1e-3,
+            pose,
+            twist,
+            reference,
+        }
     }
 
     #[test]
     fn at_rest_on_the_reference_only_friction_compensation_remains() {
-        let est = Estimates { m_hat_kg: 35.0, j_hat_kg_m2: 10.0, k_hat_n: 0.0 };
-        let mut c = Backstepping::fixed(RobotParams::PAPER, Gains::default(), SignMode::Exact, Saturation::None, est);
-        let out = c.update(&input(Vec3::new(1.0, 2.0, 0.3), Vec3::zeros(), RefSample::hold(Vec3::new(1.0, 2.0, 0.3))));
+        let est = Estimates {
+            m_hat_kg: 35.0,
+            j_hat_kg_m2: 10.0,
+            k_hat_n: 0.0,
+        };
+        let mut c = Backstepping::fixed(
+            RobotParams::PAPER,
+            Gains::default(),
+            SignMode::Exact,
+            Saturation::None,
+            est,
+        );
+        let out = c.update(&input(
+            Vec3::new(1.0, 2.0, 0.3),
+            Vec3::zeros(),
+            RefSample::hold(Vec3::new(1.0, 2.0, 0.3)),
+        ));
         assert_eq!(out.applied_v, [0.0; 3]);
         assert!(!out.over_limit);
     }
@@ -229,13 +302,23 @@ mod tests {
     fn law_8_produces_the_commanded_generalized_force() {
         // α·Pᵀ·U must equal B·Z₂ + M̂·Z̈_r − (K + M̂K_p)η − k̂·sgn(η).
         let p = RobotParams::PAPER;
-        let est = Estimates { m_hat_kg: 30.0, j_hat_kg_m2: 8.0, k_hat_n: 3.0 };
-        let mut c = Backstepping::fixed(p, Gains::default(), SignMode::Exact, Saturation::None, est);
-        let r = RefSample { z: Vec3::new(0.1, -0.2, 0.5), dz: Vec3::new(0.05, 0.02, 0.1), ddz: Vec3::new(0.01, -0.02, 0.03) };
+        let est = Estimates {
+            m_hat_kg: 30.0,
+            j_hat_kg_m2: 8.0,
+            k_hat_n: 3.0,
+        };
+        let mut c =
+            Backstepping::fixed(p, Gains::default(), SignMode::Exact, Saturation::None, est);
+        let r = RefSample {
+            z: Vec3::new(0.1, -0.2, 0.5),
+            dz: Vec3::new(0.05, 0.02, 0.1),
+            ddz: Vec3::new(0.01, -0.02, 0.03),
+        };
         let inp = input(Vec3::new(0.12, -0.25, 0.45), Vec3::new(0.04, 0.01, 0.12), r);
         let out = c.update(&inp);
         let u = Vec3::from(out.applied_v);
-        let f = crate::robot::p_matrix(inp.pose[2], p.base_radius_m).transpose() * u * p.alpha_n_per_v;
+        let f =
+            crate::robot::p_matrix(inp.pose[2], p.base_radius_m).transpose() * u * p.alpha_n_per_v;
         let (_, eta) = c.errors(&inp);
         let want = c.generalized_force(&inp, &eta);
         assert!((f - want).norm() < 1e-9, "{f:?} vs {want:?}");

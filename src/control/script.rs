@@ -15,7 +15,10 @@ pub struct Sine {
 #[derive(Debug, Clone, PartialEq)]
 pub enum VoltageScript {
     /// (start time s, voltages V): each row holds from its time until the next; 0 V before the first.
-    Piecewise { steps: Vec<(f64, [f64; 3])>, limit_v: f64 },
+    Piecewise {
+        steps: Vec<(f64, [f64; 3])>,
+        limit_v: f64,
+    },
     /// One sinusoid per wheel.
     Sines { wheels: [Sine; 3], limit_v: f64 },
 }
@@ -29,14 +32,18 @@ impl VoltageScript {
                 if i == 0 { [0.0; 3] } else { steps[i - 1].1 }
             }
             VoltageScript::Sines { wheels, .. } => wheels.map(|w| {
-                w.offset_v + w.amplitude_v * (std::f64::consts::TAU * w.frequency_hz * t_s + w.phase_rad).sin()
+                w.offset_v
+                    + w.amplitude_v
+                        * (std::f64::consts::TAU * w.frequency_hz * t_s + w.phase_rad).sin()
             }),
         }
     }
 
     fn limit_v(&self) -> f64 {
         match self {
-            VoltageScript::Piecewise { limit_v, .. } | VoltageScript::Sines { limit_v, .. } => *limit_v,
+            VoltageScript::Piecewise { limit_v, .. } | VoltageScript::Sines { limit_v, .. } => {
+                *limit_v
+            }
         }
     }
 }
@@ -46,7 +53,11 @@ impl Controller for VoltageScript {
         let req = self.voltages_at(input.t_s);
         let lim = self.limit_v();
         let over = req.iter().any(|u| u.abs() > lim);
-        ControlOutput { applied_v: req.map(|u| u.clamp(-lim, lim)), requested_v: req, over_limit: over }
+        ControlOutput {
+            applied_v: req.map(|u| u.clamp(-lim, lim)),
+            requested_v: req,
+            over_limit: over,
+        }
     }
 
     fn kind(&self) -> &'static str {
@@ -60,7 +71,10 @@ mod tests {
 
     #[test]
     fn piecewise_holds_each_row_until_the_next() {
-        let s = VoltageScript::Piecewise { steps: vec![(1.0, [1.0, 2.0, 3.0]), (2.0, [30.0, 0.0, -30.0])], limit_v: 24.0 };
+        let s = VoltageScript::Piecewise {
+            steps: vec![(1.0, [1.0, 2.0, 3.0]), (2.0, [30.0, 0.0, -30.0])],
+            limit_v: 24.0,
+        };
         assert_eq!(s.voltages_at(0.5), [0.0; 3]);
         assert_eq!(s.voltages_at(1.0), [1.0, 2.0, 3.0]);
         assert_eq!(s.voltages_at(1.99), [1.0, 2.0, 3.0]);

@@ -25,12 +25,26 @@ pub struct AnalyticPlant {
 impl AnalyticPlant {
     /// One body per `(true params, friction, start state)`.
     pub fn new(robots: impl IntoIterator<Item = (RobotParams, Friction, RobotState)>) -> Self {
-        let bodies = robots.into_iter().map(|(params, friction, state)| Body { params, friction, state, u_v: Vec3::zeros() }).collect();
+        let bodies = robots
+            .into_iter()
+            .map(|(params, friction, state)| Body {
+                params,
+                friction,
+                state,
+                u_v: Vec3::zeros(),
+            })
+            .collect();
         Self { bodies, t_s: 0.0 }
     }
 
     /// Ż₂ of model (4), for tests and cross-checks.
-    pub fn acceleration(params: &RobotParams, friction: Friction, pose: &Vec3, twist: &Vec3, u_v: &Vec3) -> Vec3 {
+    pub fn acceleration(
+        params: &RobotParams,
+        friction: Friction,
+        pose: &Vec3,
+        twist: &Vec3,
+        u_v: &Vec3,
+    ) -> Vec3 {
         let (s, c) = pose[2].sin_cos();
         accel(params, friction, (s, c), twist, u_v)
     }
@@ -42,13 +56,25 @@ impl AnalyticPlant {
 fn accel(p: &RobotParams, friction: Friction, (s, c): (f64, f64), z2: &Vec3, u: &Vec3) -> Vec3 {
     let l = p.base_radius_m;
     // Rows of P(θ): rolling directions R(θ)·D_i and L (see robot::p_matrix).
-    let d = [(-s, c), (-(SIN_60 * c - 0.5 * s), -(0.5 * c + SIN_60 * s)), (SIN_60 * c + 0.5 * s, -(0.5 * c - SIN_60 * s))];
+    let d = [
+        (-s, c),
+        (-(SIN_60 * c - 0.5 * s), -(0.5 * c + SIN_60 * s)),
+        (SIN_60 * c + 0.5 * s, -(0.5 * c - SIN_60 * s)),
+    ];
     // Roller axes t_i = (cos(θ+φ_i), sin(θ+φ_i)), φ = 0°, 120°, 240°.
-    let t = [(c, s), (-0.5 * c - SIN_60 * s, -0.5 * s + SIN_60 * c), (-0.5 * c + SIN_60 * s, -0.5 * s - SIN_60 * c)];
+    let t = [
+        (c, s),
+        (-0.5 * c - SIN_60 * s, -0.5 * s + SIN_60 * c),
+        (-0.5 * c + SIN_60 * s, -0.5 * s - SIN_60 * c),
+    ];
     let (fw, ft) = match friction {
         Friction::None => ([0.0; 3], [0.0; 3]),
         Friction::Constant { force_n } => ([force_n; 3], [force_n; 3]),
-        Friction::Coulomb { wheel_n, transverse_n, smoothing_mps } => {
+        Friction::Coulomb {
+            wheel_n,
+            transverse_n,
+            smoothing_mps,
+        } => {
             let inv = 1.0 / smoothing_mps;
             // Rolling speeds V_i = (P·Z₂)_i and sliding speeds t_i·ṗ, then all six tanh at once.
             let mut a = [0.0; 6];
@@ -57,7 +83,14 @@ fn accel(p: &RobotParams, friction: Friction, (s, c): (f64, f64), z2: &Vec3, u: 
                 a[3 + i] = (t[i].0 * z2[0] + t[i].1 * z2[1]) * inv;
             }
             tanh_n(&mut a);
-            ([wheel_n * a[0], wheel_n * a[1], wheel_n * a[2]], [transverse_n * a[3], transverse_n * a[4], transverse_n * a[5]])
+            (
+                [wheel_n * a[0], wheel_n * a[1], wheel_n * a[2]],
+                [
+                    transverse_n * a[3],
+                    transverse_n * a[4],
+                    transverse_n * a[5],
+                ],
+            )
         }
     };
     let mut f = Vec3::zeros();
@@ -117,12 +150,20 @@ impl Plant for AnalyticPlant {
     fn step(&mut self, dt_s: f64) -> Result<(), PlantError> {
         for (i, b) in self.bodies.iter_mut().enumerate() {
             let next = rk4(b, dt_s);
-            let finite = next.pose.iter().chain(next.twist.iter()).all(|v| v.is_finite() && v.abs() < 1e9);
+            let finite = next
+                .pose
+                .iter()
+                .chain(next.twist.iter())
+                .all(|v| v.is_finite() && v.abs() < 1e9);
             if !finite {
                 return Err(PlantError::Diverged {
                     robot: i,
                     t_s: self.t_s + dt_s,
-                    state: format!("pose {:?}, twist {:?}", next.pose.as_slice(), next.twist.as_slice()),
+                    state: format!(
+                        "pose {:?}, twist {:?}",
+                        next.pose.as_slice(),
+                        next.twist.as_slice()
+                    ),
                 });
             }
             b.state = next;
@@ -156,11 +197,19 @@ mod tests {
     #[test]
     fn expanded_dynamics_match_model_4() {
         let p = RobotParams::PAPER;
-        let fr = Friction::Coulomb { wheel_n: 5.0, transverse_n: 4.0, smoothing_mps: 0.01 };
+        let fr = Friction::Coulomb {
+            wheel_n: 5.0,
+            transverse_n: 4.0,
+            smoothing_mps: 0.01,
+        };
         for k in 0..50 {
             let th = -7.0 + 0.29 * k as f64;
             let pose = Vec3::new(0.3, -0.1, th);
-            let twist = Vec3::new(0.02 * (k as f64).sin(), -0.013 * k as f64 / 10.0, 0.1 * (k as f64).cos());
+            let twist = Vec3::new(
+                0.02 * (k as f64).sin(),
+                -0.013 * k as f64 / 10.0,
+                0.1 * (k as f64).cos(),
+            );
             let u = Vec3::new(3.0, -7.0, 11.0 - k as f64 / 5.0);
             let pm = p_matrix(th, p.base_radius_m);
             let v = pm * twist;
@@ -170,10 +219,16 @@ mod tests {
                 let ti = roller_axis_world(th, i);
                 side += ti * 4.0 * (ti.dot(&twist.xy()) / 0.01).tanh();
                 // Row i of P is (R·D_i, L).
-                assert!((drive_direction_world(th, i) - nalgebra::Vector2::new(pm[(i, 0)], pm[(i, 1)])).norm() < 1e-12);
+                assert!(
+                    (drive_direction_world(th, i) - nalgebra::Vector2::new(pm[(i, 0)], pm[(i, 1)]))
+                        .norm()
+                        < 1e-12
+                );
             }
             let fbar = pm.transpose() * fw + Vec3::new(side.x, side.y, 0.0);
-            let rhs = pm.transpose() * u * p.alpha_n_per_v - p.damping_diag().component_mul(&twist) - fbar;
+            let rhs = pm.transpose() * u * p.alpha_n_per_v
+                - p.damping_diag().component_mul(&twist)
+                - fbar;
             let want = rhs.component_div(&p.mass_matrix_diag());
             let got = AnalyticPlant::acceleration(&p, fr, &pose, &twist, &u);
             assert!((got - want).norm() < 1e-12, "θ={th}: {got:?} vs {want:?}");
@@ -183,15 +238,25 @@ mod tests {
     #[test]
     fn constant_friction_is_a_pure_torque() {
         let p = RobotParams::PAPER;
-        let a = AnalyticPlant::acceleration(&p, Friction::Constant { force_n: 5.0 }, &Vec3::new(0.0, 0.0, 0.7), &Vec3::zeros(), &Vec3::zeros());
+        let a = AnalyticPlant::acceleration(
+            &p,
+            Friction::Constant { force_n: 5.0 },
+            &Vec3::new(0.0, 0.0, 0.7),
+            &Vec3::zeros(),
+            &Vec3::zeros(),
+        );
         assert!(a[0].abs() < 1e-12 && a[1].abs() < 1e-12);
         assert!((a[2] + 3.0 * 5.0 * p.base_radius_m / p.inertia_kg_m2).abs() < 1e-12);
     }
 
     #[test]
     fn diverging_state_is_an_error_not_a_panic() {
-        let mut plant = AnalyticPlant::new([(RobotParams::PAPER, Friction::None, RobotState::default())]);
+        let mut plant =
+            AnalyticPlant::new([(RobotParams::PAPER, Friction::None, RobotState::default())]);
         plant.set_voltages(0, [f64::NAN, 0.0, 0.0]);
-        assert!(matches!(plant.step(1e-3), Err(PlantError::Diverged { robot: 0, .. })));
+        assert!(matches!(
+            plant.step(1e-3),
+            Err(PlantError::Diverged { robot: 0, .. })
+        ));
     }
 }

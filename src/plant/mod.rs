@@ -28,14 +28,22 @@ pub enum Friction {
     Constant { force_n: f64 },
     /// Coulomb forces of fixed size opposing each wheel's rolling (F_W) and transverse (F_T) speed,
     /// smoothed as F·tanh(v / v_s) near zero speed.
-    Coulomb { wheel_n: f64, transverse_n: f64, smoothing_mps: f64 },
+    Coulomb {
+        wheel_n: f64,
+        transverse_n: f64,
+        smoothing_mps: f64,
+    },
 }
 
 /// Why a plant could not advance.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlantError {
     #[error("robot {robot}: the plant diverged at t = {t_s:.4} s (state {state})")]
-    Diverged { robot: usize, t_s: f64, state: String },
+    Diverged {
+        robot: usize,
+        t_s: f64,
+        state: String,
+    },
 }
 
 /// A simulated plant holding one or more robots.

@@ -22,7 +22,11 @@ pub struct RefSample {
 impl RefSample {
     /// A pose held still.
     pub fn hold(z: Vec3) -> Self {
-        Self { z, dz: Vec3::zeros(), ddz: Vec3::zeros() }
+        Self {
+            z,
+            dz: Vec3::zeros(),
+            ddz: Vec3::zeros(),
+        }
     }
 }
 
@@ -41,11 +45,26 @@ pub enum Reference {
     /// A fixed pose: the stabilization (regulation) problem, a raw step if the robot starts elsewhere.
     Pose(Vec3),
     /// §4.3: p(t) = origin + velocity·t.
-    Line { origin_m: Vector2<f64>, velocity_mps: Vector2<f64>, heading: Heading },
+    Line {
+        origin_m: Vector2<f64>,
+        velocity_mps: Vector2<f64>,
+        heading: Heading,
+    },
     /// §4.4: p(t) = centre + (r₁·cos(φ₀ + ω t), r₂·sin(φ₀ + ω t)).
-    Ellipse { center_m: Vector2<f64>, radii_m: Vector2<f64>, omega_rad_s: f64, phase_rad: f64, heading: Heading },
+    Ellipse {
+        center_m: Vector2<f64>,
+        radii_m: Vector2<f64>,
+        omega_rad_s: f64,
+        phase_rad: f64,
+        heading: Heading,
+    },
     /// Lemniscate of Gerono: p(t) = centre + (a·sin(ω t), (b/2)·sin(2ω t)), a figure-eight of width 2a, height b.
-    FigureEight { center_m: Vector2<f64>, size_m: Vector2<f64>, omega_rad_s: f64, heading: Heading },
+    FigureEight {
+        center_m: Vector2<f64>,
+        size_m: Vector2<f64>,
+        omega_rad_s: f64,
+        heading: Heading,
+    },
     /// A C² path through poses with limits (also a "smooth goal": a path of two poses).
     Path(Path),
 }
@@ -55,11 +74,24 @@ impl Reference {
     pub fn sample(&self, t_s: f64) -> RefSample {
         match self {
             Reference::Pose(z) => RefSample::hold(*z),
-            Reference::Line { origin_m, velocity_mps, heading } => {
+            Reference::Line {
+                origin_m,
+                velocity_mps,
+                heading,
+            } => {
                 let p = origin_m + velocity_mps * t_s;
-                curve_sample([p, *velocity_mps, Vector2::zeros(), Vector2::zeros()], *heading)
+                curve_sample(
+                    [p, *velocity_mps, Vector2::zeros(), Vector2::zeros()],
+                    *heading,
+                )
             }
-            Reference::Ellipse { center_m, radii_m, omega_rad_s: w, phase_rad, heading } => {
+            Reference::Ellipse {
+                center_m,
+                radii_m,
+                omega_rad_s: w,
+                phase_rad,
+                heading,
+            } => {
                 let (s, c) = (phase_rad + w * t_s).sin_cos();
                 let (a, b) = (radii_m.x, radii_m.y);
                 let w2 = w * w;
@@ -73,7 +105,12 @@ impl Reference {
                     *heading,
                 )
             }
-            Reference::FigureEight { center_m, size_m, omega_rad_s: w, heading } => {
+            Reference::FigureEight {
+                center_m,
+                size_m,
+                omega_rad_s: w,
+                heading,
+            } => {
                 let (s1, c1) = (w * t_s).sin_cos();
                 let (s2, c2) = (2.0 * w * t_s).sin_cos();
                 let (a, hb) = (size_m.x, 0.5 * size_m.y);
@@ -118,11 +155,19 @@ fn curve_sample(d: [Vector2<f64>; 4], heading: Heading) -> RefSample {
                 let dn = 2.0 * v.dot(&a);
                 let dth = cross / n;
                 let ddth = (dcross * n - cross * dn) / (n * n);
-                (crate::robot::wrap_angle(v.y.atan2(v.x) + offset_rad), dth, ddth)
+                (
+                    crate::robot::wrap_angle(v.y.atan2(v.x) + offset_rad),
+                    dth,
+                    ddth,
+                )
             }
         }
     };
-    RefSample { z: Vec3::new(p.x, p.y, th), dz: Vec3::new(v.x, v.y, dth), ddz: Vec3::new(a.x, a.y, ddth) }
+    RefSample {
+        z: Vec3::new(p.x, p.y, th),
+        dz: Vec3::new(v.x, v.y, dth),
+        ddz: Vec3::new(a.x, a.y, ddth),
+    }
 }
 
 #[cfg(test)]
@@ -142,8 +187,16 @@ mod tests {
                     dz = crate::robot::wrap_angle(sp.z[k] - sm.z[k]) / (2.0 * h);
                 }
                 let ddz = (sp.dz[k] - sm.dz[k]) / (2.0 * h);
-                assert!((dz - s.dz[k]).abs() < 1e-5, "dz[{k}] at t={t}: fd {dz} vs {}", s.dz[k]);
-                assert!((ddz - s.ddz[k]).abs() < 1e-4, "ddz[{k}] at t={t}: fd {ddz} vs {}", s.ddz[k]);
+                assert!(
+                    (dz - s.dz[k]).abs() < 1e-5,
+                    "dz[{k}] at t={t}: fd {dz} vs {}",
+                    s.dz[k]
+                );
+                assert!(
+                    (ddz - s.ddz[k]).abs() < 1e-4,
+                    "ddz[{k}] at t={t}: fd {ddz} vs {}",
+                    s.ddz[k]
+                );
             }
             t += 0.0371;
         }

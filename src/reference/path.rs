@@ -26,7 +26,12 @@ impl Default for Limits {
     /// Limits the 35 kg, ±24 V paper robot can follow in any direction while turning, against 5 N of
     /// Coulomb friction per wheel, without saturating (measured on paper-stabilize).
     fn default() -> Self {
-        Limits { speed_mps: 0.15, accel_mps2: 0.2, turn_rate_rad_s: 0.4, turn_accel_rad_s2: 0.4 }
+        Limits {
+            speed_mps: 0.15,
+            accel_mps2: 0.2,
+            turn_rate_rad_s: 0.4,
+            turn_accel_rad_s2: 0.4,
+        }
     }
 }
 
@@ -107,7 +112,9 @@ impl Path {
 
     fn build(poses: &[Vec3], durations: &[f64], start_s: f64) -> Path {
         let n = poses.len();
-        let chord: Vec<Vec3> = (0..n - 1).map(|i| (poses[i + 1] - poses[i]) / durations[i]).collect();
+        let chord: Vec<Vec3> = (0..n - 1)
+            .map(|i| (poses[i + 1] - poses[i]) / durations[i])
+            .collect();
         let mut vel = vec![Vec3::zeros(); n];
         let mut acc = vec![Vec3::zeros(); n];
         for i in 1..n - 1 {
@@ -129,11 +136,22 @@ impl Path {
                 let d = p1 - p0 - v0 - c2;
                 let dv = v1 - v0 - 2.0 * c2;
                 let da = a1 - 2.0 * c2;
-                *c = [p0, v0, c2, 10.0 * d - 4.0 * dv + 0.5 * da, -15.0 * d + 7.0 * dv - da, 6.0 * d - 3.0 * dv + 0.5 * da];
+                *c = [
+                    p0,
+                    v0,
+                    c2,
+                    10.0 * d - 4.0 * dv + 0.5 * da,
+                    -15.0 * d + 7.0 * dv - da,
+                    6.0 * d - 3.0 * dv + 0.5 * da,
+                ];
             }
             coeffs.push(seg);
         }
-        Path { knot_t_s, coeffs, poses: poses.to_vec() }
+        Path {
+            knot_t_s,
+            coeffs,
+            poses: poses.to_vec(),
+        }
     }
 
     /// Sampled peaks of |ṗ|, |p̈|, |θ̇|, |θ̈|.
@@ -177,7 +195,11 @@ impl Path {
         if t_s >= self.knot_t_s[last] {
             return RefSample::hold(self.poses[last]);
         }
-        let seg = self.knot_t_s.partition_point(|&k| k <= t_s).saturating_sub(1).min(last - 1);
+        let seg = self
+            .knot_t_s
+            .partition_point(|&k| k <= t_s)
+            .saturating_sub(1)
+            .min(last - 1);
         self.eval(seg, t_s)
     }
 
@@ -207,7 +229,12 @@ mod tests {
     use super::*;
 
     fn poses() -> Vec<Vec3> {
-        vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 0.5, 1.0), Vec3::new(1.5, -0.5, -2.5), Vec3::new(0.0, -1.0, 3.0)]
+        vec![
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.5, 1.0),
+            Vec3::new(1.5, -0.5, -2.5),
+            Vec3::new(0.0, -1.0, 3.0),
+        ]
     }
 
     #[test]
@@ -215,7 +242,10 @@ mod tests {
         let p = Path::through(&poses(), Limits::default(), 2.0).unwrap();
         for (i, want) in poses().iter().enumerate() {
             let got = p.sample(p.knot_t_s[i]).z;
-            assert!((got.xy() - want.xy()).norm() < 1e-9, "pose {i}: {got:?} vs {want:?}");
+            assert!(
+                (got.xy() - want.xy()).norm() < 1e-9,
+                "pose {i}: {got:?} vs {want:?}"
+            );
             assert!(wrap_angle(got[2] - want[2]).abs() < 1e-9);
         }
         assert_eq!(p.sample(0.0), RefSample::hold(poses()[0]));
@@ -228,14 +258,29 @@ mod tests {
         for &tk in &p.knot_t_s {
             let (a, b) = (p.sample(tk - 1e-9), p.sample(tk + 1e-9));
             assert!((a.z - b.z).norm() < 1e-6);
-            assert!((a.dz - b.dz).norm() < 1e-6, "velocity jumps at {tk}: {:?} {:?}", a.dz, b.dz);
-            assert!((a.ddz - b.ddz).norm() < 1e-5, "acceleration jumps at {tk}: {:?} {:?}", a.ddz, b.ddz);
+            assert!(
+                (a.dz - b.dz).norm() < 1e-6,
+                "velocity jumps at {tk}: {:?} {:?}",
+                a.dz,
+                b.dz
+            );
+            assert!(
+                (a.ddz - b.ddz).norm() < 1e-5,
+                "acceleration jumps at {tk}: {:?} {:?}",
+                a.ddz,
+                b.ddz
+            );
         }
     }
 
     #[test]
     fn path_respects_limits_and_makes_one_active() {
-        let lim = Limits { speed_mps: 0.25, accel_mps2: 0.2, turn_rate_rad_s: 0.5, turn_accel_rad_s2: 0.4 };
+        let lim = Limits {
+            speed_mps: 0.25,
+            accel_mps2: 0.2,
+            turn_rate_rad_s: 0.5,
+            turn_accel_rad_s2: 0.4,
+        };
         let p = Path::through(&poses(), lim, 0.0).unwrap();
         let (mut v, mut a, mut w, mut dw) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
         let mut t = -1.0;
@@ -247,14 +292,32 @@ mod tests {
             dw = dw.max(s.ddz[2].abs());
             t += 1e-3;
         }
-        assert!(v <= lim.speed_mps && a <= lim.accel_mps2 && w <= lim.turn_rate_rad_s && dw <= lim.turn_accel_rad_s2);
-        let tight = [v / lim.speed_mps, a / lim.accel_mps2, w / lim.turn_rate_rad_s, dw / lim.turn_accel_rad_s2];
-        assert!(tight.iter().any(|r| *r > 0.99), "no limit is active: {tight:?}");
+        assert!(
+            v <= lim.speed_mps
+                && a <= lim.accel_mps2
+                && w <= lim.turn_rate_rad_s
+                && dw <= lim.turn_accel_rad_s2
+        );
+        let tight = [
+            v / lim.speed_mps,
+            a / lim.accel_mps2,
+            w / lim.turn_rate_rad_s,
+            dw / lim.turn_accel_rad_s2,
+        ];
+        assert!(
+            tight.iter().any(|r| *r > 0.99),
+            "no limit is active: {tight:?}"
+        );
     }
 
     #[test]
     fn two_pose_path_is_a_straight_segment() {
-        let p = Path::through(&[Vec3::zeros(), Vec3::new(0.6, 0.8, 1.0)], Limits::default(), 0.0).unwrap();
+        let p = Path::through(
+            &[Vec3::zeros(), Vec3::new(0.6, 0.8, 1.0)],
+            Limits::default(),
+            0.0,
+        )
+        .unwrap();
         let mut t = 0.0;
         while t < p.end_s() {
             let z = p.sample(t).z;
@@ -265,12 +328,20 @@ mod tests {
 
     #[test]
     fn heading_takes_the_short_way_round() {
-        let p = Path::through(&[Vec3::new(0.0, 0.0, 3.0), Vec3::new(0.0, 0.0, -3.0)], Limits::default(), 0.0).unwrap();
+        let p = Path::through(
+            &[Vec3::new(0.0, 0.0, 3.0), Vec3::new(0.0, 0.0, -3.0)],
+            Limits::default(),
+            0.0,
+        )
+        .unwrap();
         assert!((p.end_pose()[2] - (3.0 + (2.0 * std::f64::consts::PI - 6.0))).abs() < 1e-12);
     }
 
     #[test]
     fn path_rejects_fewer_than_two_poses() {
-        assert_eq!(Path::through(&[Vec3::zeros()], Limits::default(), 0.0), Err(PathError::TooFewPoses(1)));
+        assert_eq!(
+            Path::through(&[Vec3::zeros()], Limits::default(), 0.0),
+            Err(PathError::TooFewPoses(1))
+        );
     }
 }

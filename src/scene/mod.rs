@@ -8,7 +8,10 @@
 
 mod check;
 
-use crate::control::{AdaptOptions, AntiWindup, Backstepping, Controller, Estimates, Gains, Saturation, Sine, SignMode, VoltageScript};
+use crate::control::{
+    AdaptOptions, AntiWindup, Backstepping, Controller, Estimates, Gains, Saturation, SignMode,
+    Sine, VoltageScript,
+};
 use crate::plant::Friction;
 use crate::reference::{Heading, Limits, Path, PathError, Reference};
 use crate::robot::{RobotParams, Vec3};
@@ -22,9 +25,18 @@ pub enum SceneError {
     #[error("{file}: cannot read the scene: {reason}")]
     Io { file: String, reason: String },
     #[error("{file}:{line}:{column}: {reason}")]
-    Parse { file: String, line: usize, column: usize, reason: String },
+    Parse {
+        file: String,
+        line: usize,
+        column: usize,
+        reason: String,
+    },
     #[error("{file}: {place}: {reason}")]
-    Invalid { file: String, place: String, reason: String },
+    Invalid {
+        file: String,
+        place: String,
+        reason: String,
+    },
 }
 
 /// A whole scene file.
@@ -42,13 +54,19 @@ pub struct Scene {
     #[serde(default = "defaults::dt_s", deserialize_with = "check::positive")]
     pub dt_s: f64,
     /// Controller rate (Hz); its period must be a whole number of plant steps.
-    #[serde(default = "defaults::control_rate_hz", deserialize_with = "check::positive")]
+    #[serde(
+        default = "defaults::control_rate_hz",
+        deserialize_with = "check::positive"
+    )]
     pub control_rate_hz: f64,
     /// Simulated time (s).
     #[serde(deserialize_with = "check::positive")]
     pub duration_s: f64,
     /// Telemetry rows per second written to telemetry.csv.
-    #[serde(default = "defaults::record_rate_hz", deserialize_with = "check::positive")]
+    #[serde(
+        default = "defaults::record_rate_hz",
+        deserialize_with = "check::positive"
+    )]
     pub record_rate_hz: f64,
     /// Seed for the random parts of a run (sensor noise, sweeps); the analytic plant uses none.
     #[serde(default)]
@@ -87,11 +105,20 @@ pub enum FrictionSpec {
     None,
     Constant(#[serde(deserialize_with = "check::non_negative")] f64),
     Coulomb {
-        #[serde(default = "defaults::friction_n", deserialize_with = "check::non_negative")]
+        #[serde(
+            default = "defaults::friction_n",
+            deserialize_with = "check::non_negative"
+        )]
         wheel_n: f64,
-        #[serde(default = "defaults::friction_n", deserialize_with = "check::non_negative")]
+        #[serde(
+            default = "defaults::friction_n",
+            deserialize_with = "check::non_negative"
+        )]
         transverse_n: f64,
-        #[serde(default = "defaults::smoothing_mps", deserialize_with = "check::positive")]
+        #[serde(
+            default = "defaults::smoothing_mps",
+            deserialize_with = "check::positive"
+        )]
         smoothing_mps: f64,
     },
 }
@@ -99,7 +126,11 @@ pub enum FrictionSpec {
 impl Default for FrictionSpec {
     /// Coulomb friction of 5 N per wheel, both directions (the paper's "all friction forces are 5 N").
     fn default() -> Self {
-        FrictionSpec::Coulomb { wheel_n: 5.0, transverse_n: 5.0, smoothing_mps: defaults::smoothing_mps() }
+        FrictionSpec::Coulomb {
+            wheel_n: 5.0,
+            transverse_n: 5.0,
+            smoothing_mps: defaults::smoothing_mps(),
+        }
     }
 }
 
@@ -108,7 +139,15 @@ impl FrictionSpec {
         match self {
             FrictionSpec::None => Friction::None,
             FrictionSpec::Constant(force_n) => Friction::Constant { force_n },
-            FrictionSpec::Coulomb { wheel_n, transverse_n, smoothing_mps } => Friction::Coulomb { wheel_n, transverse_n, smoothing_mps },
+            FrictionSpec::Coulomb {
+                wheel_n,
+                transverse_n,
+                smoothing_mps,
+            } => Friction::Coulomb {
+                wheel_n,
+                transverse_n,
+                smoothing_mps,
+            },
         }
     }
 }
@@ -351,22 +390,38 @@ pub struct LimitsSpec {
     pub speed_mps: f64,
     #[serde(default = "defaults::accel_mps2", deserialize_with = "check::positive")]
     pub accel_mps2: f64,
-    #[serde(default = "defaults::turn_rate_rad_s", deserialize_with = "check::positive")]
+    #[serde(
+        default = "defaults::turn_rate_rad_s",
+        deserialize_with = "check::positive"
+    )]
     pub turn_rate_rad_s: f64,
-    #[serde(default = "defaults::turn_accel_rad_s2", deserialize_with = "check::positive")]
+    #[serde(
+        default = "defaults::turn_accel_rad_s2",
+        deserialize_with = "check::positive"
+    )]
     pub turn_accel_rad_s2: f64,
 }
 
 impl Default for LimitsSpec {
     fn default() -> Self {
         let l = Limits::default();
-        LimitsSpec { speed_mps: l.speed_mps, accel_mps2: l.accel_mps2, turn_rate_rad_s: l.turn_rate_rad_s, turn_accel_rad_s2: l.turn_accel_rad_s2 }
+        LimitsSpec {
+            speed_mps: l.speed_mps,
+            accel_mps2: l.accel_mps2,
+            turn_rate_rad_s: l.turn_rate_rad_s,
+            turn_accel_rad_s2: l.turn_accel_rad_s2,
+        }
     }
 }
 
 impl LimitsSpec {
     pub fn to_limits(self) -> Limits {
-        Limits { speed_mps: self.speed_mps, accel_mps2: self.accel_mps2, turn_rate_rad_s: self.turn_rate_rad_s, turn_accel_rad_s2: self.turn_accel_rad_s2 }
+        Limits {
+            speed_mps: self.speed_mps,
+            accel_mps2: self.accel_mps2,
+            turn_rate_rad_s: self.turn_rate_rad_s,
+            turn_accel_rad_s2: self.turn_accel_rad_s2,
+        }
     }
 }
 
@@ -458,22 +513,51 @@ impl ReferenceSpec {
         let v2 = |p: (f64, f64)| Vector2::new(p.0, p.1);
         Ok(match self {
             ReferenceSpec::Pose(p) => Reference::Pose(p.to_vec()),
-            ReferenceSpec::Goal { pose, limits, start_s } => Reference::Path(Path::through(&[start, pose.to_vec()], limits.to_limits(), *start_s)?),
-            ReferenceSpec::Path { poses, limits, start_s } => {
+            ReferenceSpec::Goal {
+                pose,
+                limits,
+                start_s,
+            } => Reference::Path(Path::through(
+                &[start, pose.to_vec()],
+                limits.to_limits(),
+                *start_s,
+            )?),
+            ReferenceSpec::Path {
+                poses,
+                limits,
+                start_s,
+            } => {
                 let poses: Vec<Vec3> = poses.iter().map(|p| p.to_vec()).collect();
                 Reference::Path(Path::through(&poses, limits.to_limits(), *start_s)?)
             }
-            ReferenceSpec::Line { origin_m, velocity_mps, heading } => {
-                Reference::Line { origin_m: v2(*origin_m), velocity_mps: v2(*velocity_mps), heading: heading.to_heading() }
-            }
-            ReferenceSpec::Ellipse { center_m, radii_m, omega_rad_s, phase_rad, heading } => Reference::Ellipse {
+            ReferenceSpec::Line {
+                origin_m,
+                velocity_mps,
+                heading,
+            } => Reference::Line {
+                origin_m: v2(*origin_m),
+                velocity_mps: v2(*velocity_mps),
+                heading: heading.to_heading(),
+            },
+            ReferenceSpec::Ellipse {
+                center_m,
+                radii_m,
+                omega_rad_s,
+                phase_rad,
+                heading,
+            } => Reference::Ellipse {
                 center_m: v2(*center_m),
                 radii_m: v2(*radii_m),
                 omega_rad_s: *omega_rad_s,
                 phase_rad: *phase_rad,
                 heading: heading.to_heading(),
             },
-            ReferenceSpec::FigureEight { center_m, size_m, omega_rad_s, heading } => Reference::FigureEight {
+            ReferenceSpec::FigureEight {
+                center_m,
+                size_m,
+                omega_rad_s,
+                heading,
+            } => Reference::FigureEight {
                 center_m: v2(*center_m),
                 size_m: v2(*size_m),
                 omega_rad_s: *omega_rad_s,
@@ -526,10 +610,17 @@ pub fn build_controller(spec: &ControllerSpec, params: &RobotParams) -> Box<dyn 
     match spec {
         ControllerSpec::Adaptive(a) => Box::new(Backstepping::adaptive(
             *params,
-            Gains { k_p: Vec3::from(a.k_p), k: Vec3::from(a.k) },
+            Gains {
+                k_p: Vec3::from(a.k_p),
+                k: Vec3::from(a.k),
+            },
             a.sign.to_mode(),
             a.saturation,
-            Estimates { m_hat_kg: a.m_hat0.unwrap_or(params.mass_kg), j_hat_kg_m2: a.j_hat0.unwrap_or(params.inertia_kg_m2), k_hat_n: a.k_hat0 },
+            Estimates {
+                m_hat_kg: a.m_hat0.unwrap_or(params.mass_kg),
+                j_hat_kg_m2: a.j_hat0.unwrap_or(params.inertia_kg_m2),
+                k_hat_n: a.k_hat0,
+            },
             AdaptOptions {
                 lambda_m: a.lambda_m,
                 lambda_j: a.lambda_j,
@@ -543,19 +634,35 @@ pub fn build_controller(spec: &ControllerSpec, params: &RobotParams) -> Box<dyn 
         )),
         ControllerSpec::Fixed(f) => Box::new(Backstepping::fixed(
             *params,
-            Gains { k_p: Vec3::from(f.k_p), k: Vec3::from(f.k) },
+            Gains {
+                k_p: Vec3::from(f.k_p),
+                k: Vec3::from(f.k),
+            },
             f.sign.to_mode(),
             f.saturation,
-            Estimates { m_hat_kg: f.m_hat.unwrap_or(params.mass_kg), j_hat_kg_m2: f.j_hat.unwrap_or(params.inertia_kg_m2), k_hat_n: f.k_hat },
+            Estimates {
+                m_hat_kg: f.m_hat.unwrap_or(params.mass_kg),
+                j_hat_kg_m2: f.j_hat.unwrap_or(params.inertia_kg_m2),
+                k_hat_n: f.k_hat,
+            },
         )),
         ControllerSpec::VoltageScript(s) => Box::new(match s {
             ScriptSpec::Piecewise(steps) => {
-                let mut steps: Vec<(f64, [f64; 3])> = steps.iter().map(|s| (s.at_s, s.volts)).collect();
+                let mut steps: Vec<(f64, [f64; 3])> =
+                    steps.iter().map(|s| (s.at_s, s.volts)).collect();
                 steps.sort_by(|a, b| a.0.total_cmp(&b.0));
-                VoltageScript::Piecewise { steps, limit_v: params.voltage_limit_v }
+                VoltageScript::Piecewise {
+                    steps,
+                    limit_v: params.voltage_limit_v,
+                }
             }
             ScriptSpec::Sines(w) => VoltageScript::Sines {
-                wheels: w.map(|s| Sine { amplitude_v: s.amplitude_v, frequency_hz: s.frequency_hz, phase_rad: s.phase_rad, offset_v: s.offset_v }),
+                wheels: w.map(|s| Sine {
+                    amplitude_v: s.amplitude_v,
+                    frequency_hz: s.frequency_hz,
+                    phase_rad: s.phase_rad,
+                    offset_v: s.offset_v,
+                }),
                 limit_v: params.voltage_limit_v,
             },
         }),
@@ -565,14 +672,20 @@ pub fn build_controller(spec: &ControllerSpec, params: &RobotParams) -> Box<dyn 
 /// The RON dialect of scene files: `Some(..)` may be left out, and enum variants wrapping a struct
 /// may be written `Adaptive(k_p: ..)` instead of `Adaptive((k_p: ..))`.
 fn ron_options() -> ron::Options {
-    ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME | ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES)
+    ron::Options::default().with_default_extension(
+        ron::extensions::Extensions::IMPLICIT_SOME
+            | ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES,
+    )
 }
 
 impl Scene {
     /// Reads and validates a scene file.
     pub fn load(path: &FsPath) -> Result<Scene, SceneError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io { file: file.clone(), reason: e.to_string() })?;
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
+            file: file.clone(),
+            reason: e.to_string(),
+        })?;
         let mut scene = Scene::parse(&text, &file)?;
         if scene.name.is_none() {
             scene.name = path.file_stem().map(|s| s.to_string_lossy().into_owned());
@@ -582,11 +695,21 @@ impl Scene {
 
     /// Parses and validates scene text; `file` names it in errors.
     pub fn parse(text: &str, file: &str) -> Result<Scene, SceneError> {
-        let mut scene: Scene = ron_options().from_str(text).map_err(|e| SceneError::Parse {
-            file: file.to_string(),
-            line: e.span.start.line,
-            column: e.span.start.col,
-            reason: e.code.to_string(),
+        let mut scene: Scene = ron_options().from_str(text).map_err(|e| {
+            let (line, column) = (e.span.start.line, e.span.start.col);
+            let mut reason = e.code.to_string();
+            // The value checks do not know their field; name it from the text before the error.
+            if reason.starts_with("expected")
+                && let Some(field) = field_before(text, line, column)
+            {
+                reason = format!("`{field}`: {reason}");
+            }
+            SceneError::Parse {
+                file: file.to_string(),
+                line,
+                column,
+                reason,
+            }
         })?;
         scene.validate(file)?;
         Ok(scene)
@@ -603,7 +726,15 @@ impl Scene {
         self.robots
             .iter()
             .enumerate()
-            .map(|(i, r)| r.name.clone().unwrap_or_else(|| if many { format!("robot-{}", i + 1) } else { "robot".into() }))
+            .map(|(i, r)| {
+                r.name.clone().unwrap_or_else(|| {
+                    if many {
+                        format!("robot-{}", i + 1)
+                    } else {
+                        "robot".into()
+                    }
+                })
+            })
             .collect()
     }
 
@@ -618,36 +749,63 @@ impl Scene {
     }
 
     fn validate(&mut self, file: &str) -> Result<(), SceneError> {
-        let invalid = |place: String, reason: String| SceneError::Invalid { file: file.to_string(), place, reason };
+        let invalid = |place: String, reason: String| SceneError::Invalid {
+            file: file.to_string(),
+            place,
+            reason,
+        };
         let ratio = 1.0 / (self.control_rate_hz * self.dt_s);
         if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-6 * ratio {
             return Err(invalid(
                 "control_rate_hz".into(),
-                format!("the control period 1/{} Hz must be a whole number of plant steps of dt_s = {} s", self.control_rate_hz, self.dt_s),
+                format!(
+                    "the control period 1/{} Hz must be a whole number of plant steps of dt_s = {} s",
+                    self.control_rate_hz, self.dt_s
+                ),
             ));
         }
         if self.dt_s > 0.1 {
-            return Err(invalid("dt_s".into(), format!("{} s is too coarse for the plant; use at most 0.1 s", self.dt_s)));
+            return Err(invalid(
+                "dt_s".into(),
+                format!(
+                    "{} s is too coarse for the plant; use at most 0.1 s",
+                    self.dt_s
+                ),
+            ));
         }
         let names = self.robot_names();
         for (i, n) in names.iter().enumerate() {
             if names[..i].contains(n) {
-                return Err(invalid(format!("robots[{i}].name"), format!("the name \"{n}\" is used by another robot")));
+                return Err(invalid(
+                    format!("robots[{i}].name"),
+                    format!("the name \"{n}\" is used by another robot"),
+                ));
             }
         }
         for (i, r) in self.robots.iter().enumerate() {
             if let Some(reference) = &r.reference {
-                reference.build(r.start.to_vec()).map_err(|e| invalid(format!("robots[{i}].reference"), e.to_string()))?;
+                reference
+                    .build(r.start.to_vec())
+                    .map_err(|e| invalid(format!("robots[{i}].reference"), e.to_string()))?;
             }
         }
         for (i, e) in self.events.iter().enumerate() {
             if let Some(n) = &e.robot
                 && !names.contains(n)
             {
-                return Err(invalid(format!("events[{i}].robot"), format!("no robot is named \"{n}\" (robots: {})", names.join(", "))));
+                return Err(invalid(
+                    format!("events[{i}].robot"),
+                    format!("no robot is named \"{n}\" (robots: {})", names.join(", ")),
+                ));
             }
             if e.at_s > self.duration_s {
-                return Err(invalid(format!("events[{i}].at_s"), format!("{} s is after the end of the scene ({} s)", e.at_s, self.duration_s)));
+                return Err(invalid(
+                    format!("events[{i}].at_s"),
+                    format!(
+                        "{} s is after the end of the scene ({} s)",
+                        e.at_s, self.duration_s
+                    ),
+                ));
             }
         }
         // Mass and inertia must stay positive through every payload change.
@@ -662,7 +820,10 @@ impl Scene {
                 match e.action {
                     ActionSpec::SetMass(v) => m = v,
                     ActionSpec::SetInertia(v) => j = v,
-                    ActionSpec::AddPayload { mass_kg, inertia_kg_m2 } => {
+                    ActionSpec::AddPayload {
+                        mass_kg,
+                        inertia_kg_m2,
+                    } => {
                         m += mass_kg;
                         j += inertia_kg_m2;
                     }
@@ -671,13 +832,32 @@ impl Scene {
                 if m <= 0.0 || j <= 0.0 {
                     return Err(invalid(
                         format!("events[{i}].action"),
-                        format!("robot \"{name}\" would be left with mass {m} kg and inertia {j} kg·m²; both must stay > 0"),
+                        format!(
+                            "robot \"{name}\" would be left with mass {m} kg and inertia {j} kg·m²; both must stay > 0"
+                        ),
                     ));
                 }
             }
         }
         Ok(())
     }
+}
+
+/// The last `name:` on `line` before `column` (1-based), if any.
+fn field_before(text: &str, line: usize, column: usize) -> Option<String> {
+    let l = text.lines().nth(line.checked_sub(1)?)?;
+    let head: String = l.chars().take(column.saturating_sub(1)).collect();
+    let colon = head.rfind(':')?;
+    let name: String = head[..colon]
+        .trim_end()
+        .chars()
+        .rev()
+        .take_while(|c| c.is_alphanumeric() || *c == '_')
+        .collect::<Vec<_>>()
+        .into_iter()
+        .rev()
+        .collect();
+    if name.is_empty() { None } else { Some(name) }
 }
 
 mod defaults {

@@ -1,0 +1,292 @@
+//! The `omnibot` binary: bad input gives one line naming the place and the reason, exit code 2, no
+//! panic; `run --out` writes complete files; `--json` prints only JSON.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn omnibot(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_omnibot"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("omnibot-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+const GOOD: &str = r#"Scene(
+    duration_s: 2.0,
+    robots: [
+        (
+            name: "r",
+            params: (mass_kg: 35.0),
+            controller: Adaptive(),
+            reference: Goal(pose: (x: 0.2, y: 0.1, theta: 0.3)),
+        ),
+    ],
+)
+"#;
+
+/// Writes `GOOD` with one substitution and checks it; returns (exit code, stderr).
+fn check_variant(dir: &Path, name: &str, from: &str, to: &str) -> (i32, String) {
+    assert!(GOOD.contains(from), "{from}");
+    let file = dir.join(format!("{name}.ron"));
+    std::fs::write(&file, GOOD.replacen(from, to, 1)).unwrap();
+    let out = omnibot(&["check", file.to_str().unwrap()]);
+    (
+        out.status.code().unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+fn assert_one_line_error(stderr: &str, want: &[&str]) {
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "not one line: {stderr}");
+    assert!(stderr.starts_with("error: "), "{stderr}");
+    for w in want {
+        assert!(stderr.contains(w), "missing `{w}` in: {stderr}");
+    }
+}
+
+#[test]
+fn a_good_scene_checks_ok() {
+    let dir = temp_dir("good");
+    let (code, err) = check_variant(&dir, "good", "35.0", "35.0");
+    assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn bad_scenes_report_file_line_column_and_reason_with_exit_2() {
+    let dir = temp_dir("bad");
+    let cases: &[(&str, &str, &str, &[&str])] = &[
+        (
+            "negative-mass",
+            "mass_kg: 35.0",
+            "mass_kg: -35.0",
+            &["negative-mass.ron:6:", "`mass_kg`", "> 0", "-35"],
+        ),
+        (
+            "zero-mass",
+            "mass_kg: 35.0",
+            "mass_kg: 0",
+            &["zero-mass.ron:6:", "`mass_kg`", "> 0"],
+        ),
+        (
+            "nan",
+            "x: 0.2",
+            "x: NaN",
+            &["nan.ron:8:", "`x`", "finite", "NaN"],
+        ),
+        (
+            "infinite",
+            "duration_s: 2.0",
+            "duration_s: inf",
+            &["infinite.ron:2:", "`duration_s`", "inf"],
+        ),
+        (
+            "zero-duration",
+            "duration_s: 2.0",
+            "duration_s: 0.0",
+            &["zero-duration.ron:2:", "`duration_s`", "> 0"],
+        ),
+        (
+            "negative-dt",
+            "duration_s: 2.0,",
+            "duration_s: 2.0, dt_s: -0.001,",
+            &["negative-dt.ron:2:", "`dt_s`", "> 0"],
+        ),
+        (
+            "zero-dt",
+            "duration_s: 2.0,",
+            "duration_s: 2.0, dt_s: 0,",
+            &["zero-dt.ron:2:", "`dt_s`"],
+        ),
+        (
+            "unknown-field",
+            "name: \"r\",",
+            "name: \"r\", colour: \"red\",",
+            &["unknown-field.ron:5:", "colour", "expected one of"],
+        ),
+        (
+            "malformed",
+            "),\n    ],",
+            "\n    ],",
+            &["malformed.ron:", "Expected"],
+        ),
+        (
+            "short-path",
+            "Goal(pose: (x: 0.2, y: 0.1, theta: 0.3))",
+            "Path(poses: [(x: 1.0)])",
+            &["short-path.ron:8:", "at least two poses, got 1"],
+        ),
+        (
+            "unknown-controller",
+            "Adaptive()",
+            "Pid()",
+            &[
+                "unknown-controller.ron:7:",
+                "`Pid`",
+                "`Adaptive`, `Fixed`, or `VoltageScript`",
+            ],
+        ),
+        (
+            "unknown-plant",
+            "duration_s: 2.0,",
+            "duration_s: 2.0, plant: Gazebo(),",
+            &["unknown-plant.ron:2:", "`Gazebo`", "`Analytic`"],
+        ),
+        (
+            "unknown-reference",
+            "Goal(pose: (x: 0.2, y: 0.1, theta: 0.3))",
+            "Spiral()",
+            &["unknown-reference.ron:8:", "`Spiral`"],
+        ),
+        (
+            "bad-rate",
+            "duration_s: 2.0,",
+            "duration_s: 2.0, control_rate_hz: 300,",
+            &[
+                "bad-rate.ron: control_rate_hz:",
+                "whole number of plant steps",
+            ],
+        ),
+        (
+            "no-robots",
+            "robots: [",
+            "robots: [], unused: [",
+            &["no-robots.ron:", "at least one robot"],
+        ),
+    ];
+    for (name, from, to, want) in cases {
+        let (code, err) = check_variant(&dir, name, from, to);
+        assert_eq!(code, 2, "{name}: {err}");
+        assert_one_line_error(&err, want);
+    }
+}
+
+#[test]
+fn events_must_name_a_robot_and_keep_the_mass_positive() {
+    let dir = temp_dir("events");
+    let (code, err) = check_variant(
+        &dir,
+        "ghost",
+        "],\n)",
+        "],\n    events: [(at_s: 1.0, robot: \"ghost\", action: SetMass(40.0))],\n)",
+    );
+    assert_eq!(code, 2);
+    assert_one_line_error(&err, &["ghost.ron: events[0].robot:", "\"ghost\""]);
+    let (code, err) = check_variant(
+        &dir,
+        "drop",
+        "],\n)",
+        "],\n    events: [(at_s: 1.0, action: AddPayload(mass_kg: -40.0))],\n)",
+    );
+    assert_eq!(code, 2);
+    assert_one_line_error(&err, &["drop.ron: events[0].action:", "must stay > 0"]);
+}
+
+#[test]
+fn missing_file_and_unbuilt_plant_exit_2() {
+    let out = omnibot(&["run", "/nonexistent/scene.ron"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_one_line_error(
+        &String::from_utf8_lossy(&out.stderr),
+        &["/nonexistent/scene.ron", "cannot read"],
+    );
+    let dir = temp_dir("rapier");
+    let file = dir.join("s.ron");
+    std::fs::write(&file, GOOD).unwrap();
+    let out = omnibot(&["run", file.to_str().unwrap(), "--plant", "rapier"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_one_line_error(&String::from_utf8_lossy(&out.stderr), &["not built yet"]);
+    let out = omnibot(&["run", file.to_str().unwrap(), "--duration", "-1"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn run_with_out_writes_telemetry_and_summary_and_json_prints_only_json() {
+    let dir = temp_dir("out");
+    let file = dir.join("s.ron");
+    std::fs::write(&file, GOOD).unwrap();
+    let out_dir = dir.join("results");
+    let out = omnibot(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let printed: serde_json::Value =
+        serde_json::from_slice(&out.stdout).expect("stdout is only JSON");
+    let written: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).unwrap())
+            .unwrap();
+    for key in [
+        "scene",
+        "plant",
+        "sim_time_s",
+        "steps",
+        "wall_time_s",
+        "robots",
+    ] {
+        assert!(printed.get(key).is_some(), "summary lacks {key}");
+    }
+    assert_eq!(printed["robots"], written["robots"]);
+    let r = &printed["robots"][0];
+    for key in [
+        "name",
+        "rms_position_error_m",
+        "rms_position_error_last_half_m",
+        "final_position_error_m",
+        "final_heading_error_rad",
+        "settling_time_s",
+        "max_abs_voltage_v",
+        "max_requested_voltage_v",
+        "saturated_fraction",
+        "max_path_deviation_m",
+        "m_hat",
+        "j_hat",
+        "k_hat",
+    ] {
+        assert!(r.get(key).is_some(), "robot summary lacks {key}");
+    }
+    assert_eq!(printed["scene"], "s");
+    assert_eq!(printed["steps"], 2000);
+    let csv = std::fs::read_to_string(out_dir.join("telemetry.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines[0], omnibot::telemetry::HEADER);
+    // 100 rows per second for 2 s, plus the final row at t = 2 s.
+    assert_eq!(lines.len(), 1 + 201);
+    assert!(lines[201].starts_with("2,r,"), "{}", lines[201]);
+    assert!(!out_dir.join("telemetry.csv.partial").exists());
+}
+
+#[test]
+fn unwritable_out_is_a_clear_error() {
+    let dir = temp_dir("unwritable");
+    let file = dir.join("s.ron");
+    std::fs::write(&file, GOOD).unwrap();
+    let blocker = dir.join("a-file");
+    std::fs::write(&blocker, "x").unwrap();
+    let out = omnibot(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        blocker.join("sub").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_one_line_error(
+        &String::from_utf8_lossy(&out.stderr),
+        &["cannot create the output directory"],
+    );
+}

@@ -1,0 +1,200 @@
+//! The shipped scenes meet the figures the core issue promises, on the analytic plant.
+
+use omnibot::metrics::{RobotSummary, Summary};
+use omnibot::scene::Scene;
+use omnibot::sim::{PlantChoice, Sim};
+use omnibot::telemetry::CsvWriter;
+
+fn scene(name: &str) -> Scene {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/scenes")
+        .join(format!("{name}.ron"));
+    Scene::load(&path).unwrap()
+}
+
+fn run(name: &str) -> Summary {
+    let s = scene(name);
+    let mut sim = Sim::new(&s, PlantChoice::Scene, None).unwrap();
+    sim.run(&mut |_| {}).unwrap();
+    sim.summary(0.0)
+}
+
+fn robot<'a>(s: &'a Summary, name: &str) -> &'a RobotSummary {
+    s.robots.iter().find(|r| r.name == name).unwrap()
+}
+
+#[test]
+fn paper_stabilize_reaches_every_goal_straight_and_within_24_v() {
+    let s = run("paper-stabilize");
+    assert_eq!(s.robots.len(), 8);
+    for r in &s.robots {
+        let f = &r.figures;
+        assert!(
+            f.final_position_error_m <= 0.005,
+            "{}: final error {} m",
+            r.name,
+            f.final_position_error_m
+        );
+        assert!(
+            f.final_heading_error_rad.abs() <= 0.5f64.to_radians(),
+            "{}: heading {} rad",
+            r.name,
+            f.final_heading_error_rad
+        );
+        assert!(
+            f.max_path_deviation_m.unwrap() <= 0.05,
+            "{}: deviation {:?}",
+            r.name,
+            f.max_path_deviation_m
+        );
+        assert!(
+            f.max_abs_voltage_v <= 24.0,
+            "{}: {} V",
+            r.name,
+            f.max_abs_voltage_v
+        );
+        assert!(f.settling_time_s.is_some(), "{} never settled", r.name);
+    }
+}
+
+#[test]
+fn paper_line_and_ellipse_track_within_4_mm_on_24_v() {
+    for name in ["paper-line", "paper-ellipse"] {
+        let s = run(name);
+        let f = &s.robots[0].figures;
+        assert!(
+            f.rms_position_error_last_half_m <= 0.004,
+            "{name}: last-half RMS {} m",
+            f.rms_position_error_last_half_m
+        );
+        assert!(
+            f.max_abs_voltage_v <= 24.0,
+            "{name}: {} V",
+            f.max_abs_voltage_v
+        );
+    }
+}
+
+#[test]
+fn paper_faithful_variants_track_within_1_mm_but_ask_for_far_more_than_24_v() {
+    for name in [
+        "paper-line-faithful",
+        "paper-ellipse-faithful",
+        "paper-stabilize-faithful",
+    ] {
+        let s = run(name);
+        for r in &s.robots {
+            let f = &r.figures;
+            assert!(
+                f.rms_position_error_last_half_m <= 0.001,
+                "{name}/{}: last-half RMS {} m",
+                r.name,
+                f.rms_position_error_last_half_m
+            );
+            assert!(
+                f.max_requested_voltage_v > 1000.0,
+                "{name}/{}: {} V",
+                r.name,
+                f.max_requested_voltage_v
+            );
+            assert_eq!(
+                f.max_abs_voltage_v, f.max_requested_voltage_v,
+                "the faithful law is unsaturated"
+            );
+        }
+    }
+}
+
+#[test]
+fn after_a_payload_the_adaptive_robot_tracks_better_than_the_fixed_one() {
+    let s = run("payload-change");
+    let a = robot(&s, "adaptive")
+        .figures
+        .rms_position_error_after_event_m
+        .unwrap();
+    let f = robot(&s, "fixed")
+        .figures
+        .rms_position_error_after_event_m
+        .unwrap();
+    assert!(a < f, "adaptive {a} m vs fixed {f} m");
+    assert_eq!(robot(&s, "fixed").mass_kg, 55.0);
+}
+
+#[test]
+fn figure_eight_is_tracked_with_the_heading_along_the_path() {
+    let s = run("figure-eight");
+    let f = &s.robots[0].figures;
+    assert!(
+        f.rms_position_error_last_half_m <= 0.005,
+        "{}",
+        f.rms_position_error_last_half_m
+    );
+    assert!(f.max_abs_voltage_v <= 24.0);
+}
+
+/// The ellipse for 10 minutes with friction; `tau` switches e-modification on.
+fn long_ellipse(tau: Option<f64>) -> Vec<(f64, f64, f64, f64)> {
+    let tau = tau.map_or(String::new(), |t| format!("tau: {t},"));
+    let text = format!(
+        "Scene(duration_s: 600.0, record_rate_hz: 1.0, robots: [(controller: Adaptive({tau} m_range_kg: (0.0, 1e9), j_range_kg_m2: (0.0, 1e9), k_range_n: (0.0, 1e9)),
+          reference: Ellipse(radii_m: (0.2, 0.3), omega_rad_s: 0.3, heading: Fixed(1.5707963267948966)))])"
+    );
+    let s = Scene::parse(&text, "long-ellipse.ron").unwrap();
+    let mut sim = Sim::new(&s, PlantChoice::Scene, None).unwrap();
+    let mut est = Vec::new();
+    sim.run(&mut |row| {
+        let e = row.estimates.unwrap();
+        est.push((row.t_s, e.m_hat_kg, e.j_hat_kg_m2, e.k_hat_n));
+    })
+    .unwrap();
+    est
+}
+
+#[test]
+fn e_modified_estimates_stay_bounded_over_ten_minutes_with_friction() {
+    let tau = 0.1;
+    let with = long_ellipse(Some(tau));
+    // Bounded well inside what the projection would allow, and settled: the last five minutes move little.
+    let mid = with.iter().find(|e| e.0 >= 300.0).unwrap();
+    let end = with.last().unwrap();
+    for e in &with {
+        assert!(
+            e.1 < 100.0 && e.2 < 100.0 && e.3 <= 3f64.sqrt() / tau + 1e-9,
+            "estimates at {} s: {e:?}",
+            e.0
+        );
+        assert!(e.1 > 0.0 && e.2 > 0.0 && e.3 >= 0.0);
+    }
+    assert!(
+        (end.3 - mid.3).abs() < 0.5,
+        "k̂ still moving: {} → {}",
+        mid.3,
+        end.3
+    );
+    // Without it, k̂ integrates the boundary layer's residual error and keeps climbing.
+    let without = long_ellipse(None);
+    let (mid0, end0) = (
+        without.iter().find(|e| e.0 >= 300.0).unwrap(),
+        without.last().unwrap(),
+    );
+    assert!(
+        end0.3 - mid0.3 > 1.0,
+        "k̂ without e-modification: {} → {}",
+        mid0.3,
+        end0.3
+    );
+}
+
+#[test]
+fn same_scene_gives_the_same_telemetry_bit_for_bit() {
+    let s = scene("payload-change");
+    let telemetry = || {
+        let mut sim = Sim::new(&s, PlantChoice::Scene, Some(20.0)).unwrap();
+        let mut w = CsvWriter::new(Vec::new(), vec!["adaptive".into(), "fixed".into()]).unwrap();
+        sim.run(&mut |row| w.write(row).unwrap()).unwrap();
+        w.finish().unwrap()
+    };
+    let (a, b) = (telemetry(), telemetry());
+    assert!(a.len() > 100_000);
+    assert!(a == b, "two runs of one scene differ");
+}
