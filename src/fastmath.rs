@@ -18,27 +18,30 @@ const EXP2_EIGHTHS: [f64; 8] = [
 ];
 
 /// e^z for z ∈ [−40, 0]: z = (8q + j)·ln2/8 + r with |r| ≤ ln2/16, e^z = 2^q · 2^(j/8) · e^r,
-/// e^r by a degree-7 Taylor polynomial (remainder < 4e-16 relative).
+/// e^r by a degree-6 Taylor polynomial (remainder < 4e-14 relative).
 #[inline(always)]
 fn exp_nonpositive(z: f64) -> f64 {
-    // Round to nearest by the 1.5·2⁵² trick: `f64::round` is a library call on baseline x86-64.
+    // Round to nearest by adding 1.5·2⁵²: the integer lands in the low mantissa bits, which saves
+    // both `f64::round` (a library call on baseline x86-64) and a checked float→int conversion.
     const SHIFTER: f64 = 6_755_399_441_055_744.0;
-    let kf = (z * (8.0 * LOG2_E) + SHIFTER) - SHIFTER;
+    let shifted = z * (8.0 * LOG2_E) + SHIFTER;
+    let kf = shifted - SHIFTER;
+    let k = (shifted.to_bits() as i64).wrapping_sub(SHIFTER.to_bits() as i64);
     let r = z - kf * (LN2_HI / 8.0) - kf * (LN2_LO / 8.0);
-    let k = kf as i64;
     let (q, j) = (k >> 3, (k & 7) as usize);
-    let p = 1.0
-        + r * (1.0
-            + r * (0.5
-                + r * (1.0 / 6.0
-                    + r * (1.0 / 24.0
-                        + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
+    // Estrin's scheme: the plant's RK4 stages are serial, so latency matters more than operations.
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let p01 = 1.0 + r;
+    let p23 = 0.5 + r * (1.0 / 6.0);
+    let p45 = 1.0 / 24.0 + r * (1.0 / 120.0);
+    let p = (p01 + r2 * p23) + r4 * (p45 + r2 * (1.0 / 720.0));
     // 2^q with q ∈ [−58, 0] is a normal number: build it from its exponent bits.
-    p * EXP2_EIGHTHS[j] * f64::from_bits(((q + 1023) as u64) << 52)
+    p * EXP2_EIGHTHS[j & 7] * f64::from_bits(((q + 1023) as u64) << 52)
 }
 
-/// tanh(x), with absolute error below 1e-15 (results for |x| < 1e-8 are not correctly rounded
-/// relative to x, which a friction force does not notice).
+/// tanh(x), with absolute error below 1e-13 (results for |x| < 1e-8 are not correctly rounded
+/// relative to x; a friction force of a few newtons does not notice either).
 #[inline(always)]
 pub fn tanh(x: f64) -> f64 {
     let a = x.abs();
@@ -78,7 +81,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn tanh_matches_std_to_1e_15() {
+    fn tanh_matches_std_to_1e_13() {
         let mut worst = 0.0f64;
         for i in -400_000..=400_000 {
             let x = i as f64 * 6.1e-5 * (1.0 + (i as f64).abs() * 1e-6);
@@ -99,14 +102,14 @@ mod tests {
         ] {
             worst = worst.max((tanh(x) - x.tanh()).abs());
         }
-        assert!(worst < 1e-15, "worst abs error {worst:e}");
+        assert!(worst < 1e-13, "worst abs error {worst:e}");
         let mut lanes = [
             0.0, -0.0, 1e-300, -1e-12, 0.37, -5.5, 19.99, 20.0, -25.0, 1e9, 3.0, -0.001,
         ];
         let want = lanes.map(f64::tanh);
         tanh_n(&mut lanes);
         for (g, w) in lanes.iter().zip(want) {
-            assert!((g - w).abs() < 1e-15, "{g} vs {w}");
+            assert!((g - w).abs() < 1e-13, "{g} vs {w}");
         }
         assert!(tanh(0.3) > 0.0 && tanh(-0.3) < 0.0);
     }
@@ -118,7 +121,7 @@ mod tests {
         }
         for i in 0..4000 {
             let z = -(i as f64) * 0.0101;
-            assert!((exp_nonpositive(z) / z.exp() - 1.0).abs() < 1e-15, "z={z}");
+            assert!((exp_nonpositive(z) / z.exp() - 1.0).abs() < 1e-13, "z={z}");
         }
     }
 

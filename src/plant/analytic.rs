@@ -101,10 +101,12 @@ fn accel(p: &RobotParams, friction: Friction, (s, c): (f64, f64), z2: &Vec3, u: 
         f[2] += l * w;
     }
     let b = 1.5 * p.beta_n_s_per_m;
+    // Reciprocals off the critical path: the RK4 stages are serial, a division on it costs latency.
+    let (inv_m, inv_j) = (1.0 / p.mass_kg, 1.0 / p.inertia_kg_m2);
     Vec3::new(
-        (f[0] - b * z2[0]) / p.mass_kg,
-        (f[1] - b * z2[1]) / p.mass_kg,
-        (f[2] - 3.0 * l * l * p.beta_n_s_per_m * z2[2]) / p.inertia_kg_m2,
+        (f[0] - b * z2[0]) * inv_m,
+        (f[1] - b * z2[1]) * inv_m,
+        (f[2] - 3.0 * l * l * p.beta_n_s_per_m * z2[2]) * inv_j,
     )
 }
 
