@@ -1,0 +1,61 @@
+//! Timed events change the plant or the reference at their time, and open-loop scripts drive the plant.
+
+use omnibot::scene::Scene;
+use omnibot::sim::{PlantChoice, Sim};
+
+fn run(text: &str) -> (omnibot::metrics::Summary, Vec<omnibot::sim::Row>) {
+    let scene = Scene::parse(text, "test.ron").unwrap();
+    let mut sim = Sim::new(&scene, PlantChoice::Scene, None).unwrap();
+    let mut rows = Vec::new();
+    sim.run(&mut |r| rows.push(*r)).unwrap();
+    (sim.summary(0.0), rows)
+}
+
+#[test]
+fn a_new_goal_mid_run_is_reached_and_payloads_add_mass() {
+    let (s, rows) = run(
+        r#"Scene(duration_s: 30.0, robots: [(name: "r", reference: Goal(pose: (x: 0.5)))],
+        events: [(at_s: 12.0, action: NewGoal(pose: (x: 0.5, y: 0.5, theta: 1.0))),
+                 (at_s: 5.0, robot: "r", action: AddPayload(mass_kg: 10.0, inertia_kg_m2: 1.5))])"#,
+    );
+    let r = &s.robots[0];
+    let end = rows.last().unwrap();
+    assert!(
+        (end.state.pose.x - 0.5).abs() < 0.005 && (end.state.pose.y - 0.5).abs() < 0.005,
+        "{:?}",
+        end.state.pose
+    );
+    assert!((end.state.pose.z - 1.0).abs() < 0.5f64.to_radians());
+    assert_eq!((r.mass_kg, r.inertia_kg_m2), (45.0, 11.5));
+    // Before the goal changed, the reference held x = 0.5, y = 0.
+    let before = rows.iter().find(|row| row.t_s >= 11.9).unwrap();
+    assert!((before.reference.z.x - 0.5).abs() < 1e-9 && before.reference.z.y.abs() < 1e-9);
+    // The new leg is judged on its own segment: from (0.5, 0) to (0.5, 0.5).
+    assert!(r.figures.max_path_deviation_m.unwrap() < 0.01);
+    assert!(r.figures.rms_position_error_after_event_m.is_some());
+}
+
+#[test]
+fn a_voltage_script_moves_the_robot_open_loop_and_friction_changes_take_effect() {
+    // Equal voltages on all wheels spin the robot in place: a pure rotation (P's third column is L).
+    let (s, rows) = run(r#"Scene(duration_s: 4.0, plant: Analytic(friction: None),
+        robots: [(controller: VoltageScript(Piecewise([(at_s: 0.0, volts: (6.0, 6.0, 6.0))])))],
+        events: [(at_s: 2.0, action: SetFriction(Constant(5.0)))])"#);
+    let mid = rows.iter().find(|r| r.t_s >= 1.999).unwrap();
+    let end = rows.last().unwrap();
+    assert!(
+        mid.state.pose.xy().norm() < 1e-9 && mid.state.twist.z > 0.3,
+        "{:?} {:?}",
+        mid.state.pose,
+        mid.state.twist
+    );
+    // θ̇ → α·6 V/(Lβ) ≈ 0.77 rad/s with time constant J/(3L²β) ≈ 2.4 s; Constant(5 N) then brakes it.
+    assert!(
+        end.state.twist.z < mid.state.twist.z,
+        "{} vs {}",
+        end.state.twist.z,
+        mid.state.twist.z
+    );
+    assert_eq!(s.robots[0].m_hat, None);
+    assert_eq!(s.robots[0].controller, "script");
+}
