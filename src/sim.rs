@@ -236,18 +236,7 @@ impl Sim {
             }
             let error = observe(r, t, &state, &reference);
             if record_now {
-                let (mass_kg, inertia_kg_m2) = self.plant.mass_properties(i);
-                record(&Row {
-                    t_s: t,
-                    robot: i,
-                    state,
-                    reference,
-                    error,
-                    output: r.output,
-                    estimates: r.controller.estimates(),
-                    mass_kg,
-                    inertia_kg_m2,
-                });
+                record(&row(self.plant.as_ref(), i, r, t, state, reference, error));
             }
         }
         // step
@@ -259,18 +248,7 @@ impl Sim {
                 let state = self.plant.state(i);
                 let reference = r.reference.sample(t);
                 let error = observe(r, t, &state, &reference);
-                let (mass_kg, inertia_kg_m2) = self.plant.mass_properties(i);
-                record(&Row {
-                    t_s: t,
-                    robot: i,
-                    state,
-                    reference,
-                    error,
-                    output: r.output,
-                    estimates: r.controller.estimates(),
-                    mass_kg,
-                    inertia_kg_m2,
-                });
+                record(&row(self.plant.as_ref(), i, r, t, state, reference, error));
             }
         }
         Ok(())
@@ -351,6 +329,30 @@ impl Sim {
                 })
                 .collect(),
         }
+    }
+}
+
+/// The telemetry row of robot `i` at `t`.
+fn row(
+    plant: &dyn Plant,
+    i: usize,
+    r: &SimRobot,
+    t: f64,
+    state: RobotState,
+    reference: RefSample,
+    error: Vec3,
+) -> Row {
+    let (mass_kg, inertia_kg_m2) = plant.mass_properties(i);
+    Row {
+        t_s: t,
+        robot: i,
+        state,
+        reference,
+        error,
+        output: r.output,
+        estimates: r.controller.estimates(),
+        mass_kg,
+        inertia_kg_m2,
     }
 }
 
