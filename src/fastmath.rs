@@ -2,6 +2,9 @@
 //! vectorises. Both are deterministic (plain IEEE arithmetic, no FMA contraction) and tested against
 //! the standard library to within a few ulps of absolute error.
 
+use bytemuck::cast;
+use wide::{f64x2, i64x2};
+
 const LN2_HI: f64 = 6.931_471_803_691_238e-1;
 const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
 const LOG2_E: f64 = std::f64::consts::LOG2_E;
@@ -53,22 +56,87 @@ pub fn tanh(x: f64) -> f64 {
     ((1.0 - e) / (1.0 + e)).copysign(x)
 }
 
-/// tanh of every element, in place: independent lanes that the CPU can overlap.
+/// tanh of six numbers in place, two lanes at a time (see [`tanh2`]).
 #[inline(always)]
-pub fn tanh_n<const N: usize>(x: &mut [f64; N]) {
-    for v in x.iter_mut() {
-        *v = tanh(*v);
+pub fn tanh6(x: &mut [f64; 6]) {
+    for pair in x.chunks_exact_mut(2) {
+        let t = tanh2(f64x2::new([pair[0], pair[1]])).to_array();
+        pair.copy_from_slice(&t);
+    }
+}
+
+/// tanh of both lanes of an SSE2 register: e^(−2|x|) by Cody–Waite reduction to |r| ≤ ln2/2 and
+/// a degree-11 Taylor core in Estrin form (no table, so both lanes stay in the register; the RK4
+/// stages are serial, so the short dependency chain matters). Same accuracy as [`tanh`].
+#[inline(always)]
+pub fn tanh2(x: f64x2) -> f64x2 {
+    const SHIFTER: f64 = 6_755_399_441_055_744.0;
+    let s = f64x2::splat;
+    let a = x.abs().fast_min(s(20.0));
+    let z = a * s(-2.0);
+    let shifted = z * s(LOG2_E) + s(SHIFTER);
+    let kf = shifted - s(SHIFTER);
+    let k = cast::<f64x2, i64x2>(shifted) - i64x2::splat(SHIFTER.to_bits() as i64);
+    let r = (z - kf * s(LN2_HI)) - kf * s(LN2_LO);
+    let (r2, lin) = (r * r, |c0: f64, c1: f64| s(c0) + s(c1) * r);
+    let r4 = r2 * r2;
+    let s0 = lin(1.0, 1.0) + lin(1.0 / 2.0, 1.0 / 6.0) * r2;
+    let s1 = lin(1.0 / 24.0, 1.0 / 120.0) + lin(1.0 / 720.0, 1.0 / 5_040.0) * r2;
+    let s2 = lin(1.0 / 40_320.0, 1.0 / 362_880.0) + lin(1.0 / 3_628_800.0, 1.0 / 39_916_800.0) * r2;
+    let p = (s0 + s1 * r4) + s2 * (r4 * r4);
+    // 2^k with k ∈ [−58, 0] is a normal number: build it from its exponent bits.
+    let scale = cast::<i64x2, f64x2>((k + i64x2::splat(1023)) << 52u32);
+    let e = p * scale;
+    let t = (s(1.0) - e) / (s(1.0) + e);
+    t.copysign(x)
+}
+
+/// (sin x, cos x) with absolute error below 1e-15 for |x| ≤ 1e5 (the standard library beyond):
+/// x = n·π/2 + r by a three-part Cody–Waite reduction, |r| ≤ π/4, Taylor polynomials to r¹⁵ / r¹⁶.
+/// About a third of the instructions of libm's `sincos`, which the plant, the controller and the
+/// reference each call once per step.
+#[inline]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    const SHIFTER: f64 = 6_755_399_441_055_744.0;
+    // π/2 split as in fdlibm: 33 bits, 33 bits, the rest.
+    const PIO2_1: f64 = 1.570_796_326_734_125_6;
+    const PIO2_2: f64 = 6.077_100_506_303_966e-11;
+    const PIO2_3: f64 = 2.022_266_248_795_950_6e-21;
+    if !(x.abs() <= 1e5) {
+        return x.sin_cos(); // large or non-finite arguments
+    }
+    let shifted = x * std::f64::consts::FRAC_2_PI + SHIFTER;
+    let nf = shifted - SHIFTER;
+    let quadrant = (shifted.to_bits() & 3) as u8;
+    let r = ((x - nf * PIO2_1) - nf * PIO2_2) - nf * PIO2_3;
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let r8 = r4 * r4;
+    // sin r = r·(1 − r²/3! + r⁴/5! − … − r¹⁴/15!), cos r = 1 − r²/2! + … + r¹⁶/16!, in Estrin form.
+    let sp = (1.0 - r2 / 6.0) + r4 * (1.0 / 120.0 - r2 / 5_040.0)
+        + r8 * ((1.0 / 362_880.0 - r2 / 39_916_800.0) + r4 * (1.0 / 6_227_020_800.0 - r2 / 1_307_674_368_000.0));
+    let cp = (1.0 - r2 / 2.0) + r4 * (1.0 / 24.0 - r2 / 720.0)
+        + r8 * ((1.0 / 40_320.0 - r2 / 3_628_800.0) + r4 * (1.0 / 479_001_600.0 - r2 / 87_178_291_200.0))
+        + r8 * r8 / 20_922_789_888_000.0;
+    let (sr, cr) = (r * sp, cp);
+    match quadrant {
+        0 => (sr, cr),
+        1 => (cr, -sr),
+        2 => (-sr, -cr),
+        _ => (-cr, sr),
     }
 }
 
 /// (sin, cos) of θ + δ from (sin θ, cos θ), for the small δ of an integrator stage.
 #[inline(always)]
 pub fn rotate_sin_cos(s: f64, c: f64, delta: f64) -> (f64, f64) {
-    let (sd, cd) = if delta.abs() < 0.02 {
-        // Taylor to δ⁷/δ⁸: the remainder is below 1e-19 for |δ| < 0.02.
+    let (sd, cd) = if delta.abs() < 0.005 {
+        // Taylor to δ⁵/δ⁶ in Estrin form (this sits on the RK4 stages' critical path): the
+        // remainders δ⁷/7! and δ⁸/8! are below 2e-20 for |δ| < 0.005 (θ̇ < 10 rad/s at dt = 1 ms).
         let d2 = delta * delta;
-        let sd = delta * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
-        let cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)));
+        let d4 = d2 * d2;
+        let sd = delta * ((1.0 - d2 / 6.0) + d4 / 120.0);
+        let cd = (1.0 - d2 / 2.0) + d4 * (1.0 / 24.0 - d2 / 720.0);
         (sd, cd)
     } else {
         delta.sin_cos()
@@ -107,10 +175,21 @@ mod tests {
             0.0, -0.0, 1e-300, -1e-12, 0.37, -5.5, 19.99, 20.0, -25.0, 1e9, 3.0, -0.001,
         ];
         let want = lanes.map(f64::tanh);
-        tanh_n(&mut lanes);
+        for six in lanes.chunks_exact_mut(6) {
+            let mut a: [f64; 6] = six.try_into().unwrap();
+            tanh6(&mut a);
+            six.copy_from_slice(&a);
+        }
         for (g, w) in lanes.iter().zip(want) {
             assert!((g - w).abs() < 1e-13, "{g} vs {w}");
         }
+        let mut worst2 = 0.0f64;
+        for i in -200_000..=200_000 {
+            let x = i as f64 * 1.3e-4;
+            let [a, b] = tanh2(f64x2::new([x, -0.7 * x])).to_array();
+            worst2 = worst2.max((a - x.tanh()).abs()).max((b - (-0.7 * x).tanh()).abs());
+        }
+        assert!(worst2 < 1e-13, "worst abs error of tanh2 {worst2:e}");
         assert!(tanh(0.3) > 0.0 && tanh(-0.3) < 0.0);
     }
 
@@ -126,11 +205,30 @@ mod tests {
     }
 
     #[test]
+    fn sin_cos_matches_std() {
+        let mut worst = 0.0f64;
+        for i in -300_000..=300_000 {
+            let x = i as f64 * 3.3e-4 * (1.0 + (i as f64).abs() * 3e-5);
+            let ((s, c), (es, ec)) = (sin_cos(x), x.sin_cos());
+            worst = worst.max((s - es).abs()).max((c - ec).abs());
+        }
+        for x in [0.0, -0.0, 1e-300, std::f64::consts::FRAC_PI_4, std::f64::consts::PI, -1e5, 1e5, 3e7, f64::NAN, f64::INFINITY] {
+            let ((s, c), (es, ec)) = (sin_cos(x), x.sin_cos());
+            if es.is_nan() {
+                assert!(s.is_nan() && c.is_nan());
+            } else {
+                worst = worst.max((s - es).abs()).max((c - ec).abs());
+            }
+        }
+        assert!(worst < 1e-15, "worst abs error {worst:e}");
+    }
+
+    #[test]
     fn rotated_sin_cos_matches_std() {
         for i in 0..2000 {
             let th = -20.0 + i as f64 * 0.0203;
             let (s, c) = th.sin_cos();
-            for d in [0.0, 1e-9, -3e-4, 0.0199, -0.0199, 0.05, -1.0] {
+            for d in [0.0, 1e-9, -3e-4, 0.0049, -0.0049, 0.0199, 0.05, -1.0] {
                 let (rs, rc) = rotate_sin_cos(s, c, d);
                 let (es, ec) = (th + d).sin_cos();
                 assert!(

@@ -79,7 +79,7 @@ impl RobotParams {
 
 /// P(θ) of eq. (1): rim speeds V = P(θ)·Ż. Row i is [(R(θ)·D_i)ᵀ, L].
 pub fn p_matrix(theta_rad: f64, base_radius_m: f64) -> Mat3 {
-    let (s, c) = theta_rad.sin_cos();
+    let (s, c) = crate::fastmath::sin_cos(theta_rad);
     let l = base_radius_m;
     // sin/cos(π/3 ∓ θ) by the angle-sum formulas: one sin_cos per call.
     let s_m = SIN_60 * c - COS_60 * s; // sin(π/3 − θ)
@@ -135,6 +135,9 @@ pub fn rotate(theta_rad: f64, v: Vector2<f64>) -> Vector2<f64> {
 /// Wraps an angle to (−π, π].
 pub fn wrap_angle(a_rad: f64) -> f64 {
     use std::f64::consts::{PI, TAU};
+    if a_rad > -PI && a_rad <= PI {
+        return a_rad; // the common case, and `round` is a library call on baseline x86-64
+    }
     let w = a_rad - TAU * (a_rad / TAU).round();
     if w <= -PI {
         w + TAU

@@ -82,6 +82,9 @@ pub struct Sim {
     control_rate_hz: f64,
     steps_per_control: u64,
     steps_per_record: u64,
+    /// Steps left until the next control tick and telemetry row.
+    until_control: u64,
+    until_record: u64,
     step: u64,
     total_steps: u64,
 }
@@ -167,6 +170,8 @@ impl Sim {
             control_rate_hz: scene.control_rate_hz,
             steps_per_control: scene.steps_per_control(),
             steps_per_record: scene.steps_per_record(),
+            until_control: 0,
+            until_record: 0,
             step: 0,
             total_steps: (duration_s / scene.dt_s).round().max(1.0) as u64,
         })
@@ -210,8 +215,11 @@ impl Sim {
         }
         let t = self.time_s();
         self.apply_events(t)?;
-        let control = self.step.is_multiple_of(self.steps_per_control);
-        let record_now = self.step.is_multiple_of(self.steps_per_record);
+        // Countdowns rather than `step % n`: a 64-bit division per tick is measurable here.
+        let control = self.until_control == 0;
+        let record_now = self.until_record == 0;
+        self.until_control = if control { self.steps_per_control - 1 } else { self.until_control - 1 };
+        self.until_record = if record_now { self.steps_per_record - 1 } else { self.until_record - 1 };
         let control_dt = self.steps_per_control as f64 * self.dt_s;
         for (i, r) in self.robots.iter_mut().enumerate() {
             // sense, reference

@@ -6,7 +6,7 @@
 //! anti-windup of the adaptation while saturated, and projection of the estimates into a stated range.
 
 use super::{ControlInput, ControlOutput, Controller, Estimates, Saturation};
-use crate::robot::{RobotParams, Vec3, p_transpose_inverse, wrap_angle};
+use crate::robot::{Mat3, RobotParams, Vec3, p_transpose_inverse, wrap_angle};
 
 /// Diagonal gains K_p (1/s) and K (N·s/m, N·m·s for the heading row) of law (8).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -50,6 +50,17 @@ impl SignMode {
             }
             SignMode::Tanh(eps) => crate::fastmath::tanh(eta / eps),
             SignMode::Sat(eps) => (eta / eps).clamp(-1.0, 1.0),
+        }
+    }
+
+    /// The same for each component of η (the tanh layer two lanes at a time).
+    fn apply3(self, eta: &Vec3) -> Vec3 {
+        match self {
+            SignMode::Tanh(eps) => {
+                let [a, b] = crate::fastmath::tanh2(wide::f64x2::new([eta[0] / eps, eta[1] / eps])).to_array();
+                Vec3::new(a, b, crate::fastmath::tanh(eta[2] / eps))
+            }
+            _ => eta.map(|e| self.apply(e)),
         }
     }
 }
@@ -153,7 +164,8 @@ impl Backstepping {
     }
 
     /// The forces and torque (N, N, N·m) that law (8) asks of the wheels' sum, before (Pᵀ)⁻¹α⁻¹.
-    fn generalized_force(&self, input: &ControlInput, eta: &Vec3) -> Vec3 {
+    /// `sgn` is sgn(η) as the sign mode evaluates it.
+    fn generalized_force(&self, input: &ControlInput, eta: &Vec3, sgn: &Vec3) -> Vec3 {
         let b = self.model.damping_diag();
         let m_hat = Vec3::new(self.est.m_hat_kg, self.est.m_hat_kg, self.est.j_hat_kg_m2);
         let zr2 = input.reference.ddz;
@@ -161,7 +173,7 @@ impl Backstepping {
         for i in 0..3 {
             f[i] = b[i] * input.twist[i] + m_hat[i] * zr2[i]
                 - (self.gains.k[i] + m_hat[i] * self.gains.k_p[i]) * eta[i]
-                - self.est.k_hat_n * self.sign.apply(eta[i]);
+                - self.est.k_hat_n * sgn[i];
         }
         f
     }
@@ -171,6 +183,8 @@ impl Backstepping {
         opts: AdaptOptions,
         input: &ControlInput,
         eta: &Vec3,
+        sgn: &Vec3,
+        force_to_volts: &Mat3,
         u_req: &Vec3,
         saturated: bool,
     ) {
@@ -194,18 +208,16 @@ impl Backstepping {
                 AntiWindup::Freeze => (dm, dj, dk) = (0.0, 0.0, 0.0),
                 AntiWindup::Project => {
                     // d|U|²/dθ̂ = 2·Uᵀ·(Pᵀ)⁻¹α⁻¹·∂F/∂θ̂; keep only updates that do not raise it.
-                    let map = p_transpose_inverse(input.pose[2], self.model.base_radius_m)
-                        / self.model.alpha_n_per_v;
                     let dfdm = Vec3::new(a[0] - kp[0] * eta[0], a[1] - kp[1] * eta[1], 0.0);
                     let dfdj = Vec3::new(0.0, 0.0, a[2] - kp[2] * eta[2]);
-                    let dfdk = -eta.map(|e| self.sign.apply(e));
-                    if u_req.dot(&(map * dfdm)) * dm > 0.0 {
+                    let dfdk = -sgn;
+                    if u_req.dot(&(force_to_volts * dfdm)) * dm > 0.0 {
                         dm = 0.0;
                     }
-                    if u_req.dot(&(map * dfdj)) * dj > 0.0 {
+                    if u_req.dot(&(force_to_volts * dfdj)) * dj > 0.0 {
                         dj = 0.0;
                     }
-                    if u_req.dot(&(map * dfdk)) * dk > 0.0 {
+                    if u_req.dot(&(force_to_volts * dfdk)) * dk > 0.0 {
                         dk = 0.0;
                     }
                 }
@@ -231,14 +243,16 @@ pub fn tracking_errors(k_p: Vec3, input: &ControlInput) -> (Vec3, Vec3) {
 impl Controller for Backstepping {
     fn update(&mut self, input: &ControlInput) -> ControlOutput {
         let (_, eta) = self.errors(input);
-        let f = self.generalized_force(input, &eta);
-        let u_req = p_transpose_inverse(input.pose[2], self.model.base_radius_m) * f
-            / self.model.alpha_n_per_v;
+        let sgn = self.sign.apply3(&eta);
+        let f = self.generalized_force(input, &eta, &sgn);
+        // U = (Pᵀ)⁻¹·α⁻¹·F; the adaptation's projection reuses the same map.
+        let force_to_volts = p_transpose_inverse(input.pose[2], self.model.base_radius_m) / self.model.alpha_n_per_v;
+        let u_req = force_to_volts * f;
         let (u, over) = self.saturation.apply(u_req, self.model.voltage_limit_v);
         // Anti-windup acts only when saturation really changed the output.
         let saturated = over && self.saturation != Saturation::None;
         if let Some(opts) = self.adapt {
-            self.adapt(opts, input, &eta, &u_req, saturated);
+            self.adapt(opts, input, &eta, &sgn, &force_to_volts, &u_req, saturated);
         }
         ControlOutput {
             applied_v: u.into(),
@@ -320,7 +334,7 @@ mod tests {
         let f =
             crate::robot::p_matrix(inp.pose[2], p.base_radius_m).transpose() * u * p.alpha_n_per_v;
         let (_, eta) = c.errors(&inp);
-        let want = c.generalized_force(&inp, &eta);
+        let want = c.generalized_force(&inp, &eta, &c.sign.apply3(&eta));
         assert!((f - want).norm() < 1e-9, "{f:?} vs {want:?}");
     }
 }

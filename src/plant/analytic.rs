@@ -2,7 +2,7 @@
 //! Voltages are held constant over a step (the controller is a zero-order hold).
 
 use super::{Friction, Plant, PlantError, RobotState};
-use crate::fastmath::{rotate_sin_cos, tanh_n};
+use crate::fastmath::{rotate_sin_cos, sin_cos, tanh6};
 use crate::robot::{RobotParams, Vec3};
 
 const SIN_60: f64 = 0.866_025_403_784_438_6;
@@ -45,86 +45,91 @@ impl AnalyticPlant {
         twist: &Vec3,
         u_v: &Vec3,
     ) -> Vec3 {
-        let (s, c) = pose[2].sin_cos();
-        accel(params, friction, (s, c), twist, u_v)
+        StepModel::new(params, friction, u_v).accel(pose[2].sin_cos(), twist)
     }
 }
 
-/// M⁻¹·(Pᵀ(θ)·(α·U − F_W) − B·Z₂ − [Σ F_Ti·t_i ; 0]) at heading (sin θ, cos θ), written out:
-/// this is the hot loop.
-#[inline]
-fn accel(p: &RobotParams, friction: Friction, (s, c): (f64, f64), z2: &Vec3, u: &Vec3) -> Vec3 {
-    let l = p.base_radius_m;
-    // Rows of P(θ): rolling directions R(θ)·D_i and L (see robot::p_matrix).
-    let d = [
-        (-s, c),
-        (-(SIN_60 * c - 0.5 * s), -(0.5 * c + SIN_60 * s)),
-        (SIN_60 * c + 0.5 * s, -(0.5 * c - SIN_60 * s)),
-    ];
-    // Roller axes t_i = (cos(θ+φ_i), sin(θ+φ_i)), φ = 0°, 120°, 240°.
-    let t = [
-        (c, s),
-        (-0.5 * c - SIN_60 * s, -0.5 * s + SIN_60 * c),
-        (-0.5 * c + SIN_60 * s, -0.5 * s - SIN_60 * c),
-    ];
-    let (fw, ft) = match friction {
-        Friction::None => ([0.0; 3], [0.0; 3]),
-        Friction::Constant { force_n } => ([force_n; 3], [force_n; 3]),
-        Friction::Coulomb {
-            wheel_n,
-            transverse_n,
-            smoothing_mps,
-        } => {
-            let inv = 1.0 / smoothing_mps;
-            // Rolling speeds V_i = (P·Z₂)_i and sliding speeds t_i·ṗ, then all six tanh at once.
-            let mut a = [0.0; 6];
-            for i in 0..3 {
-                a[i] = (d[i].0 * z2[0] + d[i].1 * z2[1] + l * z2[2]) * inv;
-                a[3 + i] = (t[i].0 * z2[0] + t[i].1 * z2[1]) * inv;
-            }
-            tanh_n(&mut a);
-            (
-                [wheel_n * a[0], wheel_n * a[1], wheel_n * a[2]],
-                [
-                    transverse_n * a[3],
-                    transverse_n * a[4],
-                    transverse_n * a[5],
-                ],
-            )
+/// What model (4) needs within one step, with the divisions done once: the RK4 stages are serial
+/// and call it four times.
+struct StepModel {
+    l: f64,
+    /// α·U (N per wheel), constant over the step (zero-order hold).
+    alpha_u: [f64; 3],
+    b_xy: f64,
+    b_theta: f64,
+    inv_m: f64,
+    inv_j: f64,
+    friction: Friction,
+    inv_smoothing: f64,
+}
+
+impl StepModel {
+    fn new(p: &RobotParams, friction: Friction, u: &Vec3) -> Self {
+        let l = p.base_radius_m;
+        let inv_smoothing = match friction {
+            Friction::Coulomb { smoothing_mps, .. } => 1.0 / smoothing_mps,
+            _ => 0.0,
+        };
+        StepModel {
+            l,
+            alpha_u: [0, 1, 2].map(|i| p.alpha_n_per_v * u[i]),
+            b_xy: 1.5 * p.beta_n_s_per_m,
+            b_theta: 3.0 * l * l * p.beta_n_s_per_m,
+            inv_m: 1.0 / p.mass_kg,
+            inv_j: 1.0 / p.inertia_kg_m2,
+            friction,
+            inv_smoothing,
         }
-    };
-    let mut f = Vec3::zeros();
-    for i in 0..3 {
-        let w = p.alpha_n_per_v * u[i] - fw[i];
-        f[0] += d[i].0 * w - ft[i] * t[i].0;
-        f[1] += d[i].1 * w - ft[i] * t[i].1;
-        f[2] += l * w;
     }
-    let b = 1.5 * p.beta_n_s_per_m;
-    // Reciprocals off the critical path: the RK4 stages are serial, a division on it costs latency.
-    let (inv_m, inv_j) = (1.0 / p.mass_kg, 1.0 / p.inertia_kg_m2);
-    Vec3::new(
-        (f[0] - b * z2[0]) * inv_m,
-        (f[1] - b * z2[1]) * inv_m,
-        (f[2] - 3.0 * l * l * p.beta_n_s_per_m * z2[2]) * inv_j,
-    )
+
+    /// M⁻¹·(Pᵀ(θ)·(α·U − F_W) − B·Z₂ − [Σ F_Ti·t_i ; 0]) at heading (sin θ, cos θ), written out:
+    /// this is the hot loop.
+    #[inline]
+    fn accel(&self, (s, c): (f64, f64), z2: &Vec3) -> Vec3 {
+        let l = self.l;
+        // Rows of P(θ): rolling directions R(θ)·D_i and L (see robot::p_matrix).
+        let d = [(-s, c), (-(SIN_60 * c - 0.5 * s), -(0.5 * c + SIN_60 * s)), (SIN_60 * c + 0.5 * s, -(0.5 * c - SIN_60 * s))];
+        // Roller axes t_i = (cos(θ+φ_i), sin(θ+φ_i)), φ = 0°, 120°, 240°.
+        let t = [(c, s), (-0.5 * c - SIN_60 * s, -0.5 * s + SIN_60 * c), (-0.5 * c + SIN_60 * s, -0.5 * s - SIN_60 * c)];
+        let (fw, ft) = match self.friction {
+            Friction::None => ([0.0; 3], [0.0; 3]),
+            Friction::Constant { force_n } => ([force_n; 3], [force_n; 3]),
+            Friction::Coulomb { wheel_n, transverse_n, .. } => {
+                let inv = self.inv_smoothing;
+                // Rolling speeds V_i = (P·Z₂)_i and sliding speeds t_i·ṗ, then all six tanh at once.
+                let mut a = [0.0; 6];
+                for i in 0..3 {
+                    a[i] = ((d[i].0 * z2[0] + d[i].1 * z2[1]) + l * z2[2]) * inv;
+                    a[3 + i] = (t[i].0 * z2[0] + t[i].1 * z2[1]) * inv;
+                }
+                tanh6(&mut a);
+                ([0, 1, 2].map(|i| wheel_n * a[i]), [3, 4, 5].map(|i| transverse_n * a[i]))
+            }
+        };
+        // Pᵀ(α·U − F_W) − Σ F_Ti·t_i, summed as trees: shorter dependency chains than a running sum.
+        let w = [0, 1, 2].map(|i| self.alpha_u[i] - fw[i]);
+        let fx = (d[0].0 * w[0] + d[1].0 * w[1]) + (d[2].0 * w[2] - ((ft[0] * t[0].0 + ft[1] * t[1].0) + ft[2] * t[2].0));
+        let fy = (d[0].1 * w[0] + d[1].1 * w[1]) + (d[2].1 * w[2] - ((ft[0] * t[0].1 + ft[1] * t[1].1) + ft[2] * t[2].1));
+        let tz = l * ((w[0] + w[1]) + w[2]);
+        Vec3::new((fx - self.b_xy * z2[0]) * self.inv_m, (fy - self.b_xy * z2[1]) * self.inv_m, (tz - self.b_theta * z2[2]) * self.inv_j)
+    }
 }
 
 fn rk4(body: &Body, dt: f64) -> RobotState {
-    let (p, fr, u) = (&body.params, body.friction, &body.u_v);
+    let m = StepModel::new(&body.params, body.friction, &body.u_v);
     let (z1, z2) = (body.state.pose, body.state.twist);
     // The stages' headings differ from θ by a small δ: rotate (sin θ, cos θ) instead of recomputing.
-    let (s, c) = z1[2].sin_cos();
-    let k1v = accel(p, fr, (s, c), &z2, u);
+    let (s, c) = sin_cos(z1[2]);
+    let k1v = m.accel((s, c), &z2);
     let k1x = z2;
     let z2b = z2 + k1v * (0.5 * dt);
-    let k2v = accel(p, fr, rotate_sin_cos(s, c, k1x[2] * 0.5 * dt), &z2b, u);
+    let k2v = m.accel(rotate_sin_cos(s, c, k1x[2] * 0.5 * dt), &z2b);
     let k2x = z2b;
     let z2c = z2 + k2v * (0.5 * dt);
-    let k3v = accel(p, fr, rotate_sin_cos(s, c, k2x[2] * 0.5 * dt), &z2c, u);
+    let k3v = m.accel(rotate_sin_cos(s, c, k2x[2] * 0.5 * dt), &z2c);
     let k3x = z2c;
     let z2d = z2 + k3v * dt;
-    let k4v = accel(p, fr, rotate_sin_cos(s, c, k3x[2] * dt), &z2d, u);
+    let k4v = m.accel(rotate_sin_cos(s, c, k3x[2] * dt), &z2d);
     let k4x = z2d;
     RobotState {
         pose: z1 + (k1x + (k2x + k3x) * 2.0 + k4x) * (dt / 6.0),
@@ -152,11 +157,8 @@ impl Plant for AnalyticPlant {
     fn step(&mut self, dt_s: f64) -> Result<(), PlantError> {
         for (i, b) in self.bodies.iter_mut().enumerate() {
             let next = rk4(b, dt_s);
-            let finite = next
-                .pose
-                .iter()
-                .chain(next.twist.iter())
-                .all(|v| v.is_finite() && v.abs() < 1e9);
+            // Branch-free over all six; NaN fails `<`, as does a runaway state.
+            let finite = next.pose.iter().chain(next.twist.iter()).fold(true, |ok, v| ok & (v.abs() < 1e9));
             if !finite {
                 return Err(PlantError::Diverged {
                     robot: i,

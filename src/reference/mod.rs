@@ -8,6 +8,7 @@ mod path;
 
 pub use path::{Limits, Path, PathError};
 
+use crate::fastmath::sin_cos;
 use crate::robot::Vec3;
 use nalgebra::Vector2;
 
@@ -92,7 +93,7 @@ impl Reference {
                 phase_rad,
                 heading,
             } => {
-                let (s, c) = (phase_rad + w * t_s).sin_cos();
+                let (s, c) = sin_cos(phase_rad + w * t_s);
                 let (a, b) = (radii_m.x, radii_m.y);
                 let w2 = w * w;
                 curve_sample(
@@ -111,8 +112,8 @@ impl Reference {
                 omega_rad_s: w,
                 heading,
             } => {
-                let (s1, c1) = (w * t_s).sin_cos();
-                let (s2, c2) = (2.0 * w * t_s).sin_cos();
+                let (s1, c1) = sin_cos(w * t_s);
+                let (s2, c2) = sin_cos(2.0 * w * t_s);
                 let (a, hb) = (size_m.x, 0.5 * size_m.y);
                 let w2 = w * w;
                 curve_sample(
