@@ -1,6 +1,8 @@
-//! Two transcendental kernels for the plant's hot loop, branch-light so that a loop over wheels
-//! vectorises. Both are deterministic (plain IEEE arithmetic, no FMA contraction) and tested against
-//! the standard library to within a few ulps of absolute error.
+//! Transcendental kernels for the per-step hot path (Coulomb friction and the controller's boundary
+//! layer need tanh, every room needs sin/cos of a heading): tanh two lanes at a time in an SSE2
+//! register (through `wide`), sin/cos, and sin/cos rotated by the small angle of an RK4 stage.
+//! Plain IEEE arithmetic without FMA contraction, so results are deterministic on one machine;
+//! each is tested against the standard library for its stated absolute error.
 
 use bytemuck::cast;
 use wide::{f64x2, i64x2};
@@ -8,52 +10,11 @@ use wide::{f64x2, i64x2};
 const LN2_HI: f64 = 6.931_471_803_691_238e-1;
 const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
 const LOG2_E: f64 = std::f64::consts::LOG2_E;
-/// 2^(j/8), j = 0..7 (checked against `powf` in the tests).
-const EXP2_EIGHTHS: [f64; 8] = [
-    1.0,
-    1.090_507_732_665_257_7,
-    1.189_207_115_002_721,
-    1.296_839_554_651_009_6,
-    std::f64::consts::SQRT_2,
-    1.542_210_825_407_940_8,
-    1.681_792_830_507_429,
-    1.834_008_086_409_342_4,
-];
 
-/// e^z for z ∈ [−40, 0]: z = (8q + j)·ln2/8 + r with |r| ≤ ln2/16, e^z = 2^q · 2^(j/8) · e^r,
-/// e^r by a degree-6 Taylor polynomial (remainder < 4e-14 relative).
-#[inline(always)]
-fn exp_nonpositive(z: f64) -> f64 {
-    // Round to nearest by adding 1.5·2⁵²: the integer lands in the low mantissa bits, which saves
-    // both `f64::round` (a library call on baseline x86-64) and a checked float→int conversion.
-    const SHIFTER: f64 = 6_755_399_441_055_744.0;
-    let shifted = z * (8.0 * LOG2_E) + SHIFTER;
-    let kf = shifted - SHIFTER;
-    let k = (shifted.to_bits() as i64).wrapping_sub(SHIFTER.to_bits() as i64);
-    let r = z - kf * (LN2_HI / 8.0) - kf * (LN2_LO / 8.0);
-    let (q, j) = (k >> 3, (k & 7) as usize);
-    // Estrin's scheme: the plant's RK4 stages are serial, so latency matters more than operations.
-    let r2 = r * r;
-    let r4 = r2 * r2;
-    let p01 = 1.0 + r;
-    let p23 = 0.5 + r * (1.0 / 6.0);
-    let p45 = 1.0 / 24.0 + r * (1.0 / 120.0);
-    let p = (p01 + r2 * p23) + r4 * (p45 + r2 * (1.0 / 720.0));
-    // 2^q with q ∈ [−58, 0] is a normal number: build it from its exponent bits.
-    p * EXP2_EIGHTHS[j & 7] * f64::from_bits(((q + 1023) as u64) << 52)
-}
-
-/// tanh(x), with absolute error below 1e-13 (results for |x| < 1e-8 are not correctly rounded
-/// relative to x; a friction force of a few newtons does not notice either).
+/// tanh(x) (one lane of [`tanh2`]; same accuracy).
 #[inline(always)]
 pub fn tanh(x: f64) -> f64 {
-    let a = x.abs();
-    if a >= 20.0 {
-        // tanh(20) = 1 − 8.5e-18 rounds to 1: the common case for Coulomb friction off zero speed.
-        return 1.0f64.copysign(x);
-    }
-    let e = exp_nonpositive(-2.0 * a);
-    ((1.0 - e) / (1.0 + e)).copysign(x)
+    tanh2(f64x2::splat(x)).to_array()[0]
 }
 
 /// tanh of six numbers in place, two lanes at a time (see [`tanh2`]).
@@ -66,8 +27,10 @@ pub fn tanh6(x: &mut [f64; 6]) {
 }
 
 /// tanh of both lanes of an SSE2 register: e^(−2|x|) by Cody–Waite reduction to |r| ≤ ln2/2 and
-/// a degree-11 Taylor core in Estrin form (no table, so both lanes stay in the register; the RK4
-/// stages are serial, so the short dependency chain matters). Same accuracy as [`tanh`].
+/// a degree-9 Taylor core in Estrin form (no table, so both lanes stay in the register; the RK4
+/// stages are serial, so the short dependency chain matters). Absolute error below 1e-11
+/// (measured 4.6e-12): a 5 N friction force is off by less than 1e-10 N. Degree 11 would give
+/// 1e-14 at 4 % of the whole simulation step.
 #[inline(always)]
 pub fn tanh2(x: f64x2) -> f64x2 {
     const SHIFTER: f64 = 6_755_399_441_055_744.0;
@@ -82,7 +45,7 @@ pub fn tanh2(x: f64x2) -> f64x2 {
     let r4 = r2 * r2;
     let s0 = lin(1.0, 1.0) + lin(1.0 / 2.0, 1.0 / 6.0) * r2;
     let s1 = lin(1.0 / 24.0, 1.0 / 120.0) + lin(1.0 / 720.0, 1.0 / 5_040.0) * r2;
-    let s2 = lin(1.0 / 40_320.0, 1.0 / 362_880.0) + lin(1.0 / 3_628_800.0, 1.0 / 39_916_800.0) * r2;
+    let s2 = lin(1.0 / 40_320.0, 1.0 / 362_880.0);
     let p = (s0 + s1 * r4) + s2 * (r4 * r4);
     // 2^k with k ∈ [−58, 0] is a normal number: build it from its exponent bits.
     let scale = cast::<i64x2, f64x2>((k + i64x2::splat(1023)) << 52u32);
@@ -102,7 +65,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     const PIO2_1: f64 = 1.570_796_326_734_125_6;
     const PIO2_2: f64 = 6.077_100_506_303_966e-11;
     const PIO2_3: f64 = 2.022_266_248_795_950_6e-21;
-    if !(x.abs() <= 1e5) {
+    if !x.is_finite() || x.abs() > 1e5 {
         return x.sin_cos(); // large or non-finite arguments
     }
     let shifted = x * std::f64::consts::FRAC_2_PI + SHIFTER;
@@ -112,12 +75,17 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     let r2 = r * r;
     let r4 = r2 * r2;
     let r8 = r4 * r4;
-    // sin r = r·(1 − r²/3! + r⁴/5! − … − r¹⁴/15!), cos r = 1 − r²/2! + … + r¹⁶/16!, in Estrin form.
-    let sp = (1.0 - r2 / 6.0) + r4 * (1.0 / 120.0 - r2 / 5_040.0)
-        + r8 * ((1.0 / 362_880.0 - r2 / 39_916_800.0) + r4 * (1.0 / 6_227_020_800.0 - r2 / 1_307_674_368_000.0));
-    let cp = (1.0 - r2 / 2.0) + r4 * (1.0 / 24.0 - r2 / 720.0)
-        + r8 * ((1.0 / 40_320.0 - r2 / 3_628_800.0) + r4 * (1.0 / 479_001_600.0 - r2 / 87_178_291_200.0))
-        + r8 * r8 / 20_922_789_888_000.0;
+    // sin r = r·(1 − r²/3! + r⁴/5! − … − r¹⁴/15!), cos r = 1 − r²/2! + … + r¹⁶/16!, in Estrin form,
+    // with reciprocal constants: `x / 6.0` would be a real division.
+    let sp = (1.0 - r2 * (1.0 / 6.0))
+        + r4 * (1.0 / 120.0 - r2 * (1.0 / 5_040.0))
+        + r8 * ((1.0 / 362_880.0 - r2 * (1.0 / 39_916_800.0))
+            + r4 * (1.0 / 6_227_020_800.0 - r2 * (1.0 / 1_307_674_368_000.0)));
+    let cp = (1.0 - r2 * (1.0 / 2.0))
+        + r4 * (1.0 / 24.0 - r2 * (1.0 / 720.0))
+        + r8 * ((1.0 / 40_320.0 - r2 * (1.0 / 3_628_800.0))
+            + r4 * (1.0 / 479_001_600.0 - r2 * (1.0 / 87_178_291_200.0)))
+        + r8 * r8 * (1.0 / 20_922_789_888_000.0);
     let (sr, cr) = (r * sp, cp);
     match quadrant {
         0 => (sr, cr),
@@ -135,8 +103,8 @@ pub fn rotate_sin_cos(s: f64, c: f64, delta: f64) -> (f64, f64) {
         // remainders δ⁷/7! and δ⁸/8! are below 2e-20 for |δ| < 0.005 (θ̇ < 10 rad/s at dt = 1 ms).
         let d2 = delta * delta;
         let d4 = d2 * d2;
-        let sd = delta * ((1.0 - d2 / 6.0) + d4 / 120.0);
-        let cd = (1.0 - d2 / 2.0) + d4 * (1.0 / 24.0 - d2 / 720.0);
+        let sd = delta * ((1.0 - d2 * (1.0 / 6.0)) + d4 * (1.0 / 120.0));
+        let cd = (1.0 - d2 * (1.0 / 2.0)) + d4 * (1.0 / 24.0 - d2 * (1.0 / 720.0));
         (sd, cd)
     } else {
         delta.sin_cos()
@@ -149,7 +117,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn tanh_matches_std_to_1e_13() {
+    fn tanh_matches_std_to_1e_11() {
         let mut worst = 0.0f64;
         for i in -400_000..=400_000 {
             let x = i as f64 * 6.1e-5 * (1.0 + (i as f64).abs() * 1e-6);
@@ -170,7 +138,7 @@ mod tests {
         ] {
             worst = worst.max((tanh(x) - x.tanh()).abs());
         }
-        assert!(worst < 1e-13, "worst abs error {worst:e}");
+        assert!(worst < 1e-11, "worst abs error {worst:e}");
         let mut lanes = [
             0.0, -0.0, 1e-300, -1e-12, 0.37, -5.5, 19.99, 20.0, -25.0, 1e9, 3.0, -0.001,
         ];
@@ -181,27 +149,18 @@ mod tests {
             six.copy_from_slice(&a);
         }
         for (g, w) in lanes.iter().zip(want) {
-            assert!((g - w).abs() < 1e-13, "{g} vs {w}");
+            assert!((g - w).abs() < 1e-11, "{g} vs {w}");
         }
         let mut worst2 = 0.0f64;
         for i in -200_000..=200_000 {
             let x = i as f64 * 1.3e-4;
             let [a, b] = tanh2(f64x2::new([x, -0.7 * x])).to_array();
-            worst2 = worst2.max((a - x.tanh()).abs()).max((b - (-0.7 * x).tanh()).abs());
+            worst2 = worst2
+                .max((a - x.tanh()).abs())
+                .max((b - (-0.7 * x).tanh()).abs());
         }
-        assert!(worst2 < 1e-13, "worst abs error of tanh2 {worst2:e}");
+        assert!(worst2 < 1e-11, "worst abs error of tanh2 {worst2:e}");
         assert!(tanh(0.3) > 0.0 && tanh(-0.3) < 0.0);
-    }
-
-    #[test]
-    fn table_holds_powers_of_two() {
-        for (j, v) in EXP2_EIGHTHS.iter().enumerate() {
-            assert!((v - 2f64.powf(j as f64 / 8.0)).abs() < 4e-16);
-        }
-        for i in 0..4000 {
-            let z = -(i as f64) * 0.0101;
-            assert!((exp_nonpositive(z) / z.exp() - 1.0).abs() < 1e-13, "z={z}");
-        }
     }
 
     #[test]
@@ -212,7 +171,18 @@ mod tests {
             let ((s, c), (es, ec)) = (sin_cos(x), x.sin_cos());
             worst = worst.max((s - es).abs()).max((c - ec).abs());
         }
-        for x in [0.0, -0.0, 1e-300, std::f64::consts::FRAC_PI_4, std::f64::consts::PI, -1e5, 1e5, 3e7, f64::NAN, f64::INFINITY] {
+        for x in [
+            0.0,
+            -0.0,
+            1e-300,
+            std::f64::consts::FRAC_PI_4,
+            std::f64::consts::PI,
+            -1e5,
+            1e5,
+            3e7,
+            f64::NAN,
+            f64::INFINITY,
+        ] {
             let ((s, c), (es, ec)) = (sin_cos(x), x.sin_cos());
             if es.is_nan() {
                 assert!(s.is_nan() && c.is_nan());

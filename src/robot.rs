@@ -78,6 +78,7 @@ impl RobotParams {
 }
 
 /// P(θ) of eq. (1): rim speeds V = P(θ)·Ż. Row i is [(R(θ)·D_i)ᵀ, L].
+#[inline]
 pub fn p_matrix(theta_rad: f64, base_radius_m: f64) -> Mat3 {
     let (s, c) = crate::fastmath::sin_cos(theta_rad);
     let l = base_radius_m;
@@ -97,6 +98,7 @@ pub fn p_inverse(theta_rad: f64, base_radius_m: f64) -> Mat3 {
 }
 
 /// (Pᵀ(θ))⁻¹ = P(θ)·diag(2/3, 2/3, 1/(3L²)), used by control law (8).
+#[inline]
 pub fn p_transpose_inverse(theta_rad: f64, base_radius_m: f64) -> Mat3 {
     let l = base_radius_m;
     let mut m = p_matrix(theta_rad, l);
@@ -133,6 +135,7 @@ pub fn rotate(theta_rad: f64, v: Vector2<f64>) -> Vector2<f64> {
 }
 
 /// Wraps an angle to (−π, π].
+#[inline]
 pub fn wrap_angle(a_rad: f64) -> f64 {
     use std::f64::consts::{PI, TAU};
     if a_rad > -PI && a_rad <= PI {

@@ -218,8 +218,16 @@ impl Sim {
         // Countdowns rather than `step % n`: a 64-bit division per tick is measurable here.
         let control = self.until_control == 0;
         let record_now = self.until_record == 0;
-        self.until_control = if control { self.steps_per_control - 1 } else { self.until_control - 1 };
-        self.until_record = if record_now { self.steps_per_record - 1 } else { self.until_record - 1 };
+        self.until_control = if control {
+            self.steps_per_control - 1
+        } else {
+            self.until_control - 1
+        };
+        self.until_record = if record_now {
+            self.steps_per_record - 1
+        } else {
+            self.until_record - 1
+        };
         let control_dt = self.steps_per_control as f64 * self.dt_s;
         for (i, r) in self.robots.iter_mut().enumerate() {
             // sense, reference
@@ -371,13 +379,14 @@ fn observe(r: &mut SimRobot, t: f64, state: &RobotState, reference: &RefSample) 
     let dev = r
         .segment
         .map(|(a, b)| distance_to_segment([state.pose.x, state.pose.y], a, b));
+    let pos_err = e.xy().norm();
     let settle = match r.goal {
         Some(g) => (
             (state.pose.xy() - g.xy()).norm(),
             wrap_angle(state.pose[2] - g[2]),
         ),
-        None => (e.xy().norm(), e[2]),
+        None => (pos_err, e[2]),
     };
-    r.metrics.observe(t, e.xy().norm(), e[2], settle, dev);
+    r.metrics.observe(t, pos_err, e[2], settle, dev);
     e
 }

@@ -57,8 +57,12 @@ impl SignMode {
     fn apply3(self, eta: &Vec3) -> Vec3 {
         match self {
             SignMode::Tanh(eps) => {
-                let [a, b] = crate::fastmath::tanh2(wide::f64x2::new([eta[0] / eps, eta[1] / eps])).to_array();
-                Vec3::new(a, b, crate::fastmath::tanh(eta[2] / eps))
+                let inv = wide::f64x2::splat(1.0 / eps);
+                let [a, b] =
+                    crate::fastmath::tanh2(wide::f64x2::new([eta[0], eta[1]]) * inv).to_array();
+                let [c, _] =
+                    crate::fastmath::tanh2(wide::f64x2::new([eta[2], 0.0]) * inv).to_array();
+                Vec3::new(a, b, c)
             }
             _ => eta.map(|e| self.apply(e)),
         }
@@ -178,31 +182,30 @@ impl Backstepping {
         f
     }
 
+    /// One Euler step of the update laws. `saturated` holds, while the output is saturated,
+    /// sgn(η), the force-to-volts map (Pᵀ)⁻¹α⁻¹ and the request, for the anti-windup.
     fn adapt(
         &mut self,
         opts: AdaptOptions,
         input: &ControlInput,
         eta: &Vec3,
-        sgn: &Vec3,
-        force_to_volts: &Mat3,
-        u_req: &Vec3,
-        saturated: bool,
+        saturated: Option<(&Vec3, &Mat3, &Vec3)>,
     ) {
         let kp = self.gains.k_p;
         let a = input.reference.ddz;
-        let n2 = eta.norm();
         let n1 = eta.abs().sum();
-        let tau = opts.tau.unwrap_or(0.0);
+        // τ·‖η‖₂ of the e-modification (the square root only when it is on).
+        let tau_n2 = opts.tau.map_or(0.0, |tau| tau * eta.norm());
         // (12)/(16), (13)/(17), (14)/(18)
         let mut dm = opts.lambda_m
             * (-(eta[0] * a[0] + eta[1] * a[1])
                 + kp[0] * eta[0] * eta[0]
                 + kp[1] * eta[1] * eta[1])
-            - opts.lambda_m * tau * n2 * self.est.m_hat_kg;
+            - opts.lambda_m * tau_n2 * self.est.m_hat_kg;
         let mut dj = opts.lambda_j * (-eta[2] * a[2] + kp[2] * eta[2] * eta[2])
-            - opts.lambda_j * tau * n2 * self.est.j_hat_kg_m2;
-        let mut dk = opts.lambda_k * n1 - opts.lambda_k * tau * n2 * self.est.k_hat_n;
-        if saturated {
+            - opts.lambda_j * tau_n2 * self.est.j_hat_kg_m2;
+        let mut dk = opts.lambda_k * n1 - opts.lambda_k * tau_n2 * self.est.k_hat_n;
+        if let Some((sgn, force_to_volts, u_req)) = saturated {
             match opts.anti_windup {
                 AntiWindup::Off => {}
                 AntiWindup::Freeze => (dm, dj, dk) = (0.0, 0.0, 0.0),
@@ -246,13 +249,19 @@ impl Controller for Backstepping {
         let sgn = self.sign.apply3(&eta);
         let f = self.generalized_force(input, &eta, &sgn);
         // U = (Pᵀ)⁻¹·α⁻¹·F; the adaptation's projection reuses the same map.
-        let force_to_volts = p_transpose_inverse(input.pose[2], self.model.base_radius_m) / self.model.alpha_n_per_v;
+        let force_to_volts =
+            p_transpose_inverse(input.pose[2], self.model.base_radius_m) / self.model.alpha_n_per_v;
         let u_req = force_to_volts * f;
         let (u, over) = self.saturation.apply(u_req, self.model.voltage_limit_v);
         // Anti-windup acts only when saturation really changed the output.
         let saturated = over && self.saturation != Saturation::None;
         if let Some(opts) = self.adapt {
-            self.adapt(opts, input, &eta, &sgn, &force_to_volts, &u_req, saturated);
+            self.adapt(
+                opts,
+                input,
+                &eta,
+                saturated.then_some((&sgn, &force_to_volts, &u_req)),
+            );
         }
         ControlOutput {
             applied_v: u.into(),

@@ -88,13 +88,25 @@ impl StepModel {
     fn accel(&self, (s, c): (f64, f64), z2: &Vec3) -> Vec3 {
         let l = self.l;
         // Rows of P(θ): rolling directions R(θ)·D_i and L (see robot::p_matrix).
-        let d = [(-s, c), (-(SIN_60 * c - 0.5 * s), -(0.5 * c + SIN_60 * s)), (SIN_60 * c + 0.5 * s, -(0.5 * c - SIN_60 * s))];
+        let d = [
+            (-s, c),
+            (-(SIN_60 * c - 0.5 * s), -(0.5 * c + SIN_60 * s)),
+            (SIN_60 * c + 0.5 * s, -(0.5 * c - SIN_60 * s)),
+        ];
         // Roller axes t_i = (cos(θ+φ_i), sin(θ+φ_i)), φ = 0°, 120°, 240°.
-        let t = [(c, s), (-0.5 * c - SIN_60 * s, -0.5 * s + SIN_60 * c), (-0.5 * c + SIN_60 * s, -0.5 * s - SIN_60 * c)];
+        let t = [
+            (c, s),
+            (-0.5 * c - SIN_60 * s, -0.5 * s + SIN_60 * c),
+            (-0.5 * c + SIN_60 * s, -0.5 * s - SIN_60 * c),
+        ];
         let (fw, ft) = match self.friction {
             Friction::None => ([0.0; 3], [0.0; 3]),
             Friction::Constant { force_n } => ([force_n; 3], [force_n; 3]),
-            Friction::Coulomb { wheel_n, transverse_n, .. } => {
+            Friction::Coulomb {
+                wheel_n,
+                transverse_n,
+                ..
+            } => {
                 let inv = self.inv_smoothing;
                 // Rolling speeds V_i = (P·Z₂)_i and sliding speeds t_i·ṗ, then all six tanh at once.
                 let mut a = [0.0; 6];
@@ -103,15 +115,24 @@ impl StepModel {
                     a[3 + i] = (t[i].0 * z2[0] + t[i].1 * z2[1]) * inv;
                 }
                 tanh6(&mut a);
-                ([0, 1, 2].map(|i| wheel_n * a[i]), [3, 4, 5].map(|i| transverse_n * a[i]))
+                (
+                    [0, 1, 2].map(|i| wheel_n * a[i]),
+                    [3, 4, 5].map(|i| transverse_n * a[i]),
+                )
             }
         };
         // Pᵀ(α·U − F_W) − Σ F_Ti·t_i, summed as trees: shorter dependency chains than a running sum.
         let w = [0, 1, 2].map(|i| self.alpha_u[i] - fw[i]);
-        let fx = (d[0].0 * w[0] + d[1].0 * w[1]) + (d[2].0 * w[2] - ((ft[0] * t[0].0 + ft[1] * t[1].0) + ft[2] * t[2].0));
-        let fy = (d[0].1 * w[0] + d[1].1 * w[1]) + (d[2].1 * w[2] - ((ft[0] * t[0].1 + ft[1] * t[1].1) + ft[2] * t[2].1));
+        let fx = (d[0].0 * w[0] + d[1].0 * w[1])
+            + (d[2].0 * w[2] - ((ft[0] * t[0].0 + ft[1] * t[1].0) + ft[2] * t[2].0));
+        let fy = (d[0].1 * w[0] + d[1].1 * w[1])
+            + (d[2].1 * w[2] - ((ft[0] * t[0].1 + ft[1] * t[1].1) + ft[2] * t[2].1));
         let tz = l * ((w[0] + w[1]) + w[2]);
-        Vec3::new((fx - self.b_xy * z2[0]) * self.inv_m, (fy - self.b_xy * z2[1]) * self.inv_m, (tz - self.b_theta * z2[2]) * self.inv_j)
+        Vec3::new(
+            (fx - self.b_xy * z2[0]) * self.inv_m,
+            (fy - self.b_xy * z2[1]) * self.inv_m,
+            (tz - self.b_theta * z2[2]) * self.inv_j,
+        )
     }
 }
 
@@ -158,7 +179,11 @@ impl Plant for AnalyticPlant {
         for (i, b) in self.bodies.iter_mut().enumerate() {
             let next = rk4(b, dt_s);
             // Branch-free over all six; NaN fails `<`, as does a runaway state.
-            let finite = next.pose.iter().chain(next.twist.iter()).fold(true, |ok, v| ok & (v.abs() < 1e9));
+            let finite = next
+                .pose
+                .iter()
+                .chain(next.twist.iter())
+                .fold(true, |ok, v| ok & (v.abs() < 1e9));
             if !finite {
                 return Err(PlantError::Diverged {
                     robot: i,
