@@ -28,6 +28,10 @@ pub struct Accumulator {
     control_ticks: u64,
     final_pos_m: f64,
     final_heading_rad: f64,
+    /// Chassis height samples (Welford's running mean and sum of squared deviations).
+    height_n: u64,
+    height_mean_m: f64,
+    height_m2: f64,
 }
 
 impl Accumulator {
@@ -75,6 +79,14 @@ impl Accumulator {
         self.final_heading_rad = heading_err_rad;
     }
 
+    /// One sample of the chassis height above the ground (m).
+    pub fn observe_height(&mut self, z_m: f64) {
+        self.height_n += 1;
+        let d = z_m - self.height_mean_m;
+        self.height_mean_m += d / self.height_n as f64;
+        self.height_m2 += d * (z_m - self.height_mean_m);
+    }
+
     /// One control tick's voltages.
     pub fn observe_control(
         &mut self,
@@ -110,6 +122,9 @@ impl Accumulator {
                 self.over_ticks as f64 / self.control_ticks as f64
             },
             max_path_deviation_m: self.max_dev_m,
+            mean_chassis_height_m: (self.height_n > 0).then_some(self.height_mean_m),
+            chassis_height_std_m: (self.height_n > 0)
+                .then(|| (self.height_m2 / self.height_n as f64).sqrt()),
         }
     }
 }
@@ -132,6 +147,9 @@ pub struct Figures {
     pub saturated_fraction: f64,
     /// Largest distance from the start–goal segment; null unless the reference is a pose goal.
     pub max_path_deviation_m: Option<f64>,
+    /// Mean and standard deviation of the chassis centre's height (m); null on the analytic plant.
+    pub mean_chassis_height_m: Option<f64>,
+    pub chassis_height_std_m: Option<f64>,
 }
 
 /// Distance from `p` to the segment a–b (m).

@@ -7,7 +7,7 @@
 
 use crate::control::{ControlInput, ControlOutput, Controller, Estimates};
 use crate::metrics::{Accumulator, RobotSummary, Summary, distance_to_segment};
-use crate::plant::{AnalyticPlant, Plant, PlantError, RobotState};
+use crate::plant::{AnalyticPlant, Plant, PlantError, RapierPlant, RobotState};
 use crate::reference::{Path, PathError, RefSample, Reference};
 use crate::robot::{Vec3, wrap_angle};
 use crate::scene::{ActionSpec, PlantSpec, Scene, build_controller};
@@ -24,12 +24,14 @@ pub enum PlantChoice {
 /// Why a run could not start or go on.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
-    #[error("the Rapier plant is not built yet; run with --plant analytic")]
-    RapierNotBuilt,
     #[error("duration must be a finite number > 0 s, got {0}")]
     BadDuration(f64),
-    #[error(transparent)]
-    Plant(#[from] PlantError),
+    #[error("robot \"{robot}\": the plant diverged at t = {t_s:.4} s: {detail}")]
+    Diverged {
+        robot: String,
+        t_s: f64,
+        detail: String,
+    },
     #[error("event at t = {t_s} s for robot \"{robot}\": {source}")]
     Event {
         t_s: f64,
@@ -101,23 +103,30 @@ impl Sim {
             return Err(SimError::BadDuration(duration_s));
         }
         let names = scene.robot_names();
-        let friction = match &scene.plant {
-            PlantSpec::Analytic(a) => a.friction.to_friction(),
+        let friction = scene.plant.friction().to_friction();
+        let starts = scene.robots.iter().map(|r| {
+            (
+                r.params.to_params(),
+                friction,
+                RobotState {
+                    pose: r.start.to_vec(),
+                    twist: Vec3::zeros(),
+                },
+            )
+        });
+        let rapier = match plant {
+            PlantChoice::Scene => matches!(scene.plant, PlantSpec::Rapier(_)),
+            PlantChoice::Analytic => false,
+            PlantChoice::Rapier => true,
         };
-        let plant: Box<dyn Plant> = match plant {
-            PlantChoice::Rapier => return Err(SimError::RapierNotBuilt),
-            PlantChoice::Scene | PlantChoice::Analytic => {
-                Box::new(AnalyticPlant::new(scene.robots.iter().map(|r| {
-                    (
-                        r.params.to_params(),
-                        friction,
-                        RobotState {
-                            pose: r.start.to_vec(),
-                            twist: Vec3::zeros(),
-                        },
-                    )
-                })))
-            }
+        let plant: Box<dyn Plant> = if rapier {
+            Box::new(RapierPlant::new(
+                scene.plant.rapier_settings(scene.robots_collide),
+                scene.dt_s,
+                starts,
+            ))
+        } else {
+            Box::new(AnalyticPlant::new(starts))
         };
         let events: Vec<Event> = scene
             .events
@@ -250,20 +259,26 @@ impl Sim {
                 );
                 self.plant.set_voltages(i, r.output.applied_v);
             }
-            let error = observe(r, t, &state, &reference);
+            let error = observe(r, t, &state, &reference, self.plant.chassis_height_m(i));
             if record_now {
                 record(&row(self.plant.as_ref(), i, r, t, state, reference, error));
             }
         }
         // step
-        self.plant.step(self.dt_s)?;
+        self.plant.step(self.dt_s).map_err(|e| match e {
+            PlantError::Diverged { robot, t_s, detail } => SimError::Diverged {
+                robot: self.robots[robot].name.clone(),
+                t_s,
+                detail,
+            },
+        })?;
         self.step += 1;
         if self.is_done() {
             let t = self.time_s();
             for (i, r) in self.robots.iter_mut().enumerate() {
                 let state = self.plant.state(i);
                 let reference = r.reference.sample(t);
-                let error = observe(r, t, &state, &reference);
+                let error = observe(r, t, &state, &reference, self.plant.chassis_height_m(i));
                 record(&row(self.plant.as_ref(), i, r, t, state, reference, error));
             }
         }
@@ -373,12 +388,21 @@ fn row(
 }
 
 /// Feeds one sample to a robot's metrics; returns the pose error (heading wrapped).
-fn observe(r: &mut SimRobot, t: f64, state: &RobotState, reference: &RefSample) -> Vec3 {
+fn observe(
+    r: &mut SimRobot,
+    t: f64,
+    state: &RobotState,
+    reference: &RefSample,
+    height_m: Option<f64>,
+) -> Vec3 {
     let mut e = state.pose - reference.z;
     e[2] = wrap_angle(e[2]);
     let dev = r
         .segment
         .map(|(a, b)| distance_to_segment([state.pose.x, state.pose.y], a, b));
+    if let Some(z) = height_m {
+        r.metrics.observe_height(z);
+    }
     let pos_err = e.xy().norm();
     let settle = match r.goal {
         Some(g) => (

@@ -190,21 +190,54 @@ fn events_must_name_a_robot_and_keep_the_mass_positive() {
 }
 
 #[test]
-fn missing_file_and_unbuilt_plant_exit_2() {
+fn missing_file_and_bad_duration_exit_2() {
     let out = omnibot(&["run", "/nonexistent/scene.ron"]);
     assert_eq!(out.status.code(), Some(2));
     assert_one_line_error(
         &String::from_utf8_lossy(&out.stderr),
         &["/nonexistent/scene.ron", "cannot read"],
     );
-    let dir = temp_dir("rapier");
+    let dir = temp_dir("duration");
     let file = dir.join("s.ron");
     std::fs::write(&file, GOOD).unwrap();
-    let out = omnibot(&["run", file.to_str().unwrap(), "--plant", "rapier"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert_one_line_error(&String::from_utf8_lossy(&out.stderr), &["not built yet"]);
     let out = omnibot(&["run", file.to_str().unwrap(), "--duration", "-1"]);
     assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn a_diverging_plant_stops_with_the_robot_and_the_time_and_keeps_the_telemetry() {
+    // The paper's unsaturated law asks for thousands of volts: on rigid bodies the robot tips over.
+    let dir = temp_dir("diverge");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/paper-line-faithful.ron");
+    let out_dir = dir.join("out");
+    let out = omnibot(&[
+        "run",
+        scene.to_str().unwrap(),
+        "--plant",
+        "rapier",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let first = stderr.lines().next().unwrap();
+    assert!(
+        first.starts_with("error: robot \"robot\": the plant diverged at t = "),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"));
+    let partial = std::fs::read_to_string(out_dir.join("telemetry.csv.partial")).unwrap();
+    let rows: Vec<&str> = partial.lines().collect();
+    assert_eq!(rows[0], omnibot::telemetry::HEADER);
+    assert!(rows.len() > 3);
+    for row in &rows[1..] {
+        assert_eq!(
+            row.split(',').count(),
+            rows[0].split(',').count(),
+            "a torn row: {row}"
+        );
+    }
+    assert!(!out_dir.join("telemetry.csv").exists() && !out_dir.join("summary.json").exists());
 }
 
 #[test]

@@ -92,7 +92,7 @@ fn failed(e: impl Into<anyhow::Error>) -> Failure {
 
 fn sim_failure(e: SimError) -> Failure {
     match e {
-        SimError::Plant(_) | SimError::Event { .. } => failed(e),
+        SimError::Diverged { .. } | SimError::Event { .. } => failed(e),
         _ => bad_input(e),
     }
 }
@@ -218,15 +218,24 @@ fn run(
         };
         if let Err(e) = sim.advance(&mut record) {
             bar.finish_and_clear();
+            let mut failure = sim_failure(e);
             if let Some(o) = out_dir {
                 // Keep what was recorded: it shows how the run went wrong.
-                let _ = o.telemetry.finish();
-                eprintln!(
-                    "note: telemetry up to the failure is in {}",
-                    o.dir.join("telemetry.csv.partial").display()
-                );
+                let kept = o.dir.join("telemetry.csv.partial");
+                failure.error = match o.telemetry.finish() {
+                    Ok(_) => anyhow::anyhow!(
+                        "{:#} (telemetry up to the failure is kept in {})",
+                        failure.error,
+                        kept.display()
+                    ),
+                    Err(w) => anyhow::anyhow!(
+                        "{:#} (writing {} failed too: {w})",
+                        failure.error,
+                        kept.display()
+                    ),
+                };
             }
-            return Err(sim_failure(e));
+            return Err(failure);
         }
         let (done, _) = sim.progress();
         if done % 8192 == 0 {

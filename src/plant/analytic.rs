@@ -188,8 +188,8 @@ impl Plant for AnalyticPlant {
                 return Err(PlantError::Diverged {
                     robot: i,
                     t_s: self.t_s + dt_s,
-                    state: format!(
-                        "pose {:?}, twist {:?}",
+                    detail: format!(
+                        "state pose {:?}, twist {:?}",
                         next.pose.as_slice(),
                         next.twist.as_slice()
                     ),

@@ -1,11 +1,14 @@
 //! Plants: what the controller drives. The `Plant` trait (apply voltages, advance dt, read state,
-//! change mass and friction) and the analytic model (4) integrated with RK4 (`analytic`).
+//! change mass and friction), the analytic model (4) integrated with RK4 (`analytic`), and rigid-body
+//! physics with wheel contacts (`rapier`).
 //!
 //! A plant owns the true state and the true parameters; it never sees a controller or a reference.
 
 mod analytic;
+mod rapier;
 
 pub use analytic::AnalyticPlant;
+pub use rapier::{RapierPlant, RapierSettings, WheelModel, Zone};
 
 use crate::robot::Vec3;
 
@@ -38,11 +41,11 @@ pub enum Friction {
 /// Why a plant could not advance.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlantError {
-    #[error("robot {robot}: the plant diverged at t = {t_s:.4} s (state {state})")]
+    #[error("robot {robot}: the plant diverged at t = {t_s:.4} s: {detail}")]
     Diverged {
         robot: usize,
         t_s: f64,
-        state: String,
+        detail: String,
     },
 }
 
@@ -63,4 +66,8 @@ pub trait Plant: Send {
     fn set_mass_properties(&mut self, robot: usize, mass_kg: f64, inertia_kg_m2: f64);
     /// Changes the friction under robot `robot`.
     fn set_friction(&mut self, robot: usize, friction: Friction);
+    /// Height of the chassis centre above the ground (m), for plants that have one.
+    fn chassis_height_m(&self, _robot: usize) -> Option<f64> {
+        None
+    }
 }

@@ -12,7 +12,7 @@ use crate::control::{
     AdaptOptions, AntiWindup, Backstepping, Controller, Estimates, Gains, Saturation, SignMode,
     Sine, VoltageScript,
 };
-use crate::plant::Friction;
+use crate::plant::{Friction, RapierSettings, WheelModel, Zone};
 use crate::reference::{Heading, Limits, Path, PathError, Reference};
 use crate::robot::{RobotParams, Vec3};
 use nalgebra::Vector2;
@@ -73,6 +73,9 @@ pub struct Scene {
     pub seed: u64,
     #[serde(deserialize_with = "check::at_least_one")]
     pub robots: Vec<RobotSpec>,
+    /// Whether robots collide with each other (plants with collisions; the analytic plant has none).
+    #[serde(default = "defaults::yes")]
+    pub robots_collide: bool,
     #[serde(default)]
     pub events: Vec<EventSpec>,
 }
@@ -83,6 +86,115 @@ pub struct Scene {
 pub enum PlantSpec {
     /// Model (4) with RK4.
     Analytic(AnalyticSpec),
+    /// Rigid bodies, wheel contacts and joints in Rapier.
+    Rapier(RapierSpec),
+}
+
+impl PlantSpec {
+    /// The wheel friction of the scene's plant (F_W, F_T sizes), whichever plant runs it.
+    pub fn friction(&self) -> FrictionSpec {
+        match self {
+            PlantSpec::Analytic(a) => a.friction,
+            PlantSpec::Rapier(r) => r.friction,
+        }
+    }
+
+    /// The Rapier settings: the scene's own, or the defaults when the scene is written for the
+    /// analytic plant and run with `--plant rapier`.
+    pub fn rapier_settings(&self, robots_collide: bool) -> RapierSettings {
+        match self {
+            PlantSpec::Rapier(r) => r.to_settings(robots_collide),
+            PlantSpec::Analytic(_) => RapierSpec::default().to_settings(robots_collide),
+        }
+    }
+}
+
+/// The Rapier plant's settings in a scene.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RapierSpec {
+    #[serde(default)]
+    pub wheels: WheelSpec,
+    /// F_W as a Coulomb torque on each hub (at the rim), F_T as the limit of the rollers' friction.
+    #[serde(default)]
+    pub friction: FrictionSpec,
+    /// Ground friction coefficient: the wheels' grip, outside zones.
+    #[serde(
+        default = "defaults::ground_mu",
+        deserialize_with = "check::non_negative"
+    )]
+    pub ground_mu: f64,
+    /// Patches of ground with their own friction coefficient; a later zone covers an earlier one.
+    #[serde(default)]
+    pub zones: Vec<ZoneSpec>,
+    /// Mass of each wheel (kg), counted in the robot's total mass.
+    #[serde(
+        default = "defaults::wheel_mass_kg",
+        deserialize_with = "check::positive"
+    )]
+    pub wheel_mass_kg: f64,
+    /// Rapier substeps per plant step.
+    #[serde(default = "defaults::substeps")]
+    pub substeps: u8,
+}
+
+impl Default for RapierSpec {
+    fn default() -> Self {
+        RapierSpec {
+            wheels: WheelSpec::default(),
+            friction: FrictionSpec::default(),
+            ground_mu: defaults::ground_mu(),
+            zones: Vec::new(),
+            wheel_mass_kg: defaults::wheel_mass_kg(),
+            substeps: defaults::substeps(),
+        }
+    }
+}
+
+impl RapierSpec {
+    pub fn to_settings(&self, robots_collide: bool) -> RapierSettings {
+        RapierSettings {
+            wheels: match self.wheels {
+                WheelSpec::Contact => WheelModel::Contact,
+            },
+            ground_mu: self.ground_mu,
+            zones: self
+                .zones
+                .iter()
+                .map(|z| Zone {
+                    min_m: [z.min_m.0, z.min_m.1],
+                    max_m: [z.max_m.0, z.max_m.1],
+                    mu: z.mu,
+                })
+                .collect(),
+            wheel_mass_kg: self.wheel_mass_kg,
+            substeps: usize::from(self.substeps.max(1)),
+            robots_collide,
+        }
+    }
+}
+
+/// How the Rapier plant models a wheel.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default)]
+#[serde(deny_unknown_fields)]
+pub enum WheelSpec {
+    /// One round collider per wheel; grip and roller friction by force-limited joint motors.
+    #[default]
+    Contact,
+}
+
+/// A rectangle of ground with its own friction coefficient.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ZoneSpec {
+    #[serde(default)]
+    pub name: Option<String>,
+    #[serde(deserialize_with = "check::finite2")]
+    pub min_m: (f64, f64),
+    #[serde(deserialize_with = "check::finite2")]
+    pub max_m: (f64, f64),
+    #[serde(deserialize_with = "check::non_negative")]
+    pub mu: f64,
 }
 
 impl Default for PlantSpec {
@@ -773,6 +885,19 @@ impl Scene {
                 ),
             ));
         }
+        if let PlantSpec::Rapier(r) = &self.plant {
+            for (i, z) in r.zones.iter().enumerate() {
+                if !(z.min_m.0 < z.max_m.0 && z.min_m.1 < z.max_m.1) {
+                    return Err(invalid(
+                        format!("plant.zones[{i}]"),
+                        format!(
+                            "min_m {:?} must be below max_m {:?} in x and y",
+                            z.min_m, z.max_m
+                        ),
+                    ));
+                }
+            }
+        }
         let names = self.robot_names();
         for (i, n) in names.iter().enumerate() {
             if names[..i].contains(n) {
@@ -894,6 +1019,18 @@ mod defaults {
     }
     pub fn k_range() -> (f64, f64) {
         AdaptOptions::default().k_range_n
+    }
+    pub fn ground_mu() -> f64 {
+        1.0
+    }
+    pub fn wheel_mass_kg() -> f64 {
+        0.5
+    }
+    pub fn substeps() -> u8 {
+        1
+    }
+    pub fn yes() -> bool {
+        true
     }
     pub fn speed_mps() -> f64 {
         super::Limits::default().speed_mps

@@ -1,0 +1,477 @@
+//! The Rapier plant: each robot is a chassis body and three wheel bodies on revolute hubs, on a
+//! ground plane at z = 0 (z up), stepped by rapier3d.
+//!
+//! Wheel i sits at L·(cos φ_i, sin φ_i) (NOTES.md). Its hub axis points inward (−t_i), so a positive
+//! hub spin ω drives the robot along +D_i and the rim speed is V_i = r·ω, as in eq. (1). The motor
+//! model (2) becomes a hub torque r·(α·U − β·r·ω), applied to the wheel and, reversed, to the chassis;
+//! the rolling friction F_W of the analytic model is a Coulomb torque r·F_W·tanh(r·ω/v_s) on the hub.
+//!
+//! Wheel model `contact`: one ball collider per wheel whose contact with the ground is frictionless
+//! (combine rule `Min`); grip and roller friction come from a joint between the ground and the wheel,
+//! re-anchored at the contact point every step, with two force-limited velocity motors driving the
+//! contact point's slip to zero: along the rolling direction (limit μ·N, the grip) and along the roller
+//! axis t_i (limit min(F_T, μ·N), the rollers' friction). N is the wheel's normal force of the
+//! previous step; both motors are off while the wheel is in the air.
+//!
+//! Everything Rapier stays in this file: the rest of the crate sees poses and twists in f64.
+
+use super::{Friction, Plant, PlantError, RobotState};
+use crate::robot::{RobotParams, Vec3, WHEEL_ANGLES_RAD, wrap_angle};
+use rapier3d::prelude::*;
+
+/// How the wheels touch the ground.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WheelModel {
+    /// One round collider per wheel, anisotropic friction by joint motors (fast).
+    Contact,
+}
+
+/// A rectangle of ground with its own friction coefficient (ice, carpet).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Zone {
+    pub min_m: [f64; 2],
+    pub max_m: [f64; 2],
+    pub mu: f64,
+}
+
+/// Settings of the Rapier plant shared by all its robots.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RapierSettings {
+    pub wheels: WheelModel,
+    /// Ground friction coefficient outside zones (the wheels' grip).
+    pub ground_mu: f64,
+    pub zones: Vec<Zone>,
+    /// Mass of each wheel (kg), part of the robot's total mass m.
+    pub wheel_mass_kg: f64,
+    /// Rapier substeps per step (`num_solver_iterations`).
+    pub substeps: usize,
+    /// Whether robots collide with each other.
+    pub robots_collide: bool,
+}
+
+impl Default for RapierSettings {
+    fn default() -> Self {
+        RapierSettings {
+            wheels: WheelModel::Contact,
+            ground_mu: 1.0,
+            zones: Vec::new(),
+            wheel_mass_kg: 0.5,
+            substeps: 1,
+            robots_collide: true,
+        }
+    }
+}
+
+/// The damping of the friction motors (N·s/m): large enough that they act as velocity constraints.
+const MOTOR_DAMPING: f32 = 1.0e6;
+/// Contact penetration Rapier tolerates (m), with `length_unit` = 1 m.
+const ALLOWED_PENETRATION_M: f32 = 1.0e-4;
+/// Half height of the chassis collider (m); it rides at the wheel centres' height.
+const CHASSIS_HALF_HEIGHT_M: f32 = 0.03;
+const GROUND_GROUP: Group = Group::GROUP_1;
+const CHASSIS_GROUP: Group = Group::GROUP_2;
+const WHEEL_GROUP: Group = Group::GROUP_3;
+
+#[derive(Debug)]
+struct Wheel {
+    body: RigidBodyHandle,
+    collider: ColliderHandle,
+    grip: ImpulseJointHandle,
+    /// Hub axis in the chassis frame (−t_i).
+    axis_local: Vector,
+    /// Normal force of the last step (N).
+    normal_n: f32,
+}
+
+#[derive(Debug)]
+struct Robot {
+    params: RobotParams,
+    friction: Friction,
+    chassis: RigidBodyHandle,
+    wheels: Vec<Wheel>,
+    u_v: [f64; 3],
+    /// Continuous heading (rad), unwrapped from the body's yaw step by step.
+    theta_rad: f64,
+}
+
+/// Robots simulated by Rapier.
+pub struct RapierPlant {
+    world: PhysicsWorld,
+    ground: RigidBodyHandle,
+    ground_collider: ColliderHandle,
+    settings: RapierSettings,
+    robots: Vec<Robot>,
+    t_s: f64,
+}
+
+impl std::fmt::Debug for RapierPlant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("RapierPlant")
+            .field("robots", &self.robots.len())
+            .field("t_s", &self.t_s)
+            .finish()
+    }
+}
+
+fn v3(x: f64, y: f64, z: f64) -> Vector {
+    Vector::new(x as f32, y as f32, z as f32)
+}
+
+impl RapierPlant {
+    /// One robot per `(true params, friction, start state)`, all at rest on the ground.
+    pub fn new(
+        settings: RapierSettings,
+        dt_s: f64,
+        robots: impl IntoIterator<Item = (RobotParams, Friction, RobotState)>,
+    ) -> Self {
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -9.81);
+        world.integration_parameters.dt = dt_s as f32;
+        world.integration_parameters.num_solver_iterations = settings.substeps.max(1);
+        // Rapier lets contacts sink by this much (default 5 mm) before pushing back; the wheels'
+        // rolling radius is their centre height, so keep it small.
+        world.integration_parameters.normalized_allowed_linear_error = ALLOWED_PENETRATION_M;
+        // Stiffer ground contact than Rapier's default (60 Hz, damping ratio 10), under which the
+        // 35 kg robot sank 1.6 mm and so rolled 2.8 % slow. 240 Hz / 2 sinks 0.1 mm; 500 Hz jittered.
+        world.integration_parameters.static_contact_softness = SpringCoefficients {
+            natural_frequency: 240.0,
+            damping_ratio: 2.0,
+        };
+        let ground = world.insert_body(RigidBodyBuilder::fixed());
+        let ground_collider = world.insert_collider(
+            ColliderBuilder::halfspace(nalgebra::Unit::new_unchecked(Vector::Z))
+                .friction(0.0)
+                .friction_combine_rule(CoefficientCombineRule::Min)
+                .collision_groups(InteractionGroups::new(
+                    GROUND_GROUP,
+                    Group::ALL,
+                    InteractionTestMode::And,
+                )),
+            Some(ground),
+        );
+        let mut plant = RapierPlant {
+            world,
+            ground,
+            ground_collider,
+            settings,
+            robots: Vec::new(),
+            t_s: 0.0,
+        };
+        for (params, friction, state) in robots {
+            plant.add_robot(params, friction, state);
+        }
+        plant
+    }
+
+    fn chassis_mass_properties(&self, params: &RobotParams) -> MassProperties {
+        let (m_w, r, l) = (
+            self.settings.wheel_mass_kg,
+            params.wheel_radius_m,
+            params.base_radius_m,
+        );
+        // The wheels carry m_w each and ½·m_w·r² about the hub, ¼·m_w·r² about the vertical.
+        let m_c = params.mass_kg - 3.0 * m_w;
+        let j_c = params.inertia_kg_m2 - 3.0 * (m_w * l * l + 0.25 * m_w * r * r);
+        let i_xy = 0.25 * m_c * l * l; // a disc of radius L for roll and pitch
+        MassProperties::new(
+            Vector::ZERO,
+            m_c.max(1e-3) as f32,
+            v3(i_xy, i_xy, j_c.max(1e-4)),
+        )
+    }
+
+    fn add_robot(&mut self, params: RobotParams, friction: Friction, state: RobotState) {
+        let (r, l) = (params.wheel_radius_m, params.base_radius_m);
+        let chassis_groups = InteractionGroups::new(
+            CHASSIS_GROUP,
+            if self.settings.robots_collide {
+                CHASSIS_GROUP
+            } else {
+                Group::NONE
+            },
+            InteractionTestMode::And,
+        );
+        let yaw = Rotation::from_rotation_z(state.pose.z as f32);
+        let chassis_pose = Pose::from_parts(v3(state.pose.x, state.pose.y, r), yaw);
+        let mprops = self.chassis_mass_properties(&params);
+        let chassis = self.world.insert_body(
+            RigidBodyBuilder::dynamic()
+                .pose(chassis_pose)
+                .linvel(v3(state.twist.x, state.twist.y, 0.0))
+                .angvel(v3(0.0, 0.0, state.twist.z))
+                .additional_mass_properties(mprops)
+                .can_sleep(false),
+        );
+        self.world.insert_collider(
+            ColliderBuilder::cylinder(CHASSIS_HALF_HEIGHT_M, (l - r) as f32)
+                .rotation(Vector::X * std::f32::consts::FRAC_PI_2)
+                .density(0.0)
+                .collision_groups(chassis_groups),
+            Some(chassis),
+        );
+        let m_w = self.settings.wheel_mass_kg;
+        let wheel_props = MassProperties::new(
+            Vector::ZERO,
+            m_w as f32,
+            v3(0.5 * m_w * r * r, 0.25 * m_w * r * r, 0.25 * m_w * r * r),
+        );
+        let mut wheels = Vec::with_capacity(3);
+        for &phi in &WHEEL_ANGLES_RAD {
+            // The wheel's local x axis is the hub axis, pointing inward: Rz(φ + π)·x̂ = −t_i.
+            let hub_rot = Rotation::from_rotation_z((phi + std::f64::consts::PI) as f32);
+            let hub_local = Pose::from_parts(v3(l * phi.cos(), l * phi.sin(), 0.0), hub_rot);
+            let wheel_pose = chassis_pose * hub_local;
+            let body = self.world.insert_body(
+                RigidBodyBuilder::dynamic()
+                    .pose(wheel_pose)
+                    .additional_mass_properties(wheel_props)
+                    .can_sleep(false)
+                    .allow_fast_rotation(true),
+            );
+            let collider = self.world.insert_collider(
+                ColliderBuilder::ball(r as f32)
+                    .density(0.0)
+                    .friction(0.0)
+                    .friction_combine_rule(CoefficientCombineRule::Min)
+                    .collision_groups(InteractionGroups::new(
+                        WHEEL_GROUP,
+                        GROUND_GROUP,
+                        InteractionTestMode::And,
+                    )),
+                Some(body),
+            );
+            let hub = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+                .local_frame1(hub_local)
+                .local_frame2(Pose::IDENTITY)
+                .contacts_enabled(false)
+                .build();
+            self.world.insert_impulse_joint(chassis, body, hub);
+            let grip = GenericJointBuilder::new(JointAxesMask::empty())
+                .motor_velocity(JointAxis::LinX, 0.0, MOTOR_DAMPING)
+                .motor_velocity(JointAxis::LinY, 0.0, MOTOR_DAMPING)
+                .motor_max_force(JointAxis::LinX, 0.0)
+                .motor_max_force(JointAxis::LinY, 0.0)
+                // A joint's two bodies stop colliding unless told otherwise: keep the wheel on the ground.
+                .contacts_enabled(true)
+                .build();
+            let grip = self.world.insert_impulse_joint(self.ground, body, grip);
+            let axis_local = hub_rot * Vector::X;
+            wheels.push(Wheel {
+                body,
+                collider,
+                grip,
+                axis_local,
+                normal_n: (params.mass_kg * 9.81 / 3.0) as f32,
+            });
+        }
+        self.robots.push(Robot {
+            params,
+            friction,
+            chassis,
+            wheels,
+            u_v: [0.0; 3],
+            theta_rad: state.pose.z,
+        });
+    }
+
+    fn ground_mu(&self, x: f64, y: f64) -> f64 {
+        // The last zone that contains the point wins, so scenes can layer patches.
+        self.settings
+            .zones
+            .iter()
+            .rev()
+            .find(|z| x >= z.min_m[0] && x <= z.max_m[0] && y >= z.min_m[1] && y <= z.max_m[1])
+            .map_or(self.settings.ground_mu, |z| z.mu)
+    }
+
+    /// Motor torques on the hubs and the friction motors' frames and limits, before a step.
+    fn actuate(&mut self) {
+        for ri in 0..self.robots.len() {
+            let (chassis_rot, chassis_angvel) = {
+                let c = &self.world.bodies[self.robots[ri].chassis];
+                (*c.rotation(), c.angvel())
+            };
+            let robot = &self.robots[ri];
+            let p = robot.params;
+            let (fw, ft, vs) = match robot.friction {
+                Friction::None => (0.0, 0.0, 1.0),
+                Friction::Constant { force_n } => (force_n, force_n, 0.005),
+                Friction::Coulomb {
+                    wheel_n,
+                    transverse_n,
+                    smoothing_mps,
+                } => (wheel_n, transverse_n, smoothing_mps),
+            };
+            let mut chassis_torque = Vector::ZERO;
+            let mut frames = Vec::with_capacity(3);
+            for (i, w) in robot.wheels.iter().enumerate() {
+                let axis = chassis_rot * w.axis_local;
+                let wheel = &self.world.bodies[w.body];
+                let omega = f64::from((wheel.angvel() - chassis_angvel).dot(axis));
+                let rim_v = p.wheel_radius_m * omega;
+                // Hub torque of the motor model (2) less the Coulomb rolling friction F_W.
+                let force = p.motor_force_n(robot.u_v[i], rim_v) - fw * (rim_v / vs).tanh();
+                let torque = axis * (p.wheel_radius_m * force) as f32;
+                chassis_torque -= torque;
+                let centre = wheel.translation();
+                let contact = Vector::new(
+                    centre.x,
+                    centre.y,
+                    (centre.z - p.wheel_radius_m as f32).max(0.0),
+                );
+                // Friction frame: x along the roller axis t_i = −axis, y along the rolling direction.
+                let t_axis = Vector::new(-axis.x, -axis.y, 0.0).normalize_or_zero();
+                let roll = Vector::Z.cross(t_axis);
+                let frame_world = Pose::from_parts(
+                    contact,
+                    Rotation::from_mat3(&Mat3::from_cols(t_axis, roll, Vector::Z)),
+                );
+                let frame_wheel = wheel.position().inverse() * frame_world;
+                let mu = self.ground_mu(f64::from(contact.x), f64::from(contact.y));
+                let n = f64::from(w.normal_n.max(0.0));
+                frames.push((
+                    w.body,
+                    w.grip,
+                    torque,
+                    frame_world,
+                    frame_wheel,
+                    (ft.min(mu * n)) as f32,
+                    (mu * n) as f32,
+                ));
+            }
+            let chassis = robot.chassis;
+            for (body, grip, torque, frame_world, frame_wheel, transverse_max, grip_max) in frames {
+                if let Some(b) = self.world.bodies.get_mut(body) {
+                    b.reset_torques(true);
+                    b.add_torque(torque, true);
+                }
+                if let Some(j) = self.world.impulse_joints.get_mut(grip, true) {
+                    j.data.set_local_frame1(frame_world);
+                    j.data.set_local_frame2(frame_wheel);
+                    j.data.set_motor_max_force(JointAxis::LinX, transverse_max);
+                    j.data.set_motor_max_force(JointAxis::LinY, grip_max);
+                }
+            }
+            if let Some(c) = self.world.bodies.get_mut(chassis) {
+                c.reset_torques(true);
+                c.add_torque(chassis_torque, true);
+            }
+        }
+    }
+
+    /// Normal forces from this step's contact impulses, for the next step's friction limits.
+    fn read_normals(&mut self, dt: f32) {
+        for robot in &mut self.robots {
+            for w in &mut robot.wheels {
+                w.normal_n = self
+                    .world
+                    .narrow_phase
+                    .contact_pair(w.collider, self.ground_collider)
+                    .filter(|c| c.has_any_active_contact())
+                    .map_or(0.0, |c| c.total_impulse().z.abs() / dt);
+            }
+        }
+    }
+
+    /// Hub angles are not tracked yet; wheel spin rates (rad/s) relative to the chassis.
+    pub fn wheel_rates_rad_s(&self, robot: usize) -> [f64; 3] {
+        let r = &self.robots[robot];
+        let c = &self.world.bodies[r.chassis];
+        let mut out = [0.0; 3];
+        for (o, w) in out.iter_mut().zip(&r.wheels) {
+            let axis = *c.rotation() * w.axis_local;
+            *o = f64::from((self.world.bodies[w.body].angvel() - c.angvel()).dot(axis));
+        }
+        out
+    }
+}
+
+impl Plant for RapierPlant {
+    fn name(&self) -> &'static str {
+        "rapier"
+    }
+
+    fn robot_count(&self) -> usize {
+        self.robots.len()
+    }
+
+    fn state(&self, robot: usize) -> RobotState {
+        let r = &self.robots[robot];
+        let c = &self.world.bodies[r.chassis];
+        let (p, v, w) = (c.translation(), c.linvel(), c.angvel());
+        RobotState {
+            pose: Vec3::new(f64::from(p.x), f64::from(p.y), r.theta_rad),
+            twist: Vec3::new(f64::from(v.x), f64::from(v.y), f64::from(w.z)),
+        }
+    }
+
+    fn set_voltages(&mut self, robot: usize, u_v: [f64; 3]) {
+        self.robots[robot].u_v = u_v;
+    }
+
+    fn step(&mut self, dt_s: f64) -> Result<(), PlantError> {
+        self.world.integration_parameters.dt = dt_s as f32;
+        self.actuate();
+        self.world.step();
+        self.read_normals(dt_s as f32);
+        self.t_s += dt_s;
+        for (i, r) in self.robots.iter_mut().enumerate() {
+            let c = &self.world.bodies[r.chassis];
+            let (p, v) = (c.translation(), c.linvel());
+            let x_axis = *c.rotation() * Vector::X;
+            let yaw = f64::from(x_axis.y.atan2(x_axis.x));
+            r.theta_rad += wrap_angle(yaw - r.theta_rad);
+            let reason = if !(p.is_finite() && v.is_finite() && r.theta_rad.is_finite()) {
+                Some("the state is not finite".to_string())
+            } else if p.z < 0.0 {
+                Some(format!(
+                    "the chassis fell below the ground (z = {:.4} m)",
+                    p.z
+                ))
+            } else if v.length() > 50.0 {
+                Some(format!(
+                    "the chassis moves at {:.1} m/s (over 50 m/s)",
+                    v.length()
+                ))
+            } else {
+                None
+            };
+            if let Some(reason) = reason {
+                return Err(PlantError::Diverged {
+                    robot: i,
+                    t_s: self.t_s,
+                    detail: reason,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    fn mass_properties(&self, robot: usize) -> (f64, f64) {
+        let p = &self.robots[robot].params;
+        (p.mass_kg, p.inertia_kg_m2)
+    }
+
+    fn set_mass_properties(&mut self, robot: usize, mass_kg: f64, inertia_kg_m2: f64) {
+        let mut params = self.robots[robot].params;
+        params.mass_kg = mass_kg;
+        params.inertia_kg_m2 = inertia_kg_m2;
+        let props = self.chassis_mass_properties(&params);
+        self.robots[robot].params = params;
+        if let Some(c) = self.world.bodies.get_mut(self.robots[robot].chassis) {
+            c.set_additional_mass_properties(props, true);
+        }
+    }
+
+    fn set_friction(&mut self, robot: usize, friction: Friction) {
+        self.robots[robot].friction = friction;
+    }
+
+    fn chassis_height_m(&self, robot: usize) -> Option<f64> {
+        Some(f64::from(
+            self.world.bodies[self.robots[robot].chassis]
+                .translation()
+                .z,
+        ))
+    }
+}
