@@ -1,5 +1,5 @@
-//! `omnibot bench`: simulation speed on the paper's ellipse (60 s), median of several timed runs after
-//! a warm-up. Build with `--release` for figures worth reporting.
+//! `omnibot bench`: simulation speed on the paper's ellipse (60 s) per plant, median of several timed
+//! runs after a warm-up. Build with `--release` for figures worth reporting.
 
 use crate::scene::Scene;
 use crate::sim::{PlantChoice, Sim, SimError};
@@ -27,11 +27,10 @@ pub struct BenchResult {
     pub max_steps_per_s: f64,
 }
 
-/// Times `runs` runs of `scene` on `plant` after one warm-up run.
-pub fn bench(scene: &Scene, plant: PlantChoice, runs: usize) -> Result<BenchResult, SimError> {
+/// Times `runs` runs of `scene` on `plant` after one warm-up run; `label` names the plant in the result.
+pub fn bench(scene: &Scene, plant: PlantChoice, label: &str, runs: usize) -> Result<BenchResult, SimError> {
     let runs = runs.max(1);
     let mut rates = Vec::with_capacity(runs);
-    let mut plant_name = String::new();
     let mut steps = 0;
     let mut sim_time_s = 0.0;
     for i in 0..=runs {
@@ -44,7 +43,6 @@ pub fn bench(scene: &Scene, plant: PlantChoice, runs: usize) -> Result<BenchResu
         }
         steps = sim.progress().0;
         sim_time_s = sim.time_s();
-        plant_name = sim.plant().name().to_string();
     }
     rates.sort_by(f64::total_cmp);
     let median = if runs % 2 == 1 {
@@ -53,7 +51,7 @@ pub fn bench(scene: &Scene, plant: PlantChoice, runs: usize) -> Result<BenchResu
         0.5 * (rates[runs / 2 - 1] + rates[runs / 2])
     };
     Ok(BenchResult {
-        plant: plant_name,
+        plant: label.to_string(),
         scene: scene.display_name().to_string(),
         dt_s: scene.dt_s,
         control_rate_hz: scene.control_rate_hz,

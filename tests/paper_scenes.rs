@@ -13,10 +13,23 @@ fn scene(name: &str) -> Scene {
 }
 
 fn run(name: &str) -> Summary {
+    run_on(name, PlantChoice::Scene)
+}
+
+fn run_on(name: &str, plant: PlantChoice) -> Summary {
     let s = scene(name);
-    let mut sim = Sim::new(&s, PlantChoice::Scene, None).unwrap();
+    let mut sim = Sim::new(&s, plant, None).unwrap();
     sim.run(&mut |_| {}).unwrap();
     sim.summary(0.0)
+}
+
+/// The chassis of every robot rode within 1 mm of the wheel radius on average.
+fn assert_rides_level(s: &Summary) {
+    for r in &s.robots {
+        let (mean, std) = (r.figures.mean_chassis_height_m.unwrap(), r.figures.chassis_height_std_m.unwrap());
+        assert!((mean - 0.058).abs() <= 0.001, "{}: mean height {mean} m", r.name);
+        assert!(std < 0.001, "{}: height std {std} m", r.name);
+    }
 }
 
 fn robot<'a>(s: &'a Summary, name: &str) -> &'a RobotSummary {
@@ -73,6 +86,36 @@ fn paper_line_and_ellipse_track_within_4_mm_on_24_v() {
             f.max_abs_voltage_v
         );
     }
+}
+
+#[test]
+fn on_rapier_contact_wheels_paper_stabilize_reaches_every_goal_within_1_cm_and_1_degree() {
+    let s = run_on("paper-stabilize", PlantChoice::Rapier);
+    assert_eq!(s.plant, "rapier");
+    for r in &s.robots {
+        let f = &r.figures;
+        assert!(f.final_position_error_m <= 0.01, "{}: final error {} m", r.name, f.final_position_error_m);
+        assert!(f.final_heading_error_rad.abs() <= 1f64.to_radians(), "{}: heading {} rad", r.name, f.final_heading_error_rad);
+        assert!(f.max_abs_voltage_v <= 24.0);
+    }
+    assert_rides_level(&s);
+}
+
+#[test]
+fn on_rapier_contact_wheels_paper_line_and_ellipse_track_within_4_mm() {
+    for name in ["paper-line", "paper-ellipse"] {
+        let s = run_on(name, PlantChoice::Rapier);
+        let f = &s.robots[0].figures;
+        assert!(f.rms_position_error_last_half_m <= 0.004, "{name}: last-half RMS {} m", f.rms_position_error_last_half_m);
+        assert!(f.max_abs_voltage_v <= 24.0);
+        assert_rides_level(&s);
+    }
+}
+
+#[test]
+fn the_analytic_plant_reports_no_chassis_height() {
+    let s = run("paper-line");
+    assert_eq!(s.robots[0].figures.mean_chassis_height_m, None);
 }
 
 #[test]
@@ -187,9 +230,15 @@ fn e_modified_estimates_stay_bounded_over_ten_minutes_with_friction() {
 
 #[test]
 fn same_scene_gives_the_same_telemetry_bit_for_bit() {
+    for plant in [PlantChoice::Analytic, PlantChoice::Rapier] {
+        same_telemetry_twice(plant);
+    }
+}
+
+fn same_telemetry_twice(plant: PlantChoice) {
     let s = scene("payload-change");
     let telemetry = || {
-        let mut sim = Sim::new(&s, PlantChoice::Scene, Some(20.0)).unwrap();
+        let mut sim = Sim::new(&s, plant, Some(20.0)).unwrap();
         let mut w = CsvWriter::new(Vec::new(), vec!["adaptive".into(), "fixed".into()]).unwrap();
         sim.run(&mut |row| w.write(row).unwrap()).unwrap();
         w.finish().unwrap()

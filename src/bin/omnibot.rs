@@ -372,17 +372,19 @@ fn bench(json: bool, runs: usize) -> Result<(), Failure> {
             "note: this is a debug build; run `cargo run --release -- bench` for figures worth reporting"
         );
     }
-    let r = omnibot::bench::bench(&scene, PlantChoice::Analytic, runs).map_err(sim_failure)?;
     let mut stdout = std::io::stdout().lock();
-    if json {
-        writeln!(stdout, "{}", serde_json::to_string(&r).map_err(failed)?).map_err(failed)?;
-    } else {
-        writeln!(
-            stdout,
-            "{:<10} {:>6} s sim, dt {} s, control {} Hz: {:>12.0} steps/s median of {} (min {:.0}, max {:.0}), {:.0}× real time",
-            r.plant, r.sim_time_s, r.dt_s, r.control_rate_hz, r.steps_per_s, r.runs, r.min_steps_per_s, r.max_steps_per_s, r.real_time_factor
-        )
-        .map_err(failed)?;
+    for (label, plant) in [("analytic", PlantChoice::Analytic), ("rapier/contact", PlantChoice::Rapier)] {
+        let r = omnibot::bench::bench(&scene, plant, label, runs).map_err(sim_failure)?;
+        if json {
+            writeln!(stdout, "{}", serde_json::to_string(&r).map_err(failed)?).map_err(failed)?;
+        } else {
+            writeln!(
+                stdout,
+                "{:<15} {:>4} s sim, dt {} s, control {} Hz: {:>10.0} steps/s median of {} (min {:.0}, max {:.0}), {:.0}× real time",
+                r.plant, r.sim_time_s, r.dt_s, r.control_rate_hz, r.steps_per_s, r.runs, r.min_steps_per_s, r.max_steps_per_s, r.real_time_factor
+            )
+            .map_err(failed)?;
+        }
     }
     Ok(())
 }
