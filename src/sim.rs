@@ -305,6 +305,7 @@ impl Sim {
                         .plant
                         .set_mass_properties(i, m + mass_kg, j + inertia_kg_m2),
                     ActionSpec::SetFriction(f) => self.plant.set_friction(i, f.to_friction()),
+                    ActionSpec::Push { impulse_n_s } => self.plant.apply_impulse(i, [impulse_n_s.0, impulse_n_s.1]),
                     ActionSpec::NewGoal { pose, limits } => {
                         let r = &mut self.robots[i];
                         let from = r.reference.sample(t).z;

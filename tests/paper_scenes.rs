@@ -113,6 +113,51 @@ fn on_rapier_contact_wheels_paper_line_and_ellipse_track_within_4_mm() {
 }
 
 #[test]
+fn compare_on_rapier_the_adaptive_robot_tracks_better_after_the_payload() {
+    let s = run("compare");
+    assert_eq!(s.plant, "rapier");
+    let a = robot(&s, "adaptive").figures.rms_position_error_after_event_m.unwrap();
+    let f = robot(&s, "fixed").figures.rms_position_error_after_event_m.unwrap();
+    assert!(a < f, "adaptive {a} m vs fixed {f} m");
+    assert_eq!(robot(&s, "adaptive").mass_kg, 55.0);
+}
+
+#[test]
+fn every_shipped_scene_runs_on_both_plants() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path().file_stem().unwrap().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert!(names.len() >= 12, "{names:?}");
+    for name in &names {
+        for plant in [PlantChoice::Analytic, PlantChoice::Rapier] {
+            let s = scene(name);
+            let mut sim = Sim::new(&s, plant, Some(3.0)).unwrap();
+            let result = sim.run(&mut |_| {});
+            // The paper's unsaturated law asks for thousands of volts: a rigid-body robot flies off,
+            // and the run must say so rather than go on.
+            if name.ends_with("-faithful") && plant == PlantChoice::Rapier {
+                let e = result.unwrap_err().to_string();
+                assert!(e.contains("the plant diverged at t = ") && e.contains("50 m/s"), "{name}: {e}");
+            } else {
+                result.unwrap_or_else(|e| panic!("{name} on {plant:?}: {e}"));
+            }
+        }
+    }
+}
+
+#[test]
+fn a_push_is_recovered_from() {
+    let s = run("push");
+    let f = &s.robots[0].figures;
+    // 50 N·s on 35 kg: the robot is thrown off the line, then comes back to it.
+    assert!(f.rms_position_error_after_event_m.unwrap() > 0.02);
+    assert!(f.final_position_error_m < 0.005, "{}", f.final_position_error_m);
+}
+
+#[test]
 fn the_analytic_plant_reports_no_chassis_height() {
     let s = run("paper-line");
     assert_eq!(s.robots[0].figures.mean_chassis_height_m, None);

@@ -215,6 +215,12 @@ impl Plant for AnalyticPlant {
     fn set_friction(&mut self, robot: usize, friction: Friction) {
         self.bodies[robot].friction = friction;
     }
+
+    fn apply_impulse(&mut self, robot: usize, impulse_n_s: [f64; 2]) {
+        let b = &mut self.bodies[robot];
+        b.state.twist.x += impulse_n_s[0] / b.params.mass_kg;
+        b.state.twist.y += impulse_n_s[1] / b.params.mass_kg;
+    }
 }
 
 #[cfg(test)]

@@ -182,15 +182,9 @@ impl RapierPlant {
 
     fn add_robot(&mut self, params: RobotParams, friction: Friction, state: RobotState) {
         let (r, l) = (params.wheel_radius_m, params.base_radius_m);
-        let chassis_groups = InteractionGroups::new(
-            CHASSIS_GROUP,
-            if self.settings.robots_collide {
-                CHASSIS_GROUP
-            } else {
-                Group::NONE
-            },
-            InteractionTestMode::And,
-        );
+        // The chassis rests on the ground if the robot tips over, and meets other chassis if asked.
+        let others = if self.settings.robots_collide { CHASSIS_GROUP } else { Group::NONE };
+        let chassis_groups = InteractionGroups::new(CHASSIS_GROUP, others | GROUND_GROUP, InteractionTestMode::And);
         let yaw = Rotation::from_rotation_z(state.pose.z as f32);
         let chassis_pose = Pose::from_parts(v3(state.pose.x, state.pose.y, r), yaw);
         let mprops = self.chassis_mass_properties(&params);
@@ -465,6 +459,12 @@ impl Plant for RapierPlant {
 
     fn set_friction(&mut self, robot: usize, friction: Friction) {
         self.robots[robot].friction = friction;
+    }
+
+    fn apply_impulse(&mut self, robot: usize, impulse_n_s: [f64; 2]) {
+        if let Some(c) = self.world.bodies.get_mut(self.robots[robot].chassis) {
+            c.apply_impulse(v3(impulse_n_s[0], impulse_n_s[1], 0.0), true);
+        }
     }
 
     fn chassis_height_m(&self, robot: usize) -> Option<f64> {

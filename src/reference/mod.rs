@@ -59,11 +59,13 @@ pub enum Reference {
         phase_rad: f64,
         heading: Heading,
     },
-    /// Lemniscate of Gerono: p(t) = centre + (a·sin(ω t), (b/2)·sin(2ω t)), a figure-eight of width 2a, height b.
+    /// Lemniscate of Gerono: p(t) = centre + (a·sin φ, (b/2)·sin 2φ), φ = φ₀ + ω t: a figure-eight
+    /// of width 2a and height b.
     FigureEight {
         center_m: Vector2<f64>,
         size_m: Vector2<f64>,
         omega_rad_s: f64,
+        phase_rad: f64,
         heading: Heading,
     },
     /// A C² path through poses with limits (also a "smooth goal": a path of two poses).
@@ -110,10 +112,12 @@ impl Reference {
                 center_m,
                 size_m,
                 omega_rad_s: w,
+                phase_rad,
                 heading,
             } => {
-                let (s1, c1) = sin_cos(w * t_s);
-                let (s2, c2) = sin_cos(2.0 * w * t_s);
+                let phi = phase_rad + w * t_s;
+                let (s1, c1) = sin_cos(phi);
+                let (s2, c2) = sin_cos(2.0 * phi);
                 let (a, hb) = (size_m.x, 0.5 * size_m.y);
                 let w2 = w * w;
                 curve_sample(
@@ -217,6 +221,7 @@ mod tests {
             center_m: Vector2::zeros(),
             size_m: Vector2::new(0.8, 0.5),
             omega_rad_s: 0.25,
+            phase_rad: 0.7,
             heading: Heading::Tangent { offset_rad: 0.0 },
         };
         assert_derivatives_consistent(&f, 0.0, 30.0);

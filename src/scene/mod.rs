@@ -614,6 +614,8 @@ pub enum ReferenceSpec {
         size_m: (f64, f64),
         #[serde(deserialize_with = "check::finite")]
         omega_rad_s: f64,
+        #[serde(default, deserialize_with = "check::finite")]
+        phase_rad: f64,
         #[serde(default = "default_heading")]
         heading: HeadingSpec,
     },
@@ -668,11 +670,13 @@ impl ReferenceSpec {
                 center_m,
                 size_m,
                 omega_rad_s,
+                phase_rad,
                 heading,
             } => Reference::FigureEight {
                 center_m: v2(*center_m),
                 size_m: v2(*size_m),
                 omega_rad_s: *omega_rad_s,
+                phase_rad: *phase_rad,
                 heading: heading.to_heading(),
             },
         })
@@ -709,6 +713,11 @@ pub enum ActionSpec {
     },
     /// Change the friction under the robot.
     SetFriction(FrictionSpec),
+    /// A shove: a horizontal impulse (N·s) on the chassis, in world x and y.
+    Push {
+        #[serde(deserialize_with = "check::finite2")]
+        impulse_n_s: (f64, f64),
+    },
     /// A new smooth goal, from the robot's current reference pose.
     NewGoal {
         pose: PoseSpec,
