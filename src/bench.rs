@@ -28,7 +28,12 @@ pub struct BenchResult {
 }
 
 /// Times `runs` runs of `scene` on `plant` after one warm-up run; `label` names the plant in the result.
-pub fn bench(scene: &Scene, plant: PlantChoice, label: &str, runs: usize) -> Result<BenchResult, SimError> {
+pub fn bench(
+    scene: &Scene,
+    plant: PlantChoice,
+    label: &str,
+    runs: usize,
+) -> Result<BenchResult, SimError> {
     let runs = runs.max(1);
     let mut rates = Vec::with_capacity(runs);
     let mut steps = 0;

@@ -1,9 +1,11 @@
 //! The simulation loop: a scene's robots, their controllers and references, and one plant,
-//! advanced in fixed steps in the order of DESIGN.md:
+//! advanced in fixed steps by systems run in the order of DESIGN.md:
 //! events → sense → reference → control → actuate → step → record.
 //!
-//! Every front end (CLI, tests, benchmarks) drives this `Sim`. It owns time, events, the zero-order
-//! hold of the controllers and the metrics; the plant owns the physics.
+//! Robots are entities of an ECS world (hecs), each system is one function over their components;
+//! the plant, the clock and the event queue are the world's resources, held beside it. Every front
+//! end (CLI, tests, benchmarks) drives this `Sim`. It owns time, events, the zero-order hold of the
+//! controllers and the metrics; the plant owns the physics.
 
 use crate::control::{ControlInput, ControlOutput, Controller, Estimates};
 use crate::metrics::{Accumulator, RobotSummary, Summary, distance_to_segment};
@@ -11,6 +13,7 @@ use crate::plant::{AnalyticPlant, Plant, PlantError, RapierPlant, RobotState};
 use crate::reference::{Path, PathError, RefSample, Reference};
 use crate::robot::{Vec3, wrap_angle};
 use crate::scene::{ActionSpec, PlantSpec, Scene, build_controller};
+use hecs::{PreparedQuery, World};
 
 /// Which plant to run a scene on (the CLI's `--plant`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -55,16 +58,37 @@ pub struct Row {
     pub inertia_kg_m2: f64,
 }
 
-struct SimRobot {
-    name: String,
+// Components of a robot entity. Every robot has all of them; `RobotId` is its index in the plant.
+
+/// Index of the robot in the plant and in telemetry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct RobotId(usize);
+
+struct Name(String);
+
+/// The controller and the voltages it holds until its next tick.
+struct Drive {
     controller: Box<dyn Controller>,
-    reference: Reference,
     output: ControlOutput,
-    metrics: Accumulator,
-    /// The current pose goal, for settling, and its start, for the straightness figure.
+}
+
+/// What the robot follows: its reference, and for pose goals the goal (settling) and the start–goal
+/// segment (straightness).
+struct Tracking {
+    reference: Reference,
     goal: Option<Vec3>,
     segment: Option<([f64; 2], [f64; 2])>,
 }
+
+/// This tick's sensed state and reference.
+#[derive(Default)]
+struct Sensed {
+    state: RobotState,
+    reference: RefSample,
+    height_m: Option<f64>,
+}
+
+struct Metrics(Accumulator);
 
 struct Event {
     at_s: f64,
@@ -72,23 +96,70 @@ struct Event {
     action: ActionSpec,
 }
 
-/// A running scene.
+/// A running scene: an ECS world of robot entities, the plant, the clock and the event queue.
 pub struct Sim {
     scene_name: String,
     seed: u64,
+    world: World,
+    names: Vec<String>,
     plant: Box<dyn Plant>,
-    robots: Vec<SimRobot>,
     events: Vec<Event>,
     next_event: usize,
+    clock: Clock,
+    queries: Queries,
+}
+
+/// The systems' queries, prepared once: hecs then skips matching archetypes on every tick, which
+/// costs more than the analytic plant's whole step.
+#[derive(Default)]
+struct Queries {
+    tick: TickQuery,
+    record: RecordQuery,
+}
+
+type TickQuery = PreparedQuery<(
+    &'static RobotId,
+    &'static mut Drive,
+    &'static Tracking,
+    &'static mut Sensed,
+    &'static mut Metrics,
+)>;
+
+/// Fixed-step time keeping, and when the controllers tick and telemetry is written.
+struct Clock {
     dt_s: f64,
     control_rate_hz: f64,
     steps_per_control: u64,
     steps_per_record: u64,
-    /// Steps left until the next control tick and telemetry row.
+    /// Steps left until the next control tick and telemetry row (countdowns rather than `step % n`:
+    /// a 64-bit division per tick is measurable here).
     until_control: u64,
     until_record: u64,
     step: u64,
     total_steps: u64,
+}
+
+impl Clock {
+    fn time_s(&self) -> f64 {
+        self.step as f64 * self.dt_s
+    }
+
+    /// Whether this step is a control tick and a telemetry tick; advances the countdowns.
+    fn ticks(&mut self) -> (bool, bool) {
+        let control = self.until_control == 0;
+        let record = self.until_record == 0;
+        self.until_control = if control {
+            self.steps_per_control - 1
+        } else {
+            self.until_control - 1
+        };
+        self.until_record = if record {
+            self.steps_per_record - 1
+        } else {
+            self.until_record - 1
+        };
+        (control, record)
+    }
 }
 
 impl Sim {
@@ -140,7 +211,7 @@ impl Sim {
                 action: e.action.clone(),
             })
             .collect();
-        let mut robots = Vec::with_capacity(scene.robots.len());
+        let mut world = World::new();
         for (i, spec) in scene.robots.iter().enumerate() {
             let params = spec.params.to_params();
             let start = spec.start.to_vec();
@@ -158,50 +229,60 @@ impl Sim {
                 .iter()
                 .find(|e| e.robot.is_none_or(|r| r == i))
                 .map(|e| e.at_s);
-            robots.push(SimRobot {
-                name: names[i].clone(),
-                controller: build_controller(&spec.controller, &params),
-                reference,
-                output: ControlOutput::default(),
-                metrics: Accumulator::new(duration_s, first_event_s),
-                goal,
-                segment,
-            });
+            world.spawn((
+                RobotId(i),
+                Name(names[i].clone()),
+                Drive {
+                    controller: build_controller(&spec.controller, &params),
+                    output: ControlOutput::default(),
+                },
+                Tracking {
+                    reference,
+                    goal,
+                    segment,
+                },
+                Sensed::default(),
+                Metrics(Accumulator::new(duration_s, first_event_s)),
+            ));
         }
         Ok(Sim {
             scene_name: scene.display_name().to_string(),
             seed: scene.seed,
+            world,
+            names,
             plant,
-            robots,
             events,
             next_event: 0,
-            dt_s: scene.dt_s,
-            control_rate_hz: scene.control_rate_hz,
-            steps_per_control: scene.steps_per_control(),
-            steps_per_record: scene.steps_per_record(),
-            until_control: 0,
-            until_record: 0,
-            step: 0,
-            total_steps: (duration_s / scene.dt_s).round().max(1.0) as u64,
+            queries: Queries::default(),
+            clock: Clock {
+                dt_s: scene.dt_s,
+                control_rate_hz: scene.control_rate_hz,
+                steps_per_control: scene.steps_per_control(),
+                steps_per_record: scene.steps_per_record(),
+                until_control: 0,
+                until_record: 0,
+                step: 0,
+                total_steps: (duration_s / scene.dt_s).round().max(1.0) as u64,
+            },
         })
     }
 
     /// Simulated time now (s).
     pub fn time_s(&self) -> f64 {
-        self.step as f64 * self.dt_s
+        self.clock.time_s()
     }
 
     /// Steps done and steps in the whole run.
     pub fn progress(&self) -> (u64, u64) {
-        (self.step, self.total_steps)
+        (self.clock.step, self.clock.total_steps)
     }
 
     pub fn is_done(&self) -> bool {
-        self.step >= self.total_steps
+        self.clock.step >= self.clock.total_steps
     }
 
     pub fn robot_names(&self) -> Vec<&str> {
-        self.robots.iter().map(|r| r.name.as_str()).collect()
+        self.names.iter().map(String::as_str).collect()
     }
 
     /// The plant (for tests and cross-checks).
@@ -217,201 +298,263 @@ impl Sim {
         Ok(())
     }
 
-    /// One plant step. After the last one, a final row at the end time is recorded.
+    /// One tick: events → sense → reference → control → actuate → step → record. After the last
+    /// step the robots are sensed once more and a final row at the end time is recorded.
     pub fn advance(&mut self, record: &mut dyn FnMut(&Row)) -> Result<(), SimError> {
         if self.is_done() {
             return Ok(());
         }
-        let t = self.time_s();
-        self.apply_events(t)?;
-        // Countdowns rather than `step % n`: a 64-bit division per tick is measurable here.
-        let control = self.until_control == 0;
-        let record_now = self.until_record == 0;
-        self.until_control = if control {
-            self.steps_per_control - 1
-        } else {
-            self.until_control - 1
-        };
-        self.until_record = if record_now {
-            self.steps_per_record - 1
-        } else {
-            self.until_record - 1
-        };
-        let control_dt = self.steps_per_control as f64 * self.dt_s;
-        for (i, r) in self.robots.iter_mut().enumerate() {
-            // sense, reference
-            let state = self.plant.state(i);
-            let reference = r.reference.sample(t);
-            // control (zero-order hold between ticks), actuate
-            if control {
-                let input = ControlInput {
-                    t_s: t,
-                    dt_s: control_dt,
-                    pose: state.pose,
-                    twist: state.twist,
-                    reference,
-                };
-                r.output = r.controller.update(&input);
-                r.metrics.observe_control(
-                    &r.output.applied_v,
-                    &r.output.requested_v,
-                    r.output.over_limit,
-                );
-                self.plant.set_voltages(i, r.output.applied_v);
-            }
-            let error = observe(r, t, &state, &reference, self.plant.chassis_height_m(i));
-            if record_now {
-                record(&row(self.plant.as_ref(), i, r, t, state, reference, error));
-            }
-        }
-        // step
-        self.plant.step(self.dt_s).map_err(|e| match e {
-            PlantError::Diverged { robot, t_s, detail } => SimError::Diverged {
-                robot: self.robots[robot].name.clone(),
-                t_s,
-                detail,
-            },
-        })?;
-        self.step += 1;
-        if self.is_done() {
-            let t = self.time_s();
-            for (i, r) in self.robots.iter_mut().enumerate() {
-                let state = self.plant.state(i);
-                let reference = r.reference.sample(t);
-                let error = observe(r, t, &state, &reference, self.plant.chassis_height_m(i));
-                record(&row(self.plant.as_ref(), i, r, t, state, reference, error));
-            }
-        }
-        Ok(())
-    }
-
-    fn apply_events(&mut self, t: f64) -> Result<(), SimError> {
-        while let Some(e) = self.events.get(self.next_event) {
-            if e.at_s > t + 0.5 * self.dt_s {
-                break;
-            }
-            for i in 0..self.robots.len() {
-                if e.robot.is_some_and(|r| r != i) {
-                    continue;
-                }
-                let (m, j) = self.plant.mass_properties(i);
-                match &e.action {
-                    ActionSpec::SetMass(v) => self.plant.set_mass_properties(i, *v, j),
-                    ActionSpec::SetInertia(v) => self.plant.set_mass_properties(i, m, *v),
-                    ActionSpec::AddPayload {
-                        mass_kg,
-                        inertia_kg_m2,
-                    } => self
-                        .plant
-                        .set_mass_properties(i, m + mass_kg, j + inertia_kg_m2),
-                    ActionSpec::SetFriction(f) => self.plant.set_friction(i, f.to_friction()),
-                    ActionSpec::Push { impulse_n_s } => self.plant.apply_impulse(i, [impulse_n_s.0, impulse_n_s.1]),
-                    ActionSpec::NewGoal { pose, limits } => {
-                        let r = &mut self.robots[i];
-                        let from = r.reference.sample(t).z;
-                        let goal = pose.to_vec();
-                        let path = Path::through(&[from, goal], limits.to_limits(), t).map_err(
-                            |source| SimError::Event {
-                                t_s: t,
-                                robot: r.name.clone(),
-                                source,
-                            },
-                        )?;
-                        let p = self.plant.state(i).pose;
-                        r.segment = Some(([p.x, p.y], [goal.x, goal.y]));
-                        r.goal = Some(path.end_pose());
-                        r.reference = Reference::Path(path);
-                        r.controller.on_new_reference();
-                    }
-                }
-            }
-            self.next_event += 1;
+        let t = self.clock.time_s();
+        let (control_tick, record_tick) = self.clock.ticks();
+        events_system(
+            &mut self.world,
+            self.plant.as_mut(),
+            &self.events,
+            &mut self.next_event,
+            t,
+            self.clock.dt_s,
+        )?;
+        let (w, q) = (&mut self.world, &mut self.queries);
+        let control_dt =
+            control_tick.then_some(self.clock.steps_per_control as f64 * self.clock.dt_s);
+        before_step(&mut q.tick, w, self.plant.as_mut(), t, control_dt);
+        step_system(self.plant.as_mut(), &self.names, self.clock.dt_s)?;
+        self.clock.step += 1;
+        record_system(
+            &mut q.record,
+            w,
+            self.plant.as_ref(),
+            t,
+            record_tick.then_some(record),
+        );
+        if self.clock.step >= self.clock.total_steps {
+            let t = self.clock.time_s();
+            before_step(&mut q.tick, w, self.plant.as_mut(), t, None);
+            record_system(&mut q.record, w, self.plant.as_ref(), t, Some(record));
         }
         Ok(())
     }
 
     /// The figures so far; `wall_time_s` is the caller's measurement.
     pub fn summary(&self, wall_time_s: f64) -> Summary {
+        let mut robots: Vec<(usize, RobotSummary)> = self
+            .world
+            .query::<(&RobotId, &Name, &Drive, &Metrics)>()
+            .iter()
+            .map(|(id, name, drive, metrics)| {
+                let est = drive.controller.estimates();
+                let (mass_kg, inertia_kg_m2) = self.plant.mass_properties(id.0);
+                let summary = RobotSummary {
+                    name: name.0.clone(),
+                    controller: drive.controller.kind().to_string(),
+                    figures: metrics.0.figures(),
+                    m_hat: est.map(|e| e.m_hat_kg),
+                    j_hat: est.map(|e| e.j_hat_kg_m2),
+                    k_hat: est.map(|e| e.k_hat_n),
+                    mass_kg,
+                    inertia_kg_m2,
+                };
+                (id.0, summary)
+            })
+            .collect();
+        robots.sort_by_key(|(i, _)| *i);
         Summary {
             scene: self.scene_name.clone(),
             plant: self.plant.name().to_string(),
             sim_time_s: self.time_s(),
-            steps: self.step,
+            steps: self.clock.step,
             wall_time_s,
             seed: self.seed,
-            dt_s: self.dt_s,
-            control_rate_hz: self.control_rate_hz,
-            robots: self
-                .robots
-                .iter()
-                .enumerate()
-                .map(|(i, r)| {
-                    let est = r.controller.estimates();
-                    let (mass_kg, inertia_kg_m2) = self.plant.mass_properties(i);
-                    RobotSummary {
-                        name: r.name.clone(),
-                        controller: r.controller.kind().to_string(),
-                        figures: r.metrics.figures(),
-                        m_hat: est.map(|e| e.m_hat_kg),
-                        j_hat: est.map(|e| e.j_hat_kg_m2),
-                        k_hat: est.map(|e| e.k_hat_n),
-                        mass_kg,
-                        inertia_kg_m2,
-                    }
-                })
-                .collect(),
+            dt_s: self.clock.dt_s,
+            control_rate_hz: self.clock.control_rate_hz,
+            robots: robots.into_iter().map(|(_, r)| r).collect(),
         }
     }
 }
 
-/// The telemetry row of robot `i` at `t`.
-fn row(
-    plant: &dyn Plant,
-    i: usize,
-    r: &SimRobot,
+// Systems, one function each, run by `Sim::advance` in the order above.
+
+/// Scene events due by `t`: payloads, friction changes, pushes, new goals.
+fn events_system(
+    world: &mut World,
+    plant: &mut dyn Plant,
+    events: &[Event],
+    next: &mut usize,
     t: f64,
-    state: RobotState,
-    reference: RefSample,
-    error: Vec3,
-) -> Row {
-    let (mass_kg, inertia_kg_m2) = plant.mass_properties(i);
-    Row {
+    dt_s: f64,
+) -> Result<(), SimError> {
+    while let Some(e) = events.get(*next) {
+        if e.at_s > t + 0.5 * dt_s {
+            break;
+        }
+        for (id, name, drive, tracking) in
+            world.query_mut::<(&RobotId, &Name, &mut Drive, &mut Tracking)>()
+        {
+            let i = id.0;
+            if e.robot.is_some_and(|r| r != i) {
+                continue;
+            }
+            let (m, j) = plant.mass_properties(i);
+            match &e.action {
+                ActionSpec::SetMass(v) => plant.set_mass_properties(i, *v, j),
+                ActionSpec::SetInertia(v) => plant.set_mass_properties(i, m, *v),
+                ActionSpec::AddPayload {
+                    mass_kg,
+                    inertia_kg_m2,
+                } => plant.set_mass_properties(i, m + mass_kg, j + inertia_kg_m2),
+                ActionSpec::SetFriction(f) => plant.set_friction(i, f.to_friction()),
+                ActionSpec::Push { impulse_n_s } => {
+                    plant.apply_impulse(i, [impulse_n_s.0, impulse_n_s.1])
+                }
+                ActionSpec::NewGoal { pose, limits } => {
+                    let from = tracking.reference.sample(t).z;
+                    let goal = pose.to_vec();
+                    let path =
+                        Path::through(&[from, goal], limits.to_limits(), t).map_err(|source| {
+                            SimError::Event {
+                                t_s: t,
+                                robot: name.0.clone(),
+                                source,
+                            }
+                        })?;
+                    let p = plant.state(i).pose;
+                    tracking.segment = Some(([p.x, p.y], [goal.x, goal.y]));
+                    tracking.goal = Some(path.end_pose());
+                    tracking.reference = Reference::Path(path);
+                    drive.controller.on_new_reference();
+                }
+            }
+        }
+        *next += 1;
+    }
+    Ok(())
+}
+
+/// What the controllers see: the plant's state (ground truth for now) and the chassis height.
+fn sense_system(id: &RobotId, sensed: &mut Sensed, plant: &dyn Plant) {
+    sensed.state = plant.state(id.0);
+    sensed.height_m = plant.chassis_height_m(id.0);
+}
+
+/// (Z_r, Ż_r, Z̈_r) at `t`.
+fn reference_system(tracking: &Tracking, sensed: &mut Sensed, t: f64) {
+    sensed.reference = tracking.reference.sample(t);
+}
+
+/// The controller's new voltages, held for `control_dt` (zero-order hold).
+fn control_system(
+    drive: &mut Drive,
+    sensed: &Sensed,
+    metrics: &mut Metrics,
+    t: f64,
+    control_dt: f64,
+) {
+    let input = ControlInput {
         t_s: t,
-        robot: i,
-        state,
-        reference,
-        error,
-        output: r.output,
-        estimates: r.controller.estimates(),
-        mass_kg,
-        inertia_kg_m2,
+        dt_s: control_dt,
+        pose: sensed.state.pose,
+        twist: sensed.state.twist,
+        reference: sensed.reference,
+    };
+    drive.output = drive.controller.update(&input);
+    metrics.0.observe_control(
+        &drive.output.applied_v,
+        &drive.output.requested_v,
+        drive.output.over_limit,
+    );
+}
+
+/// The voltages onto the plant's motors.
+fn actuate_system(id: &RobotId, drive: &Drive, plant: &mut dyn Plant) {
+    plant.set_voltages(id.0, drive.output.applied_v);
+}
+
+/// Runs sense → reference → (on control ticks) control → actuate for every robot. The robots do
+/// not interact before the plant steps, so one pass over the entities, each running the systems
+/// in order, is the same schedule as one pass per system.
+fn before_step(
+    q: &mut TickQuery,
+    world: &mut World,
+    plant: &mut dyn Plant,
+    t: f64,
+    control: Option<f64>,
+) {
+    for (id, drive, tracking, sensed, metrics) in q.query_mut(world) {
+        sense_system(id, sensed, plant);
+        reference_system(tracking, sensed, t);
+        if let Some(control_dt) = control {
+            control_system(drive, sensed, metrics, t, control_dt);
+            actuate_system(id, drive, plant);
+        }
+    }
+}
+
+/// The plant advances one step; a divergence names the robot.
+fn step_system(plant: &mut dyn Plant, names: &[String], dt_s: f64) -> Result<(), SimError> {
+    plant.step(dt_s).map_err(|e| match e {
+        PlantError::Diverged { robot, t_s, detail } => SimError::Diverged {
+            robot: names[robot].clone(),
+            t_s,
+            detail,
+        },
+    })
+}
+
+/// Metrics from this tick's sensed state and reference, and a telemetry row when `record` is given.
+type RecordQuery = PreparedQuery<(
+    &'static RobotId,
+    &'static Drive,
+    &'static Tracking,
+    &'static Sensed,
+    &'static mut Metrics,
+)>;
+
+fn record_system(
+    q: &mut RecordQuery,
+    world: &mut World,
+    plant: &dyn Plant,
+    t: f64,
+    record: Option<&mut dyn FnMut(&Row)>,
+) {
+    let mut record = record;
+    for (id, drive, tracking, sensed, metrics) in q.query_mut(world) {
+        let error = observe(&mut metrics.0, tracking, t, sensed);
+        if let Some(rec) = record.as_mut() {
+            let (mass_kg, inertia_kg_m2) = plant.mass_properties(id.0);
+            rec(&Row {
+                t_s: t,
+                robot: id.0,
+                state: sensed.state,
+                reference: sensed.reference,
+                error,
+                output: drive.output,
+                estimates: drive.controller.estimates(),
+                mass_kg,
+                inertia_kg_m2,
+            });
+        }
     }
 }
 
 /// Feeds one sample to a robot's metrics; returns the pose error (heading wrapped).
-fn observe(
-    r: &mut SimRobot,
-    t: f64,
-    state: &RobotState,
-    reference: &RefSample,
-    height_m: Option<f64>,
-) -> Vec3 {
+fn observe(metrics: &mut Accumulator, tracking: &Tracking, t: f64, sensed: &Sensed) -> Vec3 {
+    let (state, reference) = (&sensed.state, &sensed.reference);
     let mut e = state.pose - reference.z;
     e[2] = wrap_angle(e[2]);
-    let dev = r
+    let dev = tracking
         .segment
         .map(|(a, b)| distance_to_segment([state.pose.x, state.pose.y], a, b));
-    if let Some(z) = height_m {
-        r.metrics.observe_height(z);
+    if let Some(z) = sensed.height_m {
+        metrics.observe_height(z);
     }
     let pos_err = e.xy().norm();
-    let settle = match r.goal {
+    let settle = match tracking.goal {
         Some(g) => (
             (state.pose.xy() - g.xy()).norm(),
             wrap_angle(state.pose[2] - g[2]),
         ),
         None => (pos_err, e[2]),
     };
-    r.metrics.observe(t, pos_err, e[2], settle, dev);
+    metrics.observe(t, pos_err, e[2], settle, dev);
     e
 }

@@ -26,8 +26,15 @@ fn run_on(name: &str, plant: PlantChoice) -> Summary {
 /// The chassis of every robot rode within 1 mm of the wheel radius on average.
 fn assert_rides_level(s: &Summary) {
     for r in &s.robots {
-        let (mean, std) = (r.figures.mean_chassis_height_m.unwrap(), r.figures.chassis_height_std_m.unwrap());
-        assert!((mean - 0.058).abs() <= 0.001, "{}: mean height {mean} m", r.name);
+        let (mean, std) = (
+            r.figures.mean_chassis_height_m.unwrap(),
+            r.figures.chassis_height_std_m.unwrap(),
+        );
+        assert!(
+            (mean - 0.058).abs() <= 0.001,
+            "{}: mean height {mean} m",
+            r.name
+        );
         assert!(std < 0.001, "{}: height std {std} m", r.name);
     }
 }
@@ -94,8 +101,18 @@ fn on_rapier_contact_wheels_paper_stabilize_reaches_every_goal_within_1_cm_and_1
     assert_eq!(s.plant, "rapier");
     for r in &s.robots {
         let f = &r.figures;
-        assert!(f.final_position_error_m <= 0.01, "{}: final error {} m", r.name, f.final_position_error_m);
-        assert!(f.final_heading_error_rad.abs() <= 1f64.to_radians(), "{}: heading {} rad", r.name, f.final_heading_error_rad);
+        assert!(
+            f.final_position_error_m <= 0.01,
+            "{}: final error {} m",
+            r.name,
+            f.final_position_error_m
+        );
+        assert!(
+            f.final_heading_error_rad.abs() <= 1f64.to_radians(),
+            "{}: heading {} rad",
+            r.name,
+            f.final_heading_error_rad
+        );
         assert!(f.max_abs_voltage_v <= 24.0);
     }
     assert_rides_level(&s);
@@ -106,7 +123,11 @@ fn on_rapier_contact_wheels_paper_line_and_ellipse_track_within_4_mm() {
     for name in ["paper-line", "paper-ellipse"] {
         let s = run_on(name, PlantChoice::Rapier);
         let f = &s.robots[0].figures;
-        assert!(f.rms_position_error_last_half_m <= 0.004, "{name}: last-half RMS {} m", f.rms_position_error_last_half_m);
+        assert!(
+            f.rms_position_error_last_half_m <= 0.004,
+            "{name}: last-half RMS {} m",
+            f.rms_position_error_last_half_m
+        );
         assert!(f.max_abs_voltage_v <= 24.0);
         assert_rides_level(&s);
     }
@@ -116,8 +137,14 @@ fn on_rapier_contact_wheels_paper_line_and_ellipse_track_within_4_mm() {
 fn compare_on_rapier_the_adaptive_robot_tracks_better_after_the_payload() {
     let s = run("compare");
     assert_eq!(s.plant, "rapier");
-    let a = robot(&s, "adaptive").figures.rms_position_error_after_event_m.unwrap();
-    let f = robot(&s, "fixed").figures.rms_position_error_after_event_m.unwrap();
+    let a = robot(&s, "adaptive")
+        .figures
+        .rms_position_error_after_event_m
+        .unwrap();
+    let f = robot(&s, "fixed")
+        .figures
+        .rms_position_error_after_event_m
+        .unwrap();
     assert!(a < f, "adaptive {a} m vs fixed {f} m");
     assert_eq!(robot(&s, "adaptive").mass_kg, 55.0);
 }
@@ -127,7 +154,14 @@ fn every_shipped_scene_runs_on_both_plants() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes");
     let mut names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
-        .map(|e| e.unwrap().path().file_stem().unwrap().to_string_lossy().into_owned())
+        .map(|e| {
+            e.unwrap()
+                .path()
+                .file_stem()
+                .unwrap()
+                .to_string_lossy()
+                .into_owned()
+        })
         .collect();
     names.sort();
     assert!(names.len() >= 12, "{names:?}");
@@ -140,7 +174,10 @@ fn every_shipped_scene_runs_on_both_plants() {
             // and the run must say so rather than go on.
             if name.ends_with("-faithful") && plant == PlantChoice::Rapier {
                 let e = result.unwrap_err().to_string();
-                assert!(e.contains("the plant diverged at t = ") && e.contains("50 m/s"), "{name}: {e}");
+                assert!(
+                    e.contains("the plant diverged at t = ") && e.contains("50 m/s"),
+                    "{name}: {e}"
+                );
             } else {
                 result.unwrap_or_else(|e| panic!("{name} on {plant:?}: {e}"));
             }
@@ -154,7 +191,11 @@ fn a_push_is_recovered_from() {
     let f = &s.robots[0].figures;
     // 50 N·s on 35 kg: the robot is thrown off the line, then comes back to it.
     assert!(f.rms_position_error_after_event_m.unwrap() > 0.02);
-    assert!(f.final_position_error_m < 0.005, "{}", f.final_position_error_m);
+    assert!(
+        f.final_position_error_m < 0.005,
+        "{}",
+        f.final_position_error_m
+    );
 }
 
 #[test]

@@ -73,17 +73,45 @@ fn contact_wheels_move_the_chassis_at_the_commanded_twist() {
 fn open_loop_sines_agree_with_model_4() {
     use omnibot::control::{ControlInput, Controller, Sine, VoltageScript};
     use omnibot::reference::RefSample;
-    let sine = |amplitude_v, frequency_hz, phase_rad| Sine { amplitude_v, frequency_hz, phase_rad, offset_v: 0.0 };
-    let mut script = VoltageScript::Sines { wheels: [sine(20.0, 0.15, 0.0), sine(16.0, 0.25, 1.0), sine(22.0, 0.1, 2.0)], limit_v: 24.0 };
+    let sine = |amplitude_v, frequency_hz, phase_rad| Sine {
+        amplitude_v,
+        frequency_hz,
+        phase_rad,
+        offset_v: 0.0,
+    };
+    let mut script = VoltageScript::Sines {
+        wheels: [
+            sine(20.0, 0.15, 0.0),
+            sine(16.0, 0.25, 1.0),
+            sine(22.0, 0.1, 2.0),
+        ],
+        limit_v: 24.0,
+    };
     // High grip, low roller friction: 0.2 N across the rollers, nothing along the rolling direction.
-    let friction = Friction::Coulomb { wheel_n: 0.0, transverse_n: 0.2, smoothing_mps: 0.005 };
-    let settings = RapierSettings { ground_mu: 2.0, ..RapierSettings::default() };
-    let start = RobotState { pose: Vec3::new(0.5, -0.3, 0.4), twist: Vec3::zeros() };
+    let friction = Friction::Coulomb {
+        wheel_n: 0.0,
+        transverse_n: 0.2,
+        smoothing_mps: 0.005,
+    };
+    let settings = RapierSettings {
+        ground_mu: 2.0,
+        ..RapierSettings::default()
+    };
+    let start = RobotState {
+        pose: Vec3::new(0.5, -0.3, 0.4),
+        twist: Vec3::zeros(),
+    };
     let mut analytic = AnalyticPlant::new([(RobotParams::PAPER, friction, start)]);
     let mut rapier = RapierPlant::new(settings, 1e-3, [(RobotParams::PAPER, friction, start)]);
     for n in 0..5000 {
         let t = n as f64 * 1e-3;
-        let input = ControlInput { t_s: t, dt_s: 1e-3, pose: Vec3::zeros(), twist: Vec3::zeros(), reference: RefSample::hold(Vec3::zeros()) };
+        let input = ControlInput {
+            t_s: t,
+            dt_s: 1e-3,
+            pose: Vec3::zeros(),
+            twist: Vec3::zeros(),
+            reference: RefSample::hold(Vec3::zeros()),
+        };
         let u = script.update(&input).applied_v;
         for plant in [&mut analytic as &mut dyn Plant, &mut rapier] {
             plant.set_voltages(0, u);
@@ -95,7 +123,10 @@ fn open_loop_sines_agree_with_model_4() {
     let (dp, dth) = ((a.xy() - r.xy()).norm(), (a.z - r.z).abs());
     eprintln!("analytic {a:?}, rapier {r:?}: {dp} m, {dth} rad apart after moving {moved} m");
     assert!(moved > 0.2, "the script should move the robot: {moved} m");
-    assert!(dp <= 0.03 && dth <= 3f64.to_radians(), "analytic {a:?} vs rapier {r:?}");
+    assert!(
+        dp <= 0.03 && dth <= 3f64.to_radians(),
+        "analytic {a:?} vs rapier {r:?}"
+    );
 }
 
 #[test]
@@ -103,6 +134,9 @@ fn the_chassis_rides_at_the_wheel_radius() {
     let mut plant = rapier(RapierSettings::default());
     let s = run(&mut plant, voltages_for(Vec3::new(0.1, 0.1, 0.3)), 3.0);
     let z = plant.chassis_height_m(0).unwrap();
-    assert!((z - RobotParams::PAPER.wheel_radius_m).abs() < 1e-3, "height {z} m");
+    assert!(
+        (z - RobotParams::PAPER.wheel_radius_m).abs() < 1e-3,
+        "height {z} m"
+    );
     assert!(s.pose.z > 0.3, "it turned");
 }

@@ -373,7 +373,10 @@ fn bench(json: bool, runs: usize) -> Result<(), Failure> {
         );
     }
     let mut stdout = std::io::stdout().lock();
-    for (label, plant) in [("analytic", PlantChoice::Analytic), ("rapier/contact", PlantChoice::Rapier)] {
+    for (label, plant) in [
+        ("analytic", PlantChoice::Analytic),
+        ("rapier/contact", PlantChoice::Rapier),
+    ] {
         let r = omnibot::bench::bench(&scene, plant, label, runs).map_err(sim_failure)?;
         if json {
             writeln!(stdout, "{}", serde_json::to_string(&r).map_err(failed)?).map_err(failed)?;

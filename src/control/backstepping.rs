@@ -249,8 +249,8 @@ impl Controller for Backstepping {
         let sgn = self.sign.apply3(&eta);
         let f = self.generalized_force(input, &eta, &sgn);
         // U = (Pᵀ)⁻¹·α⁻¹·F; the adaptation's projection reuses the same map.
-        let force_to_volts =
-            p_transpose_inverse(input.pose[2], self.model.base_radius_m) / self.model.alpha_n_per_v;
+        let force_to_volts = p_transpose_inverse(input.pose[2], self.model.base_radius_m)
+            * (1.0 / self.model.alpha_n_per_v);
         let u_req = force_to_volts * f;
         let (u, over) = self.saturation.apply(u_req, self.model.voltage_limit_v);
         // Anti-windup acts only when saturation really changed the output.

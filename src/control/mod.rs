@@ -49,7 +49,7 @@ pub struct Estimates {
 }
 
 /// A wheel-voltage controller, called once per control tick (zero-order hold in between).
-pub trait Controller: Send + std::fmt::Debug {
+pub trait Controller: Send + Sync + std::fmt::Debug {
     /// Computes the voltages for this tick and advances any internal state by `input.dt_s`.
     fn update(&mut self, input: &ControlInput) -> ControlOutput;
     /// The current parameter estimates, if the controller has any.

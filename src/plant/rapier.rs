@@ -183,8 +183,16 @@ impl RapierPlant {
     fn add_robot(&mut self, params: RobotParams, friction: Friction, state: RobotState) {
         let (r, l) = (params.wheel_radius_m, params.base_radius_m);
         // The chassis rests on the ground if the robot tips over, and meets other chassis if asked.
-        let others = if self.settings.robots_collide { CHASSIS_GROUP } else { Group::NONE };
-        let chassis_groups = InteractionGroups::new(CHASSIS_GROUP, others | GROUND_GROUP, InteractionTestMode::And);
+        let others = if self.settings.robots_collide {
+            CHASSIS_GROUP
+        } else {
+            Group::NONE
+        };
+        let chassis_groups = InteractionGroups::new(
+            CHASSIS_GROUP,
+            others | GROUND_GROUP,
+            InteractionTestMode::And,
+        );
         let yaw = Rotation::from_rotation_z(state.pose.z as f32);
         let chassis_pose = Pose::from_parts(v3(state.pose.x, state.pose.y, r), yaw);
         let mprops = self.chassis_mass_properties(&params);

@@ -13,7 +13,7 @@ use crate::robot::Vec3;
 use nalgebra::Vector2;
 
 /// One sample of a reference: pose, velocity and acceleration (SI units, heading in rad).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RefSample {
     pub z: Vec3,
     pub dz: Vec3,

@@ -364,7 +364,7 @@ pub enum SignSpec {
 
 impl Default for SignSpec {
     fn default() -> Self {
-        SignSpec::Tanh(0.01)
+        SignSpec::Sat(0.01)
     }
 }
 
