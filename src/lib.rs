@@ -20,5 +20,6 @@ pub mod plant;
 pub mod reference;
 pub mod robot;
 pub mod scene;
+pub mod sensor;
 pub mod sim;
 pub mod telemetry;

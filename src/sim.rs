@@ -13,6 +13,7 @@ use crate::plant::{AnalyticPlant, Plant, PlantError, RapierPlant, RobotState};
 use crate::reference::{Path, PathError, RefSample, Reference};
 use crate::robot::{Vec3, wrap_angle};
 use crate::scene::{ActionSpec, PlantSpec, Scene, build_controller};
+use crate::sensor::Sensor;
 use hecs::{PreparedQuery, World};
 
 /// Which plant to run a scene on (the CLI's `--plant`).
@@ -48,7 +49,10 @@ pub enum SimError {
 pub struct Row {
     pub t_s: f64,
     pub robot: usize,
+    /// The true state.
     pub state: RobotState,
+    /// What the controller saw (the true state unless the robot uses encoders).
+    pub measured: RobotState,
     pub reference: RefSample,
     /// Pose error with the heading wrapped.
     pub error: Vec3,
@@ -80,10 +84,13 @@ struct Tracking {
     segment: Option<([f64; 2], [f64; 2])>,
 }
 
-/// This tick's sensed state and reference.
+/// This tick's true and measured state, and the reference.
 #[derive(Default)]
 struct Sensed {
+    /// The plant's state: what the figures judge.
     state: RobotState,
+    /// What the sensor reports: what the controller sees.
+    measured: RobotState,
     reference: RefSample,
     height_m: Option<f64>,
 }
@@ -121,6 +128,7 @@ type TickQuery = PreparedQuery<(
     &'static RobotId,
     &'static mut Drive,
     &'static Tracking,
+    &'static mut Sensor,
     &'static mut Sensed,
     &'static mut Metrics,
 )>;
@@ -242,6 +250,7 @@ impl Sim {
                     segment,
                 },
                 Sensed::default(),
+                spec.sensor.build(&params, start),
                 Metrics(Accumulator::new(duration_s, first_event_s)),
             ));
         }
@@ -431,8 +440,12 @@ fn events_system(
 }
 
 /// What the controllers see: the plant's state (ground truth for now) and the chassis height.
-fn sense_system(id: &RobotId, sensed: &mut Sensed, plant: &dyn Plant) {
+fn sense_system(id: &RobotId, sensor: &mut Sensor, sensed: &mut Sensed, plant: &dyn Plant, t: f64) {
     sensed.state = plant.state(id.0);
+    sensed.measured = match sensor {
+        Sensor::Truth => sensed.state,
+        Sensor::Encoders(o) => o.update(t, plant.wheel_angles_rad(id.0)),
+    };
     sensed.height_m = plant.chassis_height_m(id.0);
 }
 
@@ -452,8 +465,8 @@ fn control_system(
     let input = ControlInput {
         t_s: t,
         dt_s: control_dt,
-        pose: sensed.state.pose,
-        twist: sensed.state.twist,
+        pose: sensed.measured.pose,
+        twist: sensed.measured.twist,
         reference: sensed.reference,
     };
     drive.output = drive.controller.update(&input);
@@ -479,8 +492,8 @@ fn before_step(
     t: f64,
     control: Option<f64>,
 ) {
-    for (id, drive, tracking, sensed, metrics) in q.query_mut(world) {
-        sense_system(id, sensed, plant);
+    for (id, drive, tracking, sensor, sensed, metrics) in q.query_mut(world) {
+        sense_system(id, sensor, sensed, plant, t);
         reference_system(tracking, sensed, t);
         if let Some(control_dt) = control {
             control_system(drive, sensed, metrics, t, control_dt);
@@ -525,6 +538,7 @@ fn record_system(
                 t_s: t,
                 robot: id.0,
                 state: sensed.state,
+                measured: sensed.measured,
                 reference: sensed.reference,
                 error,
                 output: drive.output,

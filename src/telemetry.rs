@@ -7,7 +7,7 @@ use std::io::{self, Write};
 
 /// The header of telemetry.csv.
 pub const HEADER: &str = "t_s,robot,x_m,y_m,theta_rad,vx_mps,vy_mps,omega_rad_s,x_ref_m,y_ref_m,theta_ref_rad,\
-e_x_m,e_y_m,e_theta_rad,u1_v,u2_v,u3_v,u1_req_v,u2_req_v,u3_req_v,over_limit,m_hat_kg,j_hat_kg_m2,k_hat_n,mass_kg,inertia_kg_m2";
+x_meas_m,y_meas_m,theta_meas_rad,e_x_m,e_y_m,e_theta_rad,u1_v,u2_v,u3_v,u1_req_v,u2_req_v,u3_req_v,over_limit,m_hat_kg,j_hat_kg_m2,k_hat_n,mass_kg,inertia_kg_m2";
 
 /// Writes telemetry rows to any writer.
 pub struct CsvWriter<W: Write> {
@@ -28,7 +28,7 @@ impl<W: Write> CsvWriter<W> {
         let name = self.names.get(r.robot).map(String::as_str).unwrap_or("?");
         write!(
             self.out,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.t_s,
             name,
             p.x,
@@ -40,6 +40,9 @@ impl<W: Write> CsvWriter<W> {
             z.x,
             z.y,
             z.z,
+            r.measured.pose.x,
+            r.measured.pose.y,
+            r.measured.pose.z,
             r.error.x,
             r.error.y,
             r.error.z,

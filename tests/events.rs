@@ -59,3 +59,35 @@ fn a_voltage_script_moves_the_robot_open_loop_and_friction_changes_take_effect()
     assert_eq!(s.robots[0].m_hat, None);
     assert_eq!(s.robots[0].controller, "script");
 }
+
+#[test]
+fn encoder_dead_reckoning_tracks_the_true_pose_on_both_plants() {
+    use omnibot::sim::PlantChoice;
+    let text = r#"Scene(duration_s: 20.0, robots: [(sensor: Encoders(), reference: Ellipse(radii_m: (0.2, 0.3), omega_rad_s: 0.3, heading: Tangent(0.0)))])"#;
+    let scene = Scene::parse(text, "encoders.ron").unwrap();
+    for plant in [PlantChoice::Analytic, PlantChoice::Rapier] {
+        let mut sim = Sim::new(&scene, plant, None).unwrap();
+        let mut worst = 0.0f64;
+        let mut last = None;
+        sim.run(&mut |r| {
+            worst = worst.max((r.measured.pose.xy() - r.state.pose.xy()).norm());
+            last = Some(*r);
+        })
+        .unwrap();
+        let last = last.unwrap();
+        // 1200 counts per turn: 0.3 mm of rim per count; the estimate drifts by a few counts.
+        assert!(
+            worst < 0.005,
+            "{plant:?}: dead reckoning was off by {worst} m"
+        );
+        assert!(
+            last.measured.pose != last.state.pose,
+            "{plant:?}: the controller saw the truth"
+        );
+        assert!(
+            (last.state.pose.xy() - last.reference.z.xy()).norm() < 0.03,
+            "{plant:?}: {:?}",
+            last.state.pose
+        );
+    }
+}

@@ -12,7 +12,10 @@ struct Body {
     params: RobotParams,
     friction: Friction,
     state: RobotState,
-    u_v: Vec3,
+    /// The model's constants and the held voltages, kept ready between steps.
+    model: StepModel,
+    /// Hub angles (rad): the wheels roll without slipping, so they turn by P(θ)·ΔZ / r.
+    wheel_angles_rad: [f64; 3],
 }
 
 /// Robots moving by model (4), independently of one another (they pass through each other).
@@ -31,7 +34,8 @@ impl AnalyticPlant {
                 params,
                 friction,
                 state,
-                u_v: Vec3::zeros(),
+                model: StepModel::new(&params, friction, &Vec3::zeros()),
+                wheel_angles_rad: [0.0; 3],
             })
             .collect();
         Self { bodies, t_s: 0.0 }
@@ -49,8 +53,9 @@ impl AnalyticPlant {
     }
 }
 
-/// What model (4) needs within one step, with the divisions done once: the RK4 stages are serial
-/// and call it four times.
+/// What model (4) needs within a step, with the divisions done once (the RK4 stages are serial
+/// and call it four times); kept in the body and rebuilt when the mass or the friction change.
+#[derive(Debug, Clone)]
 struct StepModel {
     l: f64,
     /// α·U (N per wheel), constant over the step (zero-order hold).
@@ -84,7 +89,7 @@ impl StepModel {
 
     /// M⁻¹·(Pᵀ(θ)·(α·U − F_W) − B·Z₂ − [Σ F_Ti·t_i ; 0]) at heading (sin θ, cos θ), written out:
     /// this is the hot loop.
-    #[inline]
+    #[inline(always)]
     fn accel(&self, (s, c): (f64, f64), z2: &Vec3) -> Vec3 {
         let l = self.l;
         // Rows of P(θ): rolling directions R(θ)·D_i and L (see robot::p_matrix).
@@ -136,8 +141,9 @@ impl StepModel {
     }
 }
 
-fn rk4(body: &Body, dt: f64) -> RobotState {
-    let m = StepModel::new(&body.params, body.friction, &body.u_v);
+/// One RK4 step; also returns (sin θ, cos θ) at the step's start.
+fn rk4(body: &Body, dt: f64) -> (RobotState, (f64, f64)) {
+    let m = &body.model;
     let (z1, z2) = (body.state.pose, body.state.twist);
     // The stages' headings differ from θ by a small δ: rotate (sin θ, cos θ) instead of recomputing.
     let (s, c) = sin_cos(z1[2]);
@@ -152,10 +158,24 @@ fn rk4(body: &Body, dt: f64) -> RobotState {
     let z2d = z2 + k3v * dt;
     let k4v = m.accel(rotate_sin_cos(s, c, k3x[2] * dt), &z2d);
     let k4x = z2d;
-    RobotState {
+    let next = RobotState {
         pose: z1 + (k1x + (k2x + k3x) * 2.0 + k4x) * (dt / 6.0),
         twist: z2 + (k1v + (k2v + k3v) * 2.0 + k4v) * (dt / 6.0),
-    }
+    };
+    (next, (s, c))
+}
+
+/// Hub angle increments Δφ = P(θ_mid)·ΔZ / r (rolling without slip), θ_mid halfway through the
+/// step: second order, which is as exact as an encoder needs.
+fn wheel_increments(l: f64, r: f64, (s, c): (f64, f64), dz: &Vec3) -> [f64; 3] {
+    let (s, c) = rotate_sin_cos(s, c, 0.5 * dz[2]);
+    let rows = [
+        (-s, c),
+        (-(SIN_60 * c - 0.5 * s), -(0.5 * c + SIN_60 * s)),
+        (SIN_60 * c + 0.5 * s, -(0.5 * c - SIN_60 * s)),
+    ];
+    let inv_r = 1.0 / r;
+    rows.map(|(a, b)| (a * dz[0] + b * dz[1] + l * dz[2]) * inv_r)
 }
 
 impl Plant for AnalyticPlant {
@@ -172,12 +192,13 @@ impl Plant for AnalyticPlant {
     }
 
     fn set_voltages(&mut self, robot: usize, u_v: [f64; 3]) {
-        self.bodies[robot].u_v = Vec3::from(u_v);
+        let b = &mut self.bodies[robot];
+        b.model.alpha_u = u_v.map(|u| b.params.alpha_n_per_v * u);
     }
 
     fn step(&mut self, dt_s: f64) -> Result<(), PlantError> {
         for (i, b) in self.bodies.iter_mut().enumerate() {
-            let next = rk4(b, dt_s);
+            let (next, trig) = rk4(b, dt_s);
             // Branch-free over all six; NaN fails `<`, as does a runaway state.
             let finite = next
                 .pose
@@ -195,6 +216,15 @@ impl Plant for AnalyticPlant {
                     ),
                 });
             }
+            let dphi = wheel_increments(
+                b.params.base_radius_m,
+                b.params.wheel_radius_m,
+                trig,
+                &(next.pose - b.state.pose),
+            );
+            for (a, d) in b.wheel_angles_rad.iter_mut().zip(dphi) {
+                *a += d;
+            }
             b.state = next;
         }
         self.t_s += dt_s;
@@ -207,13 +237,26 @@ impl Plant for AnalyticPlant {
     }
 
     fn set_mass_properties(&mut self, robot: usize, mass_kg: f64, inertia_kg_m2: f64) {
-        let p = &mut self.bodies[robot].params;
-        p.mass_kg = mass_kg;
-        p.inertia_kg_m2 = inertia_kg_m2;
+        let b = &mut self.bodies[robot];
+        b.params.mass_kg = mass_kg;
+        b.params.inertia_kg_m2 = inertia_kg_m2;
+        b.model = StepModel {
+            alpha_u: b.model.alpha_u,
+            ..StepModel::new(&b.params, b.friction, &Vec3::zeros())
+        };
     }
 
     fn set_friction(&mut self, robot: usize, friction: Friction) {
-        self.bodies[robot].friction = friction;
+        let b = &mut self.bodies[robot];
+        b.friction = friction;
+        b.model = StepModel {
+            alpha_u: b.model.alpha_u,
+            ..StepModel::new(&b.params, friction, &Vec3::zeros())
+        };
+    }
+
+    fn wheel_angles_rad(&self, robot: usize) -> [f64; 3] {
+        self.bodies[robot].wheel_angles_rad
     }
 
     fn apply_impulse(&mut self, robot: usize, impulse_n_s: [f64; 2]) {

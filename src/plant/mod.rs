@@ -66,6 +66,9 @@ pub trait Plant: Send {
     fn set_mass_properties(&mut self, robot: usize, mass_kg: f64, inertia_kg_m2: f64);
     /// Changes the friction under robot `robot`.
     fn set_friction(&mut self, robot: usize, friction: Friction);
+    /// Each hub's angle relative to the chassis (rad, continuous), what an encoder on it measures.
+    /// A positive angle rolls the robot along +D_i.
+    fn wheel_angles_rad(&self, robot: usize) -> [f64; 3];
     /// A shove: an instantaneous horizontal impulse (N·s) on robot `robot`'s chassis at its centre.
     fn apply_impulse(&mut self, robot: usize, impulse_n_s: [f64; 2]);
     /// Height of the chassis centre above the ground (m), for plants that have one.

@@ -79,6 +79,10 @@ struct Wheel {
     grip: ImpulseJointHandle,
     /// Hub axis in the chassis frame (−t_i).
     axis_local: Vector,
+    /// The hub frame in the chassis frame: its x axis is the hub axis.
+    hub_rotation: Rotation,
+    /// Hub angle relative to the chassis (rad), unwrapped step by step.
+    angle_rad: f64,
     /// Normal force of the last step (N).
     normal_n: f32,
 }
@@ -263,6 +267,8 @@ impl RapierPlant {
                 collider,
                 grip,
                 axis_local,
+                hub_rotation: hub_rot,
+                angle_rad: 0.0,
                 normal_n: (params.mass_kg * 9.81 / 3.0) as f32,
             });
         }
@@ -374,18 +380,6 @@ impl RapierPlant {
             }
         }
     }
-
-    /// Hub angles are not tracked yet; wheel spin rates (rad/s) relative to the chassis.
-    pub fn wheel_rates_rad_s(&self, robot: usize) -> [f64; 3] {
-        let r = &self.robots[robot];
-        let c = &self.world.bodies[r.chassis];
-        let mut out = [0.0; 3];
-        for (o, w) in out.iter_mut().zip(&r.wheels) {
-            let axis = *c.rotation() * w.axis_local;
-            *o = f64::from((self.world.bodies[w.body].angvel() - c.angvel()).dot(axis));
-        }
-        out
-    }
 }
 
 impl Plant for RapierPlant {
@@ -423,6 +417,14 @@ impl Plant for RapierPlant {
             let x_axis = *c.rotation() * Vector::X;
             let yaw = f64::from(x_axis.y.atan2(x_axis.x));
             r.theta_rad += wrap_angle(yaw - r.theta_rad);
+            // The wheel's rotation in its hub frame is about the hub's x axis: angle 2·atan2(q.x, q.w).
+            let chassis_rot = *c.rotation();
+            for w in &mut r.wheels {
+                let q = (chassis_rot * w.hub_rotation).inverse()
+                    * *self.world.bodies[w.body].rotation();
+                let raw = 2.0 * f64::from(q.x).atan2(f64::from(q.w));
+                w.angle_rad += wrap_angle(raw - w.angle_rad);
+            }
             let reason = if !(p.is_finite() && v.is_finite() && r.theta_rad.is_finite()) {
                 Some("the state is not finite".to_string())
             } else if p.z < 0.0 {
@@ -467,6 +469,11 @@ impl Plant for RapierPlant {
 
     fn set_friction(&mut self, robot: usize, friction: Friction) {
         self.robots[robot].friction = friction;
+    }
+
+    fn wheel_angles_rad(&self, robot: usize) -> [f64; 3] {
+        let w = &self.robots[robot].wheels;
+        [w[0].angle_rad, w[1].angle_rad, w[2].angle_rad]
     }
 
     fn apply_impulse(&mut self, robot: usize, impulse_n_s: [f64; 2]) {

@@ -15,6 +15,7 @@ use crate::control::{
 use crate::plant::{Friction, RapierSettings, WheelModel, Zone};
 use crate::reference::{Heading, Limits, Path, PathError, Reference};
 use crate::robot::{RobotParams, Vec3};
+use crate::sensor::{Odometry, Sensor};
 use nalgebra::Vector2;
 use serde::Deserialize;
 use std::path::Path as FsPath;
@@ -277,9 +278,56 @@ pub struct RobotSpec {
     pub start: PoseSpec,
     #[serde(default)]
     pub controller: ControllerSpec,
+    /// What the controller sees: the true state, or encoder dead reckoning.
+    #[serde(default)]
+    pub sensor: SensorSpec,
     /// Defaults to holding the start pose.
     #[serde(default)]
     pub reference: Option<ReferenceSpec>,
+}
+
+/// How a robot senses itself.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub enum SensorSpec {
+    /// The plant's true pose and twist.
+    #[default]
+    Truth,
+    /// Wheel encoders dead-reckoned through P⁻¹ (§4.1).
+    Encoders {
+        /// Pulses per hub revolution (the paper's: 300).
+        #[serde(default = "defaults::pulses_per_rev")]
+        pulses_per_rev: u32,
+        /// Count both edges of both channels (×4), as the paper's HCTL-2020 counters do.
+        #[serde(default = "defaults::yes")]
+        quadrature: bool,
+        /// The twist is the pose change over this window (s).
+        #[serde(
+            default = "defaults::velocity_window_s",
+            deserialize_with = "check::positive"
+        )]
+        velocity_window_s: f64,
+    },
+}
+
+impl SensorSpec {
+    /// The sensor of a robot with `params` starting at `start`.
+    pub fn build(self, params: &RobotParams, start: Vec3) -> Sensor {
+        match self {
+            SensorSpec::Truth => Sensor::Truth,
+            SensorSpec::Encoders {
+                pulses_per_rev,
+                quadrature,
+                velocity_window_s,
+            } => Sensor::Encoders(Odometry::new(
+                pulses_per_rev * if quadrature { 4 } else { 1 },
+                params.wheel_radius_m,
+                params.base_radius_m,
+                velocity_window_s,
+                start,
+            )),
+        }
+    }
 }
 
 /// Overrides of the paper's parameters (`RobotParams::PAPER`); unset fields keep the paper's value.
@@ -1037,6 +1085,14 @@ mod defaults {
     }
     pub fn substeps() -> u8 {
         1
+    }
+    pub fn pulses_per_rev() -> u32 {
+        300
+    }
+    pub fn velocity_window_s() -> f64 {
+        // Measured on paper-ellipse with encoders: 20 ms gave 9.6 mm last-half RMS, 50 ms 7.8 mm,
+        // 100 ms 10.6 mm (count noise against lag).
+        0.05
     }
     pub fn yes() -> bool {
         true
