@@ -22,4 +22,5 @@ pub mod robot;
 pub mod scene;
 pub mod sensor;
 pub mod sim;
+pub mod snapshot;
 pub mod telemetry;

@@ -11,9 +11,10 @@ use crate::control::{ControlInput, ControlOutput, Controller, Estimates};
 use crate::metrics::{Accumulator, RobotSummary, Summary, distance_to_segment};
 use crate::plant::{AnalyticPlant, Plant, PlantError, RapierPlant, RobotState};
 use crate::reference::{Path, PathError, RefSample, Reference};
-use crate::robot::{Vec3, wrap_angle};
+use crate::robot::{RobotParams, Vec3, wrap_angle};
 use crate::scene::{ActionSpec, PlantSpec, Scene, build_controller};
 use crate::sensor::Sensor;
+use crate::snapshot::{RobotSnapshot, Snapshot};
 use hecs::{PreparedQuery, World};
 
 /// Which plant to run a scene on (the CLI's `--plant`).
@@ -97,6 +98,13 @@ struct Sensed {
 
 struct Metrics(Accumulator);
 
+/// The points the robot (and its estimate) passed, one per telemetry tick, for snapshots.
+#[derive(Default)]
+struct Trail {
+    truth: Vec<[f64; 2]>,
+    measured: Vec<[f64; 2]>,
+}
+
 struct Event {
     at_s: f64,
     robot: Option<usize>,
@@ -132,6 +140,9 @@ type TickQuery = PreparedQuery<(
     &'static mut Sensed,
     &'static mut Metrics,
 )>;
+
+/// Points of the reference drawn in a snapshot.
+const REFERENCE_PATH_POINTS: usize = 400;
 
 /// Fixed-step time keeping, and when the controllers tick and telemetry is written.
 struct Clock {
@@ -251,6 +262,8 @@ impl Sim {
                 },
                 Sensed::default(),
                 spec.sensor.build(&params, start),
+                Trail::default(),
+                params,
                 Metrics(Accumulator::new(duration_s, first_event_s)),
             ));
         }
@@ -342,6 +355,65 @@ impl Sim {
             record_system(&mut q.record, w, self.plant.as_ref(), t, Some(record));
         }
         Ok(())
+    }
+
+    /// A plain-data picture of the scene now, for renderers.
+    pub fn snapshot(&self) -> Snapshot {
+        let duration_s = self.clock.total_steps as f64 * self.clock.dt_s;
+        let mut robots: Vec<(usize, RobotSnapshot)> = self
+            .world
+            .query::<(
+                &RobotId,
+                &Name,
+                &Drive,
+                &Tracking,
+                &Sensed,
+                &Trail,
+                &RobotParams,
+            )>()
+            .iter()
+            .map(|(id, name, drive, tracking, sensed, trail, params)| {
+                let (state, measured) = (sensed.state, sensed.measured);
+                let differs = trail.measured != trail.truth;
+                let snap = RobotSnapshot {
+                    name: name.0.clone(),
+                    pose: state.pose.into(),
+                    measured_pose: measured.pose.into(),
+                    chassis_height_m: sensed.height_m,
+                    base_radius_m: params.base_radius_m,
+                    wheel_radius_m: params.wheel_radius_m,
+                    wheel_angles_rad: self.plant.wheel_angles_rad(id.0),
+                    roller_angles_rad: Vec::new(),
+                    reference_pose: sensed.reference.z.into(),
+                    goal: tracking.goal.map(Into::into),
+                    trail: trail.truth.clone(),
+                    measured_trail: if differs {
+                        trail.measured.clone()
+                    } else {
+                        Vec::new()
+                    },
+                    reference_path: (0..=REFERENCE_PATH_POINTS)
+                        .map(|k| {
+                            let z = tracking
+                                .reference
+                                .sample(duration_s * k as f64 / REFERENCE_PATH_POINTS as f64)
+                                .z;
+                            [z.x, z.y]
+                        })
+                        .collect(),
+                    estimates: drive.controller.estimates(),
+                    mass_kg: self.plant.mass_properties(id.0).0,
+                };
+                (id.0, snap)
+            })
+            .collect();
+        robots.sort_by_key(|(i, _)| *i);
+        Snapshot {
+            t_s: self.time_s(),
+            plant: self.plant.name().to_string(),
+            robots: robots.into_iter().map(|(_, r)| r).collect(),
+            zones: self.plant.zones(),
+        }
     }
 
     /// The figures so far; `wall_time_s` is the caller's measurement.
@@ -520,6 +592,7 @@ type RecordQuery = PreparedQuery<(
     &'static Tracking,
     &'static Sensed,
     &'static mut Metrics,
+    &'static mut Trail,
 )>;
 
 fn record_system(
@@ -530,9 +603,13 @@ fn record_system(
     record: Option<&mut dyn FnMut(&Row)>,
 ) {
     let mut record = record;
-    for (id, drive, tracking, sensed, metrics) in q.query_mut(world) {
+    for (id, drive, tracking, sensed, metrics, trail) in q.query_mut(world) {
         let error = observe(&mut metrics.0, tracking, t, sensed);
         if let Some(rec) = record.as_mut() {
+            trail.truth.push([sensed.state.pose.x, sensed.state.pose.y]);
+            trail
+                .measured
+                .push([sensed.measured.pose.x, sensed.measured.pose.y]);
             let (mass_kg, inertia_kg_m2) = plant.mass_properties(id.0);
             rec(&Row {
                 t_s: t,

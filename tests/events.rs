@@ -91,3 +91,38 @@ fn encoder_dead_reckoning_tracks_the_true_pose_on_both_plants() {
         );
     }
 }
+
+#[test]
+fn a_snapshot_holds_poses_wheels_goals_paths_and_zones_as_plain_data() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/ice-patch.ron");
+    let scene = Scene::load(&path).unwrap();
+    let mut sim = Sim::new(&scene, omnibot::sim::PlantChoice::Scene, Some(5.0)).unwrap();
+    let mut rows = 0;
+    sim.run(&mut |_| rows += 1).unwrap();
+    let snap = sim.snapshot();
+    assert_eq!((snap.plant.as_str(), snap.t_s), ("rapier", 5.0));
+    assert_eq!(snap.zones.len(), 1);
+    assert_eq!(snap.zones[0].mu, 0.1);
+    let r = &snap.robots[0];
+    assert_eq!(r.trail.len(), rows);
+    assert!(
+        r.measured_trail.is_empty(),
+        "ground truth: no separate estimate to draw"
+    );
+    assert_eq!(r.reference_path.len(), 401);
+    assert!(
+        r.wheel_angles_rad.iter().any(|a| a.abs() > 1.0),
+        "the wheels turned: {:?}",
+        r.wheel_angles_rad
+    );
+    assert_eq!(r.goal, None);
+    assert!((r.chassis_height_m.unwrap() - 0.058).abs() < 1e-3);
+    assert_eq!(r.pose[0], *r.trail.last().map(|p| &p[0]).unwrap());
+    let goals = Scene::parse(
+        r#"Scene(duration_s: 1.0, robots: [(reference: Goal(pose: (x: 1.0)))])"#,
+        "g.ron",
+    )
+    .unwrap();
+    let sim = Sim::new(&goals, omnibot::sim::PlantChoice::Analytic, None).unwrap();
+    assert_eq!(sim.snapshot().robots[0].goal, Some([1.0, 0.0, 0.0]));
+}

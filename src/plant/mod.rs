@@ -71,6 +71,10 @@ pub trait Plant: Send {
     fn wheel_angles_rad(&self, robot: usize) -> [f64; 3];
     /// A shove: an instantaneous horizontal impulse (N·s) on robot `robot`'s chassis at its centre.
     fn apply_impulse(&mut self, robot: usize, impulse_n_s: [f64; 2]);
+    /// Patches of ground with their own friction, for plants that have them.
+    fn zones(&self) -> Vec<Zone> {
+        Vec::new()
+    }
     /// Height of the chassis centre above the ground (m), for plants that have one.
     fn chassis_height_m(&self, _robot: usize) -> Option<f64> {
         None

@@ -482,6 +482,10 @@ impl Plant for RapierPlant {
         }
     }
 
+    fn zones(&self) -> Vec<Zone> {
+        self.settings.zones.clone()
+    }
+
     fn chassis_height_m(&self, robot: usize) -> Option<f64> {
         Some(f64::from(
             self.world.bodies[self.robots[robot].chassis]
