@@ -85,9 +85,9 @@ struct Tracking {
     segment: Option<([f64; 2], [f64; 2])>,
 }
 
-/// This tick's true and measured state, and the reference.
-#[derive(Default)]
+/// The robot's sensor, and this tick's true and measured state and reference.
 struct Sensed {
+    sensor: Sensor,
     /// The plant's state: what the figures judge.
     state: RobotState,
     /// What the sensor reports: what the controller sees.
@@ -96,13 +96,13 @@ struct Sensed {
     height_m: Option<f64>,
 }
 
-struct Metrics(Accumulator);
-
-/// The points the robot (and its estimate) passed, one per telemetry tick, for snapshots.
-#[derive(Default)]
-struct Trail {
-    truth: Vec<[f64; 2]>,
-    measured: Vec<[f64; 2]>,
+/// What the run leaves behind: the figures, and the points the robot (and its estimate) passed,
+/// one per telemetry tick, for snapshots. One component with the sensor's in `Sensed`, so that
+/// the per-tick queries stay short: hecs checks a query's borrows pairwise on every call.
+struct Log {
+    metrics: Accumulator,
+    trail: Vec<[f64; 2]>,
+    measured_trail: Vec<[f64; 2]>,
 }
 
 struct Event {
@@ -136,9 +136,8 @@ type TickQuery = PreparedQuery<(
     &'static RobotId,
     &'static mut Drive,
     &'static Tracking,
-    &'static mut Sensor,
     &'static mut Sensed,
-    &'static mut Metrics,
+    &'static mut Log,
 )>;
 
 /// Points of the reference drawn in a snapshot.
@@ -260,11 +259,19 @@ impl Sim {
                     goal,
                     segment,
                 },
-                Sensed::default(),
-                spec.sensor.build(&params, start),
-                Trail::default(),
+                Sensed {
+                    sensor: spec.sensor.build(&params, start),
+                    state: RobotState::default(),
+                    measured: RobotState::default(),
+                    reference: RefSample::default(),
+                    height_m: None,
+                },
                 params,
-                Metrics(Accumulator::new(duration_s, first_event_s)),
+                Log {
+                    metrics: Accumulator::new(duration_s, first_event_s),
+                    trail: Vec::new(),
+                    measured_trail: Vec::new(),
+                },
             ));
         }
         Ok(Sim {
@@ -368,13 +375,13 @@ impl Sim {
                 &Drive,
                 &Tracking,
                 &Sensed,
-                &Trail,
+                &Log,
                 &RobotParams,
             )>()
             .iter()
-            .map(|(id, name, drive, tracking, sensed, trail, params)| {
+            .map(|(id, name, drive, tracking, sensed, log, params)| {
                 let (state, measured) = (sensed.state, sensed.measured);
-                let differs = trail.measured != trail.truth;
+                let differs = log.measured_trail != log.trail;
                 let snap = RobotSnapshot {
                     name: name.0.clone(),
                     pose: state.pose.into(),
@@ -386,9 +393,9 @@ impl Sim {
                     roller_angles_rad: Vec::new(),
                     reference_pose: sensed.reference.z.into(),
                     goal: tracking.goal.map(Into::into),
-                    trail: trail.truth.clone(),
+                    trail: log.trail.clone(),
                     measured_trail: if differs {
-                        trail.measured.clone()
+                        log.measured_trail.clone()
                     } else {
                         Vec::new()
                     },
@@ -420,15 +427,15 @@ impl Sim {
     pub fn summary(&self, wall_time_s: f64) -> Summary {
         let mut robots: Vec<(usize, RobotSummary)> = self
             .world
-            .query::<(&RobotId, &Name, &Drive, &Metrics)>()
+            .query::<(&RobotId, &Name, &Drive, &Log)>()
             .iter()
-            .map(|(id, name, drive, metrics)| {
+            .map(|(id, name, drive, log)| {
                 let est = drive.controller.estimates();
                 let (mass_kg, inertia_kg_m2) = self.plant.mass_properties(id.0);
                 let summary = RobotSummary {
                     name: name.0.clone(),
                     controller: drive.controller.kind().to_string(),
-                    figures: metrics.0.figures(),
+                    figures: log.metrics.figures(),
                     m_hat: est.map(|e| e.m_hat_kg),
                     j_hat: est.map(|e| e.j_hat_kg_m2),
                     k_hat: est.map(|e| e.k_hat_n),
@@ -512,9 +519,9 @@ fn events_system(
 }
 
 /// What the controllers see: the plant's state (ground truth for now) and the chassis height.
-fn sense_system(id: &RobotId, sensor: &mut Sensor, sensed: &mut Sensed, plant: &dyn Plant, t: f64) {
+fn sense_system(id: &RobotId, sensed: &mut Sensed, plant: &dyn Plant, t: f64) {
     sensed.state = plant.state(id.0);
-    sensed.measured = match sensor {
+    sensed.measured = match &mut sensed.sensor {
         Sensor::Truth => sensed.state,
         Sensor::Encoders(o) => o.update(t, plant.wheel_angles_rad(id.0)),
     };
@@ -527,13 +534,7 @@ fn reference_system(tracking: &Tracking, sensed: &mut Sensed, t: f64) {
 }
 
 /// The controller's new voltages, held for `control_dt` (zero-order hold).
-fn control_system(
-    drive: &mut Drive,
-    sensed: &Sensed,
-    metrics: &mut Metrics,
-    t: f64,
-    control_dt: f64,
-) {
+fn control_system(drive: &mut Drive, sensed: &Sensed, log: &mut Log, t: f64, control_dt: f64) {
     let input = ControlInput {
         t_s: t,
         dt_s: control_dt,
@@ -542,7 +543,7 @@ fn control_system(
         reference: sensed.reference,
     };
     drive.output = drive.controller.update(&input);
-    metrics.0.observe_control(
+    log.metrics.observe_control(
         &drive.output.applied_v,
         &drive.output.requested_v,
         drive.output.over_limit,
@@ -564,11 +565,11 @@ fn before_step(
     t: f64,
     control: Option<f64>,
 ) {
-    for (id, drive, tracking, sensor, sensed, metrics) in q.query_mut(world) {
-        sense_system(id, sensor, sensed, plant, t);
+    for (id, drive, tracking, sensed, log) in q.query_mut(world) {
+        sense_system(id, sensed, plant, t);
         reference_system(tracking, sensed, t);
         if let Some(control_dt) = control {
-            control_system(drive, sensed, metrics, t, control_dt);
+            control_system(drive, sensed, log, t, control_dt);
             actuate_system(id, drive, plant);
         }
     }
@@ -591,8 +592,7 @@ type RecordQuery = PreparedQuery<(
     &'static Drive,
     &'static Tracking,
     &'static Sensed,
-    &'static mut Metrics,
-    &'static mut Trail,
+    &'static mut Log,
 )>;
 
 fn record_system(
@@ -603,12 +603,11 @@ fn record_system(
     record: Option<&mut dyn FnMut(&Row)>,
 ) {
     let mut record = record;
-    for (id, drive, tracking, sensed, metrics, trail) in q.query_mut(world) {
-        let error = observe(&mut metrics.0, tracking, t, sensed);
+    for (id, drive, tracking, sensed, log) in q.query_mut(world) {
+        let error = observe(&mut log.metrics, tracking, t, sensed);
         if let Some(rec) = record.as_mut() {
-            trail.truth.push([sensed.state.pose.x, sensed.state.pose.y]);
-            trail
-                .measured
+            log.trail.push([sensed.state.pose.x, sensed.state.pose.y]);
+            log.measured_trail
                 .push([sensed.measured.pose.x, sensed.measured.pose.y]);
             let (mass_kg, inertia_kg_m2) = plant.mass_properties(id.0);
             rec(&Row {
