@@ -4,7 +4,7 @@ use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use omnibot::metrics::Summary;
-use omnibot::scene::Scene;
+use omnibot::scene::{PlantSpec, RapierSpec, Scene, WheelSpec};
 use omnibot::sim::{PlantChoice, Sim, SimError};
 use omnibot::telemetry::CsvWriter;
 use std::io::{BufWriter, IsTerminal, Write};
@@ -373,11 +373,20 @@ fn bench(json: bool, runs: usize) -> Result<(), Failure> {
         );
     }
     let mut stdout = std::io::stdout().lock();
-    for (label, plant) in [
-        ("analytic", PlantChoice::Analytic),
-        ("rapier/contact", PlantChoice::Rapier),
+    // The roller wheels need a finer step (see the Rapier plant's docs).
+    let mut rollers = scene.clone();
+    rollers.plant = PlantSpec::Rapier(RapierSpec {
+        wheels: WheelSpec::Rollers,
+        friction: scene.plant.friction(),
+        ..RapierSpec::default()
+    });
+    rollers.dt_s = omnibot::plant::ROLLERS_DT_S;
+    for (label, scene, plant) in [
+        ("analytic", &scene, PlantChoice::Analytic),
+        ("rapier/contact", &scene, PlantChoice::Rapier),
+        ("rapier/rollers", &rollers, PlantChoice::Scene),
     ] {
-        let r = omnibot::bench::bench(&scene, plant, label, runs).map_err(sim_failure)?;
+        let r = omnibot::bench::bench(scene, plant, label, runs).map_err(sim_failure)?;
         if json {
             writeln!(stdout, "{}", serde_json::to_string(&r).map_err(failed)?).map_err(failed)?;
         } else {

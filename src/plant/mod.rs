@@ -5,10 +5,11 @@
 //! A plant owns the true state and the true parameters; it never sees a controller or a reference.
 
 mod analytic;
+mod barrel;
 mod rapier;
 
 pub use analytic::AnalyticPlant;
-pub use rapier::{RapierPlant, RapierSettings, WheelModel, Zone};
+pub use rapier::{ROLLERS_DT_S, RapierPlant, RapierSettings, WheelModel, Zone};
 
 use crate::robot::Vec3;
 

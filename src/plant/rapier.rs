@@ -15,6 +15,7 @@
 //!
 //! Everything Rapier stays in this file: the rest of the crate sees poses and twists in f64.
 
+use super::barrel::Barrel;
 use super::{Friction, Plant, PlantError, RobotState};
 use crate::robot::{RobotParams, Vec3, WHEEL_ANGLES_RAD, wrap_angle};
 use rapier3d::prelude::*;
@@ -24,6 +25,8 @@ use rapier3d::prelude::*;
 pub enum WheelModel {
     /// One round collider per wheel, anisotropic friction by joint motors (fast).
     Contact,
+    /// Passive barrel rollers in two staggered rows on each hub, one multibody per wheel (realistic).
+    Rollers,
 }
 
 /// A rectangle of ground with its own friction coefficient (ice, carpet).
@@ -68,23 +71,48 @@ const MOTOR_DAMPING: f32 = 1.0e6;
 const ALLOWED_PENETRATION_M: f32 = 1.0e-4;
 /// Half height of the chassis collider (m); it rides at the wheel centres' height.
 const CHASSIS_HALF_HEIGHT_M: f32 = 0.03;
+/// The plant step the `rollers` model needs (s): at 1 ms with one substep the rollers' contacts
+/// bounce and the robot drifts; 0.5 ms holds the figures the tests check.
+pub const ROLLERS_DT_S: f64 = 5e-4;
+/// Rollers per row (two rows per wheel).
+const ROLLERS_PER_ROW: usize = 4;
+const ROLLER_MASS_KG: f64 = 0.01;
+/// Distance of the roller axes from the hub axis, as a share of the wheel radius.
+const ROLLER_CENTRE_RADIUS: f64 = 0.5;
+/// Each roller covers ±28° of its row's 60° sector; the other row, turned by 30°, covers the gaps.
+const ROLLER_HALF_ANGLE_RAD: f64 = 43.0 * std::f64::consts::PI / 180.0;
+/// The two rows sit this far either side of the wheel's mid-plane (m).
+const ROLLER_ROW_OFFSET_M: f64 = 0.0;
+/// Roller surface friction; combined by `Min`, the ground's μ decides.
+const ROLLER_SURFACE_MU: f32 = 100.0;
 const GROUND_GROUP: Group = Group::GROUP_1;
 const CHASSIS_GROUP: Group = Group::GROUP_2;
 const WHEEL_GROUP: Group = Group::GROUP_3;
 
+/// The parts of a `contact` wheel: its ball collider and its friction joint to the ground.
 #[derive(Debug)]
-struct Wheel {
-    body: RigidBodyHandle,
+struct ContactWheel {
     collider: ColliderHandle,
     grip: ImpulseJointHandle,
+    /// Normal force of the last step (N).
+    normal_n: f32,
+}
+
+#[derive(Debug)]
+struct Wheel {
+    /// The hub body (for `rollers`, the root of the wheel's multibody).
+    body: RigidBodyHandle,
+    contact: Option<ContactWheel>,
+    /// The wheel's roller links (empty for `contact`).
+    rollers: Vec<RigidBodyHandle>,
+    /// The multibody joint of the first roller, to reach the wheel's multibody.
+    roller_joint: Option<MultibodyJointHandle>,
     /// Hub axis in the chassis frame (−t_i).
     axis_local: Vector,
     /// The hub frame in the chassis frame: its x axis is the hub axis.
     hub_rotation: Rotation,
     /// Hub angle relative to the chassis (rad), unwrapped step by step.
     angle_rad: f64,
-    /// Normal force of the last step (N).
-    normal_n: f32,
 }
 
 #[derive(Debug)]
@@ -117,6 +145,15 @@ impl std::fmt::Debug for RapierPlant {
     }
 }
 
+/// F_T: the transverse (roller) friction of a friction model (N).
+fn transverse_friction_n(friction: Friction) -> f64 {
+    match friction {
+        Friction::None => 0.0,
+        Friction::Constant { force_n } => force_n,
+        Friction::Coulomb { transverse_n, .. } => transverse_n,
+    }
+}
+
 fn v3(x: f64, y: f64, z: f64) -> Vector {
     Vector::new(x as f32, y as f32, z as f32)
 }
@@ -144,7 +181,11 @@ impl RapierPlant {
         let ground = world.insert_body(RigidBodyBuilder::fixed());
         let ground_collider = world.insert_collider(
             ColliderBuilder::halfspace(nalgebra::Unit::new_unchecked(Vector::Z))
-                .friction(0.0)
+                // `contact` wheels get their grip from joint motors; rollers from the contacts.
+                .friction(match settings.wheels {
+                    WheelModel::Contact => 0.0,
+                    WheelModel::Rollers => settings.ground_mu as f32,
+                })
                 .friction_combine_rule(CoefficientCombineRule::Min)
                 .collision_groups(InteractionGroups::new(
                     GROUND_GROUP,
@@ -227,24 +268,28 @@ impl RapierPlant {
             let hub_rot = Rotation::from_rotation_z((phi + std::f64::consts::PI) as f32);
             let hub_local = Pose::from_parts(v3(l * phi.cos(), l * phi.sin(), 0.0), hub_rot);
             let wheel_pose = chassis_pose * hub_local;
+            let hub_props = match self.settings.wheels {
+                WheelModel::Contact => wheel_props,
+                WheelModel::Rollers => {
+                    let m_h = m_w - (2 * ROLLERS_PER_ROW) as f64 * ROLLER_MASS_KG;
+                    let rh = ROLLER_CENTRE_RADIUS * r;
+                    MassProperties::new(
+                        Vector::ZERO,
+                        m_h as f32,
+                        v3(
+                            0.5 * m_h * rh * rh,
+                            0.25 * m_h * rh * rh,
+                            0.25 * m_h * rh * rh,
+                        ),
+                    )
+                }
+            };
             let body = self.world.insert_body(
                 RigidBodyBuilder::dynamic()
                     .pose(wheel_pose)
-                    .additional_mass_properties(wheel_props)
+                    .additional_mass_properties(hub_props)
                     .can_sleep(false)
                     .allow_fast_rotation(true),
-            );
-            let collider = self.world.insert_collider(
-                ColliderBuilder::ball(r as f32)
-                    .density(0.0)
-                    .friction(0.0)
-                    .friction_combine_rule(CoefficientCombineRule::Min)
-                    .collision_groups(InteractionGroups::new(
-                        WHEEL_GROUP,
-                        GROUND_GROUP,
-                        InteractionTestMode::And,
-                    )),
-                Some(body),
             );
             let hub = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
                 .local_frame1(hub_local)
@@ -252,25 +297,25 @@ impl RapierPlant {
                 .contacts_enabled(false)
                 .build();
             self.world.insert_impulse_joint(chassis, body, hub);
-            let grip = GenericJointBuilder::new(JointAxesMask::empty())
-                .motor_velocity(JointAxis::LinX, 0.0, MOTOR_DAMPING)
-                .motor_velocity(JointAxis::LinY, 0.0, MOTOR_DAMPING)
-                .motor_max_force(JointAxis::LinX, 0.0)
-                .motor_max_force(JointAxis::LinY, 0.0)
-                // A joint's two bodies stop colliding unless told otherwise: keep the wheel on the ground.
-                .contacts_enabled(true)
-                .build();
-            let grip = self.world.insert_impulse_joint(self.ground, body, grip);
-            let axis_local = hub_rot * Vector::X;
-            wheels.push(Wheel {
+            let mut wheel = Wheel {
                 body,
-                collider,
-                grip,
-                axis_local,
+                contact: None,
+                rollers: Vec::new(),
+                roller_joint: None,
+                axis_local: hub_rot * Vector::X,
                 hub_rotation: hub_rot,
                 angle_rad: 0.0,
-                normal_n: (params.mass_kg * 9.81 / 3.0) as f32,
-            });
+            };
+            match self.settings.wheels {
+                WheelModel::Contact => wheel.contact = Some(self.add_contact_wheel(body, &params)),
+                WheelModel::Rollers => self.add_rollers(
+                    &mut wheel,
+                    wheel_pose,
+                    &params,
+                    transverse_friction_n(friction),
+                ),
+            }
+            wheels.push(wheel);
         }
         self.robots.push(Robot {
             params,
@@ -280,6 +325,130 @@ impl RapierPlant {
             u_v: [0.0; 3],
             theta_rad: state.pose.z,
         });
+    }
+
+    /// A ball collider on the hub and its friction joint to the ground (see the module docs).
+    fn add_contact_wheel(&mut self, body: RigidBodyHandle, params: &RobotParams) -> ContactWheel {
+        let collider = self.world.insert_collider(
+            ColliderBuilder::ball(params.wheel_radius_m as f32)
+                .density(0.0)
+                .friction(0.0)
+                .friction_combine_rule(CoefficientCombineRule::Min)
+                .collision_groups(InteractionGroups::new(
+                    WHEEL_GROUP,
+                    GROUND_GROUP,
+                    InteractionTestMode::And,
+                )),
+            Some(body),
+        );
+        let grip = GenericJointBuilder::new(JointAxesMask::empty())
+            .motor_velocity(JointAxis::LinX, 0.0, MOTOR_DAMPING)
+            .motor_velocity(JointAxis::LinY, 0.0, MOTOR_DAMPING)
+            .motor_max_force(JointAxis::LinX, 0.0)
+            .motor_max_force(JointAxis::LinY, 0.0)
+            // A joint's two bodies stop colliding unless told otherwise: keep the wheel on the ground.
+            .contacts_enabled(true)
+            .build();
+        let grip = self.world.insert_impulse_joint(self.ground, body, grip);
+        ContactWheel {
+            collider,
+            grip,
+            normal_n: (params.mass_kg * 9.81 / 3.0) as f32,
+        }
+    }
+
+    /// Two staggered rows of barrel rollers on the hub, each on a revolute multibody joint about its
+    /// own axis (the wheel's tangent there), with dry joint friction standing for F_T. A roller's
+    /// surface is the part of the sphere of radius r around the hub centre that its sector covers,
+    /// ρ(s) = √(r² − s²) − R_c at distance s along its axis, so the wheel's envelope stays round.
+    fn add_rollers(
+        &mut self,
+        wheel: &mut Wheel,
+        wheel_pose: Pose,
+        params: &RobotParams,
+        transverse_n: f64,
+    ) {
+        let r = params.wheel_radius_m;
+        let rc = ROLLER_CENTRE_RADIUS * r;
+        let half_angle = ROLLER_HALF_ANGLE_RAD;
+        let s_max = r * half_angle.sin();
+        let rho0 = r - rc;
+        let shape = SharedShape::new(Barrel {
+            envelope_radius: r as f32,
+            axis_offset: rc as f32,
+            half_length: s_max as f32,
+        });
+        let m = ROLLER_MASS_KG;
+        let props = MassProperties::new(
+            Vector::ZERO,
+            m as f32,
+            v3(
+                0.5 * m * rho0 * rho0,
+                m * (3.0 * rho0 * rho0 + 4.0 * s_max * s_max) / 12.0,
+                m * (3.0 * rho0 * rho0 + 4.0 * s_max * s_max) / 12.0,
+            ),
+        );
+        let groups = InteractionGroups::new(WHEEL_GROUP, GROUND_GROUP, InteractionTestMode::And);
+        for row in 0..2 {
+            let axial = if row == 0 {
+                ROLLER_ROW_OFFSET_M
+            } else {
+                -ROLLER_ROW_OFFSET_M
+            };
+            for j in 0..ROLLERS_PER_ROW {
+                let beta =
+                    std::f64::consts::TAU * (j as f64 + 0.5 * row as f64) / ROLLERS_PER_ROW as f64;
+                // In the hub frame (x = hub axis): centre, outward normal n, roller axis t = x̂ × n.
+                let n = Vector::new(0.0, beta.cos() as f32, beta.sin() as f32);
+                let t = Vector::X.cross(n);
+                let frame = Pose::from_parts(
+                    Vector::X * axial as f32 + n * rc as f32,
+                    Rotation::from_mat3(&Mat3::from_cols(t, n, t.cross(n))),
+                );
+                let body = self.world.insert_body(
+                    RigidBodyBuilder::dynamic()
+                        .pose(wheel_pose * frame)
+                        .additional_mass_properties(props)
+                        .can_sleep(false)
+                        .allow_fast_rotation(true),
+                );
+                self.world.insert_collider(
+                    ColliderBuilder::new(shape.clone())
+                        .density(0.0)
+                        .friction(ROLLER_SURFACE_MU)
+                        .friction_combine_rule(CoefficientCombineRule::Min)
+                        .collision_groups(groups),
+                    Some(body),
+                );
+                let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+                    .local_frame1(frame)
+                    .local_frame2(Pose::IDENTITY)
+                    .build();
+                if let Some(h) = self.world.insert_multibody_joint(wheel.body, body, joint) {
+                    wheel.roller_joint.get_or_insert(h);
+                }
+                wheel.rollers.push(body);
+            }
+        }
+        self.set_roller_friction(wheel.roller_joint, transverse_n * rho0);
+    }
+
+    /// Zero damping (Rapier gives multibody joints 0.1, which stops free rollers) and dry friction
+    /// `torque_n_m` on every roller joint of the wheel.
+    fn set_roller_friction(&mut self, roller_joint: Option<MultibodyJointHandle>, torque_n_m: f64) {
+        let Some((mb, _)) = roller_joint.and_then(|h| self.world.multibody_joints.get_mut(h))
+        else {
+            return;
+        };
+        mb.damping_mut().fill(0.0);
+        let dofs: Vec<usize> = mb
+            .links()
+            .filter(|l| !l.is_root())
+            .map(|l| l.assembly_id())
+            .collect();
+        for dof in dofs {
+            mb.frictions_mut()[dof] = torque_n_m as f32;
+        }
     }
 
     fn ground_mu(&self, x: f64, y: f64) -> f64 {
@@ -301,17 +470,19 @@ impl RapierPlant {
             };
             let robot = &self.robots[ri];
             let p = robot.params;
-            let (fw, ft, vs) = match robot.friction {
-                Friction::None => (0.0, 0.0, 1.0),
-                Friction::Constant { force_n } => (force_n, force_n, 0.005),
+            let (fw, vs) = match robot.friction {
+                Friction::None => (0.0, 1.0),
+                Friction::Constant { force_n } => (force_n, 0.005),
                 Friction::Coulomb {
                     wheel_n,
-                    transverse_n,
                     smoothing_mps,
-                } => (wheel_n, transverse_n, smoothing_mps),
+                    ..
+                } => (wheel_n, smoothing_mps),
             };
+            let ft = transverse_friction_n(robot.friction);
             let mut chassis_torque = Vector::ZERO;
-            let mut frames = Vec::with_capacity(3);
+            let mut torques = Vec::with_capacity(3);
+            let mut grips = Vec::with_capacity(3);
             for (i, w) in robot.wheels.iter().enumerate() {
                 let axis = chassis_rot * w.axis_local;
                 let wheel = &self.world.bodies[w.body];
@@ -321,6 +492,8 @@ impl RapierPlant {
                 let force = p.motor_force_n(robot.u_v[i], rim_v) - fw * (rim_v / vs).tanh();
                 let torque = axis * (p.wheel_radius_m * force) as f32;
                 chassis_torque -= torque;
+                torques.push((w.body, torque));
+                let Some(cw) = &w.contact else { continue };
                 let centre = wheel.translation();
                 let contact = Vector::new(
                     centre.x,
@@ -336,11 +509,9 @@ impl RapierPlant {
                 );
                 let frame_wheel = wheel.position().inverse() * frame_world;
                 let mu = self.ground_mu(f64::from(contact.x), f64::from(contact.y));
-                let n = f64::from(w.normal_n.max(0.0));
-                frames.push((
-                    w.body,
-                    w.grip,
-                    torque,
+                let n = f64::from(cw.normal_n.max(0.0));
+                grips.push((
+                    cw.grip,
                     frame_world,
                     frame_wheel,
                     (ft.min(mu * n)) as f32,
@@ -348,11 +519,13 @@ impl RapierPlant {
                 ));
             }
             let chassis = robot.chassis;
-            for (body, grip, torque, frame_world, frame_wheel, transverse_max, grip_max) in frames {
+            for (body, torque) in torques {
                 if let Some(b) = self.world.bodies.get_mut(body) {
                     b.reset_torques(true);
                     b.add_torque(torque, true);
                 }
+            }
+            for (grip, frame_world, frame_wheel, transverse_max, grip_max) in grips {
                 if let Some(j) = self.world.impulse_joints.get_mut(grip, true) {
                     j.data.set_local_frame1(frame_world);
                     j.data.set_local_frame2(frame_wheel);
@@ -367,18 +540,35 @@ impl RapierPlant {
         }
     }
 
-    /// Normal forces from this step's contact impulses, for the next step's friction limits.
+    /// Normal forces of `contact` wheels from this step's contact impulses, for the next step's
+    /// friction limits.
     fn read_normals(&mut self, dt: f32) {
         for robot in &mut self.robots {
-            for w in &mut robot.wheels {
-                w.normal_n = self
+            for cw in robot.wheels.iter_mut().filter_map(|w| w.contact.as_mut()) {
+                cw.normal_n = self
                     .world
                     .narrow_phase
-                    .contact_pair(w.collider, self.ground_collider)
+                    .contact_pair(cw.collider, self.ground_collider)
                     .filter(|c| c.has_any_active_contact())
                     .map_or(0.0, |c| c.total_impulse().z.abs() / dt);
             }
         }
+    }
+}
+
+impl RapierPlant {
+    /// Spin rates (rad/s) of wheel `wheel`'s rollers about their own axes, relative to the hub;
+    /// empty for `contact` wheels.
+    pub fn roller_rates_rad_s(&self, robot: usize, wheel: usize) -> Vec<f64> {
+        let w = &self.robots[robot].wheels[wheel];
+        let hub = &self.world.bodies[w.body];
+        w.rollers
+            .iter()
+            .map(|&b| {
+                let rb = &self.world.bodies[b];
+                f64::from((rb.angvel() - hub.angvel()).dot(*rb.rotation() * Vector::X))
+            })
+            .collect()
     }
 }
 
@@ -469,6 +659,15 @@ impl Plant for RapierPlant {
 
     fn set_friction(&mut self, robot: usize, friction: Friction) {
         self.robots[robot].friction = friction;
+        let rho0 = self.robots[robot].params.wheel_radius_m * (1.0 - ROLLER_CENTRE_RADIUS);
+        let joints: Vec<_> = self.robots[robot]
+            .wheels
+            .iter()
+            .map(|w| w.roller_joint)
+            .collect();
+        for joint in joints {
+            self.set_roller_friction(joint, transverse_friction_n(friction) * rho0);
+        }
     }
 
     fn wheel_angles_rad(&self, robot: usize) -> [f64; 3] {

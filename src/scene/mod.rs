@@ -157,6 +157,7 @@ impl RapierSpec {
         RapierSettings {
             wheels: match self.wheels {
                 WheelSpec::Contact => WheelModel::Contact,
+                WheelSpec::Rollers => WheelModel::Rollers,
             },
             ground_mu: self.ground_mu,
             zones: self
@@ -182,6 +183,8 @@ pub enum WheelSpec {
     /// One round collider per wheel; grip and roller friction by force-limited joint motors.
     #[default]
     Contact,
+    /// Two staggered rows of passive barrel rollers per wheel, each on its own joint.
+    Rollers,
 }
 
 /// A rectangle of ground with its own friction coefficient.
