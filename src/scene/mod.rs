@@ -946,6 +946,12 @@ impl Scene {
             ));
         }
         if let PlantSpec::Rapier(r) = &self.plant {
+            if r.wheels == WheelSpec::Rollers && !r.zones.is_empty() {
+                return Err(invalid(
+                    "plant.zones".into(),
+                    "friction zones work with `wheels: Contact` only so far; the roller wheels take the ground's μ from `ground_mu`".into(),
+                ));
+            }
             for (i, z) in r.zones.iter().enumerate() {
                 if !(z.min_m.0 < z.max_m.0 && z.min_m.1 < z.max_m.1) {
                     return Err(invalid(
