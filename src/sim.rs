@@ -31,6 +31,10 @@ pub enum PlantChoice {
 pub enum SimError {
     #[error("duration must be a finite number > 0 s, got {0}")]
     BadDuration(f64),
+    #[error(
+        "the scene has {0} obstacle(s), which only the Rapier plant simulates; run it with --plant rapier"
+    )]
+    ObstaclesNeedRapier(usize),
     #[error("robot \"{robot}\": the plant diverged at t = {t_s:.4} s: {detail}")]
     Diverged {
         robot: String,
@@ -210,10 +214,14 @@ impl Sim {
         };
         let plant: Box<dyn Plant> = if rapier {
             Box::new(RapierPlant::new(
-                scene.plant.rapier_settings(scene.robots_collide),
+                scene
+                    .plant
+                    .rapier_settings(scene.robots_collide, &scene.obstacles),
                 scene.dt_s,
                 starts,
             ))
+        } else if !scene.obstacles.is_empty() {
+            return Err(SimError::ObstaclesNeedRapier(scene.obstacles.len()));
         } else {
             Box::new(AnalyticPlant::new(starts))
         };
@@ -420,6 +428,7 @@ impl Sim {
             plant: self.plant.name().to_string(),
             robots: robots.into_iter().map(|(_, r)| r).collect(),
             zones: self.plant.zones(),
+            obstacles: self.plant.obstacles(),
         }
     }
 

@@ -3,7 +3,7 @@
 //! a renderer never touches the simulation's internals.
 
 use crate::control::Estimates;
-use crate::plant::Zone;
+use crate::plant::{Obstacle, Zone};
 
 /// The whole scene at one instant.
 #[derive(Debug, Clone, PartialEq)]
@@ -14,6 +14,8 @@ pub struct Snapshot {
     pub robots: Vec<RobotSnapshot>,
     /// Patches of ground with their own friction.
     pub zones: Vec<Zone>,
+    /// Static boxes and walls.
+    pub obstacles: Vec<Obstacle>,
 }
 
 /// One robot at one instant.

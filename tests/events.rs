@@ -126,3 +126,25 @@ fn a_snapshot_holds_poses_wheels_goals_paths_and_zones_as_plain_data() {
     let sim = Sim::new(&goals, omnibot::sim::PlantChoice::Analytic, None).unwrap();
     assert_eq!(sim.snapshot().robots[0].goal, Some([1.0, 0.0, 0.0]));
 }
+
+#[test]
+fn a_wall_stops_a_robot_sent_through_it() {
+    use omnibot::sim::PlantChoice;
+    let text = r#"Scene(duration_s: 15.0, plant: Rapier(),
+        obstacles: [Box(center_m: (0.6, 0.0), size_m: (0.1, 2.0, 0.3))],
+        robots: [(reference: Goal(pose: (x: 1.2)))])"#;
+    let scene = Scene::parse(text, "wall.ron").unwrap();
+    let mut sim = Sim::new(&scene, PlantChoice::Scene, None).unwrap();
+    let mut last = None;
+    sim.run(&mut |r| last = Some(*r)).unwrap();
+    let x = last.unwrap().state.pose.x;
+    // The first wheel (0.23 m ahead, 58 mm radius) meets the wall's face at x = 0.55.
+    assert!((0.2..0.3).contains(&x), "the robot stopped at x = {x} m");
+    assert_eq!(sim.snapshot().obstacles.len(), 1);
+    // The analytic plant has no obstacles, and says so.
+    let e = Sim::new(&scene, PlantChoice::Analytic, None)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("only the Rapier plant"), "{e}");
+}

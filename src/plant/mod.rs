@@ -9,7 +9,7 @@ mod barrel;
 mod rapier;
 
 pub use analytic::AnalyticPlant;
-pub use rapier::{ROLLERS_DT_S, RapierPlant, RapierSettings, WheelModel, Zone};
+pub use rapier::{Obstacle, ROLLERS_DT_S, RapierPlant, RapierSettings, WheelModel, Zone};
 
 use crate::robot::Vec3;
 
@@ -72,6 +72,10 @@ pub trait Plant: Send {
     fn wheel_angles_rad(&self, robot: usize) -> [f64; 3];
     /// A shove: an instantaneous horizontal impulse (N·s) on robot `robot`'s chassis at its centre.
     fn apply_impulse(&mut self, robot: usize, impulse_n_s: [f64; 2]);
+    /// Static obstacles, for plants that have them.
+    fn obstacles(&self) -> Vec<Obstacle> {
+        Vec::new()
+    }
     /// Patches of ground with their own friction, for plants that have them.
     fn zones(&self) -> Vec<Zone> {
         Vec::new()

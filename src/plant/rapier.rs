@@ -37,6 +37,14 @@ pub struct Zone {
     pub mu: f64,
 }
 
+/// A static box standing on the ground.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Obstacle {
+    pub center_m: [f64; 2],
+    pub half_extents_m: [f64; 3],
+    pub yaw_rad: f64,
+}
+
 /// Settings of the Rapier plant shared by all its robots.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RapierSettings {
@@ -50,6 +58,8 @@ pub struct RapierSettings {
     pub substeps: usize,
     /// Whether robots collide with each other.
     pub robots_collide: bool,
+    /// Static boxes and walls; robots' chassis and wheels collide with them.
+    pub obstacles: Vec<Obstacle>,
 }
 
 impl Default for RapierSettings {
@@ -61,6 +71,7 @@ impl Default for RapierSettings {
             wheel_mass_kg: 0.5,
             substeps: 1,
             robots_collide: true,
+            obstacles: Vec::new(),
         }
     }
 }
@@ -85,6 +96,8 @@ const ROLLER_HALF_ANGLE_RAD: f64 = 43.0 * std::f64::consts::PI / 180.0;
 const ROLLER_ROW_OFFSET_M: f64 = 0.0;
 /// Roller surface friction; combined by `Min`, the ground's μ decides.
 const ROLLER_SURFACE_MU: f32 = 100.0;
+/// Friction of obstacles' surfaces.
+const OBSTACLE_MU: f32 = 0.5;
 const GROUND_GROUP: Group = Group::GROUP_1;
 const CHASSIS_GROUP: Group = Group::GROUP_2;
 const WHEEL_GROUP: Group = Group::GROUP_3;
@@ -194,6 +207,24 @@ impl RapierPlant {
                 )),
             Some(ground),
         );
+        for o in &settings.obstacles {
+            let [hx, hy, hz] = o.half_extents_m;
+            let pose = Pose::from_parts(
+                v3(o.center_m[0], o.center_m[1], hz),
+                Rotation::from_rotation_z(o.yaw_rad as f32),
+            );
+            world.insert_collider(
+                ColliderBuilder::cuboid(hx as f32, hy as f32, hz as f32)
+                    .position(pose)
+                    .friction(OBSTACLE_MU)
+                    .collision_groups(InteractionGroups::new(
+                        GROUND_GROUP,
+                        Group::ALL,
+                        InteractionTestMode::And,
+                    )),
+                Some(ground),
+            );
+        }
         let mut plant = RapierPlant {
             world,
             ground,
@@ -679,6 +710,10 @@ impl Plant for RapierPlant {
         if let Some(c) = self.world.bodies.get_mut(self.robots[robot].chassis) {
             c.apply_impulse(v3(impulse_n_s[0], impulse_n_s[1], 0.0), true);
         }
+    }
+
+    fn obstacles(&self) -> Vec<Obstacle> {
+        self.settings.obstacles.clone()
     }
 
     fn zones(&self) -> Vec<Zone> {

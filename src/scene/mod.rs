@@ -12,7 +12,7 @@ use crate::control::{
     AdaptOptions, AntiWindup, Backstepping, Controller, Estimates, Gains, Saturation, SignMode,
     Sine, VoltageScript,
 };
-use crate::plant::{Friction, RapierSettings, WheelModel, Zone};
+use crate::plant::{Friction, Obstacle, RapierSettings, WheelModel, Zone};
 use crate::reference::{Heading, Limits, Path, PathError, Reference};
 use crate::robot::{RobotParams, Vec3};
 use crate::sensor::{Odometry, Sensor};
@@ -77,6 +77,9 @@ pub struct Scene {
     /// Whether robots collide with each other (plants with collisions; the analytic plant has none).
     #[serde(default = "defaults::yes")]
     pub robots_collide: bool,
+    /// Static boxes and walls (the Rapier plant only).
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleSpec>,
     #[serde(default)]
     pub events: Vec<EventSpec>,
 }
@@ -102,11 +105,17 @@ impl PlantSpec {
 
     /// The Rapier settings: the scene's own, or the defaults when the scene is written for the
     /// analytic plant and run with `--plant rapier`.
-    pub fn rapier_settings(&self, robots_collide: bool) -> RapierSettings {
-        match self {
+    pub fn rapier_settings(
+        &self,
+        robots_collide: bool,
+        obstacles: &[ObstacleSpec],
+    ) -> RapierSettings {
+        let mut settings = match self {
             PlantSpec::Rapier(r) => r.to_settings(robots_collide),
             PlantSpec::Analytic(_) => RapierSpec::default().to_settings(robots_collide),
-        }
+        };
+        settings.obstacles = obstacles.iter().map(ObstacleSpec::to_obstacle).collect();
+        settings
     }
 }
 
@@ -172,6 +181,7 @@ impl RapierSpec {
             wheel_mass_kg: self.wheel_mass_kg,
             substeps: usize::from(self.substeps.max(1)),
             robots_collide,
+            obstacles: Vec::new(),
         }
     }
 }
@@ -185,6 +195,37 @@ pub enum WheelSpec {
     Contact,
     /// Two staggered rows of passive barrel rollers per wheel, each on its own joint.
     Rollers,
+}
+
+/// A static obstacle.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub enum ObstacleSpec {
+    /// A box standing on the ground: centre (x, y), full size (x, y, z), turned by `yaw_rad`.
+    Box {
+        #[serde(deserialize_with = "check::finite2")]
+        center_m: (f64, f64),
+        #[serde(deserialize_with = "check::positive3")]
+        size_m: [f64; 3],
+        #[serde(default, deserialize_with = "check::finite")]
+        yaw_rad: f64,
+    },
+}
+
+impl ObstacleSpec {
+    pub fn to_obstacle(&self) -> Obstacle {
+        match self {
+            ObstacleSpec::Box {
+                center_m,
+                size_m,
+                yaw_rad,
+            } => Obstacle {
+                center_m: [center_m.0, center_m.1],
+                half_extents_m: size_m.map(|v| 0.5 * v),
+                yaw_rad: *yaw_rad,
+            },
+        }
+    }
 }
 
 /// A rectangle of ground with its own friction coefficient.
