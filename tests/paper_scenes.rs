@@ -137,15 +137,7 @@ fn on_rapier_contact_wheels_paper_line_and_ellipse_track_within_4_mm() {
 fn compare_on_rapier_the_adaptive_robot_tracks_better_after_the_payload() {
     let s = run("compare");
     assert_eq!(s.plant, "rapier");
-    let a = robot(&s, "adaptive")
-        .figures
-        .rms_position_error_after_event_m
-        .unwrap();
-    let f = robot(&s, "fixed")
-        .figures
-        .rms_position_error_after_event_m
-        .unwrap();
-    assert!(a < f, "adaptive {a} m vs fixed {f} m");
+    assert_adaptive_beats_fixed_after_the_event(&s);
     assert_eq!(robot(&s, "adaptive").mass_kg, 55.0);
 }
 
@@ -237,16 +229,20 @@ fn paper_faithful_variants_track_within_1_mm_but_ask_for_far_more_than_24_v() {
 #[test]
 fn after_a_payload_the_adaptive_robot_tracks_better_than_the_fixed_one() {
     let s = run("payload-change");
-    let a = robot(&s, "adaptive")
-        .figures
-        .rms_position_error_after_event_m
-        .unwrap();
-    let f = robot(&s, "fixed")
-        .figures
-        .rms_position_error_after_event_m
-        .unwrap();
-    assert!(a < f, "adaptive {a} m vs fixed {f} m");
+    assert_adaptive_beats_fixed_after_the_event(&s);
     assert_eq!(robot(&s, "fixed").mass_kg, 55.0);
+}
+
+/// The robots named "adaptive" and "fixed" both had the event; the adaptive one tracked better after it.
+fn assert_adaptive_beats_fixed_after_the_event(s: &Summary) {
+    let after = |name| {
+        robot(s, name)
+            .figures
+            .rms_position_error_after_event_m
+            .unwrap()
+    };
+    let (a, f) = (after("adaptive"), after("fixed"));
+    assert!(a < f, "adaptive {a} m vs fixed {f} m");
 }
 
 #[test]
