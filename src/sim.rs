@@ -398,7 +398,7 @@ impl Sim {
                     base_radius_m: params.base_radius_m,
                     wheel_radius_m: params.wheel_radius_m,
                     wheel_angles_rad: self.plant.wheel_angles_rad(id.0),
-                    roller_angles_rad: Vec::new(),
+                    roller_angles_rad: self.plant.roller_angles_rad(id.0),
                     reference_pose: sensed.reference.z.into(),
                     goal: tracking.goal.map(Into::into),
                     trail: log.trail.clone(),
@@ -418,6 +418,7 @@ impl Sim {
                         .collect(),
                     estimates: drive.controller.estimates(),
                     mass_kg: self.plant.mass_properties(id.0).0,
+                    payloads: self.plant.payloads(id.0),
                 };
                 (id.0, snap)
             })
@@ -498,7 +499,7 @@ fn events_system(
                 ActionSpec::AddPayload {
                     mass_kg,
                     inertia_kg_m2,
-                } => plant.set_mass_properties(i, m + mass_kg, j + inertia_kg_m2),
+                } => plant.add_payload(i, *mass_kg, *inertia_kg_m2),
                 ActionSpec::SetFriction(f) => plant.set_friction(i, f.to_friction()),
                 ActionSpec::Push { impulse_n_s } => {
                     plant.apply_impulse(i, [impulse_n_s.0, impulse_n_s.1])

@@ -3,7 +3,7 @@
 //! a renderer never touches the simulation's internals.
 
 use crate::control::Estimates;
-use crate::plant::{Obstacle, Zone};
+use crate::plant::{Obstacle, PayloadBox, Zone};
 
 /// The whole scene at one instant.
 #[derive(Debug, Clone, PartialEq)]
@@ -46,4 +46,6 @@ pub struct RobotSnapshot {
     pub reference_path: Vec<[f64; 2]>,
     pub estimates: Option<Estimates>,
     pub mass_kg: f64,
+    /// Payload boxes riding on the chassis (plants that simulate them as bodies).
+    pub payloads: Vec<PayloadBox>,
 }

@@ -148,3 +148,38 @@ fn a_wall_stops_a_robot_sent_through_it() {
         .to_string();
     assert!(e.contains("only the Rapier plant"), "{e}");
 }
+
+#[test]
+fn a_payload_rides_on_the_rapier_chassis_as_a_body_and_can_be_taken_off() {
+    use omnibot::sim::PlantChoice;
+    let text = r#"Scene(duration_s: 8.0, plant: Rapier(), robots: [(reference: Goal(pose: (x: 0.3)))],
+        events: [(at_s: 2.0, action: AddPayload(mass_kg: 20.0, inertia_kg_m2: 0.8)),
+                 (at_s: 6.0, action: AddPayload(mass_kg: -20.0, inertia_kg_m2: -0.8))])"#;
+    let scene = Scene::parse(text, "payload.ron").unwrap();
+    let mut sim = Sim::new(&scene, PlantChoice::Scene, Some(4.0)).unwrap();
+    sim.run(&mut |_| {}).unwrap();
+    let snap = sim.snapshot();
+    let r = &snap.robots[0];
+    assert_eq!(r.payloads.len(), 1);
+    let p = r.payloads[0];
+    // On top of the chassis (centre at the wheel radius, 30 mm half height), over its centre.
+    assert!(
+        (p.center_m[2] - (0.058 + 0.03 + 0.5 * p.size_m[2])).abs() < 0.005,
+        "{p:?}"
+    );
+    assert!(
+        ((p.center_m[0] - r.pose[0]).powi(2) + (p.center_m[1] - r.pose[1]).powi(2)).sqrt() < 0.005,
+        "{p:?} vs {:?}",
+        r.pose
+    );
+    assert_eq!(r.mass_kg, 55.0);
+    let mut sim = Sim::new(&scene, PlantChoice::Scene, None).unwrap();
+    sim.run(&mut |_| {}).unwrap();
+    let s = sim.summary(0.0);
+    assert!(sim.snapshot().robots[0].payloads.is_empty());
+    assert_eq!(
+        (s.robots[0].mass_kg, s.robots[0].inertia_kg_m2),
+        (35.0, 10.0)
+    );
+    assert!(s.robots[0].figures.final_position_error_m < 0.01);
+}

@@ -86,6 +86,13 @@ fn roller_wheels_move_the_chassis_near_the_commanded_twist_and_the_rollers_turn(
         "the rollers of wheel 1 spin at most {spin} rad/s"
     );
     assert!(plant.roller_rates_rad_s(0, 0).len() == 8);
+    // And their angles, for drawing: three wheels of eight rollers, the first wheel's having turned.
+    let angles = plant.roller_angles_rad(0);
+    assert_eq!(
+        angles.iter().map(Vec::len).collect::<Vec<_>>(),
+        vec![8, 8, 8]
+    );
+    assert!(angles[0].iter().any(|a| a.abs() > 1.0), "{:?}", angles[0]);
 }
 
 struct Tolerance {

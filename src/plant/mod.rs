@@ -39,6 +39,14 @@ pub enum Friction {
     },
 }
 
+/// A payload box riding on a chassis: its centre (m), full size (m) and yaw (rad).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PayloadBox {
+    pub center_m: [f64; 3],
+    pub size_m: [f64; 3],
+    pub yaw_rad: f64,
+}
+
 /// Why a plant could not advance.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlantError {
@@ -65,11 +73,25 @@ pub trait Plant: Send {
     fn mass_properties(&self, robot: usize) -> (f64, f64);
     /// Changes robot `robot`'s true mass and inertia (a payload put on or taken off).
     fn set_mass_properties(&mut self, robot: usize, mass_kg: f64, inertia_kg_m2: f64);
+    /// Puts a payload of `mass_kg` and `inertia_kg_m2` (about its vertical axis) on robot `robot`, or
+    /// takes one off when the mass is negative. Plants without bodies change the mass properties.
+    fn add_payload(&mut self, robot: usize, mass_kg: f64, inertia_kg_m2: f64) {
+        let (m, j) = self.mass_properties(robot);
+        self.set_mass_properties(robot, m + mass_kg, j + inertia_kg_m2);
+    }
+    /// The payload boxes on robot `robot`, for plants that simulate them as bodies.
+    fn payloads(&self, _robot: usize) -> Vec<PayloadBox> {
+        Vec::new()
+    }
     /// Changes the friction under robot `robot`.
     fn set_friction(&mut self, robot: usize, friction: Friction);
     /// Each hub's angle relative to the chassis (rad, continuous), what an encoder on it measures.
     /// A positive angle rolls the robot along +D_i.
     fn wheel_angles_rad(&self, robot: usize) -> [f64; 3];
+    /// Each roller's angle about its own axis (rad), per wheel, for wheel models with rollers.
+    fn roller_angles_rad(&self, _robot: usize) -> Vec<Vec<f64>> {
+        Vec::new()
+    }
     /// A shove: an instantaneous horizontal impulse (N·s) on robot `robot`'s chassis at its centre.
     fn apply_impulse(&mut self, robot: usize, impulse_n_s: [f64; 2]);
     /// Static obstacles, for plants that have them.

@@ -16,7 +16,7 @@
 //! Everything Rapier stays in this file: the rest of the crate sees poses and twists in f64.
 
 use super::barrel::Barrel;
-use super::{Friction, Plant, PlantError, RobotState};
+use super::{Friction, PayloadBox, Plant, PlantError, RobotState};
 use crate::robot::{RobotParams, Vec3, WHEEL_ANGLES_RAD, wrap_angle};
 use rapier3d::prelude::*;
 
@@ -96,6 +96,9 @@ const ROLLER_HALF_ANGLE_RAD: f64 = 43.0 * std::f64::consts::PI / 180.0;
 const ROLLER_ROW_OFFSET_M: f64 = 0.0;
 /// Roller surface friction; combined by `Min`, the ground's μ decides.
 const ROLLER_SURFACE_MU: f32 = 100.0;
+/// Payload boxes: side of their square footprint (m) and density (kg/m³), which sets their height.
+const PAYLOAD_SIDE_M: f64 = 0.25;
+const PAYLOAD_DENSITY_KG_M3: f64 = 800.0;
 /// Friction of obstacles' surfaces.
 const OBSTACLE_MU: f32 = 0.5;
 const GROUND_GROUP: Group = Group::GROUP_1;
@@ -116,8 +119,9 @@ struct Wheel {
     /// The hub body (for `rollers`, the root of the wheel's multibody).
     body: RigidBodyHandle,
     contact: Option<ContactWheel>,
-    /// The wheel's roller links (empty for `contact`).
-    rollers: Vec<RigidBodyHandle>,
+    /// The wheel's roller links (empty for `contact`), each with its joint frame's rotation in the
+    /// hub frame and its angle about its own axis (rad, unwrapped step by step).
+    rollers: Vec<(RigidBodyHandle, Rotation, f64)>,
     /// The multibody joint of the first roller, to reach the wheel's multibody.
     roller_joint: Option<MultibodyJointHandle>,
     /// Hub axis in the chassis frame (−t_i).
@@ -137,6 +141,17 @@ struct Robot {
     u_v: [f64; 3],
     /// Continuous heading (rad), unwrapped from the body's yaw step by step.
     theta_rad: f64,
+    /// Payload bodies fixed on the chassis, in the order they were put on.
+    payloads: Vec<Payload>,
+}
+
+/// A box fixed on top of a chassis.
+#[derive(Debug)]
+struct Payload {
+    body: RigidBodyHandle,
+    mass_kg: f64,
+    inertia_kg_m2: f64,
+    size_m: [f64; 3],
 }
 
 /// Robots simulated by Rapier.
@@ -239,15 +254,23 @@ impl RapierPlant {
         plant
     }
 
-    fn chassis_mass_properties(&self, params: &RobotParams) -> MassProperties {
+    /// The chassis's share of the robot's mass properties: all but the wheels and the payloads.
+    fn chassis_mass_properties(
+        &self,
+        params: &RobotParams,
+        payloads: &[Payload],
+    ) -> MassProperties {
         let (m_w, r, l) = (
             self.settings.wheel_mass_kg,
             params.wheel_radius_m,
             params.base_radius_m,
         );
         // The wheels carry m_w each and ½·m_w·r² about the hub, ¼·m_w·r² about the vertical.
-        let m_c = params.mass_kg - 3.0 * m_w;
-        let j_c = params.inertia_kg_m2 - 3.0 * (m_w * l * l + 0.25 * m_w * r * r);
+        let (pm, pj) = payloads
+            .iter()
+            .fold((0.0, 0.0), |(m, j), p| (m + p.mass_kg, j + p.inertia_kg_m2));
+        let m_c = params.mass_kg - 3.0 * m_w - pm;
+        let j_c = params.inertia_kg_m2 - 3.0 * (m_w * l * l + 0.25 * m_w * r * r) - pj;
         let i_xy = 0.25 * m_c * l * l; // a disc of radius L for roll and pitch
         MassProperties::new(
             Vector::ZERO,
@@ -271,7 +294,7 @@ impl RapierPlant {
         );
         let yaw = Rotation::from_rotation_z(state.pose.z as f32);
         let chassis_pose = Pose::from_parts(v3(state.pose.x, state.pose.y, r), yaw);
-        let mprops = self.chassis_mass_properties(&params);
+        let mprops = self.chassis_mass_properties(&params, &[]);
         let chassis = self.world.insert_body(
             RigidBodyBuilder::dynamic()
                 .pose(chassis_pose)
@@ -355,7 +378,73 @@ impl RapierPlant {
             wheels,
             u_v: [0.0; 3],
             theta_rad: state.pose.z,
+            payloads: Vec::new(),
         });
+    }
+
+    /// A box of `mass_kg` fixed on top of robot `robot`'s chassis (0.25 m square, as tall as a
+    /// density of 800 kg/m³ makes it); the robot's total mass and inertia grow by the payload's.
+    fn put_payload(&mut self, robot: usize, mass_kg: f64, inertia_kg_m2: f64) {
+        let chassis = self.robots[robot].chassis;
+        let side = PAYLOAD_SIDE_M;
+        let height = (mass_kg / (PAYLOAD_DENSITY_KG_M3 * side * side)).clamp(0.02, 0.5);
+        let j_own = if inertia_kg_m2 > 0.0 {
+            inertia_kg_m2
+        } else {
+            mass_kg * side * side / 6.0
+        };
+        let i_xy = mass_kg * (side * side + height * height) / 12.0;
+        let offset = v3(
+            0.0,
+            0.0,
+            f64::from(CHASSIS_HALF_HEIGHT_M) + 0.5 * height + 0.001,
+        );
+        let chassis_pose = *self.world.bodies[chassis].position();
+        let others = if self.settings.robots_collide {
+            CHASSIS_GROUP
+        } else {
+            Group::NONE
+        };
+        let body = self.world.insert_body(
+            RigidBodyBuilder::dynamic()
+                .pose(chassis_pose * Pose::from_translation(offset))
+                .linvel(self.world.bodies[chassis].linvel())
+                .angvel(self.world.bodies[chassis].angvel())
+                .additional_mass_properties(MassProperties::new(
+                    Vector::ZERO,
+                    mass_kg as f32,
+                    v3(i_xy, i_xy, j_own),
+                ))
+                .can_sleep(false),
+        );
+        self.world.insert_collider(
+            ColliderBuilder::cuboid(
+                (0.5 * side) as f32,
+                (0.5 * side) as f32,
+                (0.5 * height) as f32,
+            )
+            .density(0.0)
+            .collision_groups(InteractionGroups::new(
+                CHASSIS_GROUP,
+                others | GROUND_GROUP,
+                InteractionTestMode::And,
+            )),
+            Some(body),
+        );
+        let fixed = GenericJointBuilder::new(JointAxesMask::LOCKED_FIXED_AXES)
+            .local_frame1(Pose::from_translation(offset))
+            .contacts_enabled(false)
+            .build();
+        self.world.insert_impulse_joint(chassis, body, fixed);
+        let p = &mut self.robots[robot];
+        p.payloads.push(Payload {
+            body,
+            mass_kg,
+            inertia_kg_m2: j_own,
+            size_m: [side, side, height],
+        });
+        p.params.mass_kg += mass_kg;
+        p.params.inertia_kg_m2 += j_own;
     }
 
     /// A ball collider on the hub and its friction joint to the ground (see the module docs).
@@ -458,7 +547,7 @@ impl RapierPlant {
                 if let Some(h) = self.world.insert_multibody_joint(wheel.body, body, joint) {
                     wheel.roller_joint.get_or_insert(h);
                 }
-                wheel.rollers.push(body);
+                wheel.rollers.push((body, frame.rotation, 0.0));
             }
         }
         self.set_roller_friction(wheel.roller_joint, transverse_n * rho0);
@@ -595,7 +684,7 @@ impl RapierPlant {
         let hub = &self.world.bodies[w.body];
         w.rollers
             .iter()
-            .map(|&b| {
+            .map(|&(b, _, _)| {
                 let rb = &self.world.bodies[b];
                 f64::from((rb.angvel() - hub.angvel()).dot(*rb.rotation() * Vector::X))
             })
@@ -641,10 +730,15 @@ impl Plant for RapierPlant {
             // The wheel's rotation in its hub frame is about the hub's x axis: angle 2·atan2(q.x, q.w).
             let chassis_rot = *c.rotation();
             for w in &mut r.wheels {
-                let q = (chassis_rot * w.hub_rotation).inverse()
-                    * *self.world.bodies[w.body].rotation();
+                let hub_rot = *self.world.bodies[w.body].rotation();
+                let q = (chassis_rot * w.hub_rotation).inverse() * hub_rot;
                 let raw = 2.0 * f64::from(q.x).atan2(f64::from(q.w));
                 w.angle_rad += wrap_angle(raw - w.angle_rad);
+                for (body, frame, angle) in &mut w.rollers {
+                    let q = (hub_rot * *frame).inverse() * *self.world.bodies[*body].rotation();
+                    let raw = 2.0 * f64::from(q.x).atan2(f64::from(q.w));
+                    *angle += wrap_angle(raw - *angle);
+                }
             }
             let reason = if !(p.is_finite() && v.is_finite() && r.theta_rad.is_finite()) {
                 Some("the state is not finite".to_string())
@@ -681,11 +775,60 @@ impl Plant for RapierPlant {
         let mut params = self.robots[robot].params;
         params.mass_kg = mass_kg;
         params.inertia_kg_m2 = inertia_kg_m2;
-        let props = self.chassis_mass_properties(&params);
+        let props = self.chassis_mass_properties(&params, &self.robots[robot].payloads);
         self.robots[robot].params = params;
         if let Some(c) = self.world.bodies.get_mut(self.robots[robot].chassis) {
             c.set_additional_mass_properties(props, true);
         }
+    }
+
+    fn add_payload(&mut self, robot: usize, mass_kg: f64, inertia_kg_m2: f64) {
+        if mass_kg > 0.0 {
+            return self.put_payload(robot, mass_kg, inertia_kg_m2);
+        }
+        // Taking one off: the last payload of that mass leaves; anything else changes the chassis.
+        let last = self.robots[robot]
+            .payloads
+            .last()
+            .map(|p| (p.mass_kg, p.body));
+        if let Some((m, body)) = last
+            && (m + mass_kg).abs() < 1e-9
+        {
+            if let Some(p) = self.robots[robot].payloads.pop() {
+                let params = &mut self.robots[robot].params;
+                params.mass_kg -= p.mass_kg;
+                params.inertia_kg_m2 -= p.inertia_kg_m2;
+            }
+            let w = &mut self.world;
+            w.bodies.remove(
+                body,
+                &mut w.islands,
+                &mut w.colliders,
+                &mut w.impulse_joints,
+                &mut w.multibody_joints,
+                &mut w.soft_bodies,
+                true,
+            );
+            return;
+        }
+        let (m, j) = self.mass_properties(robot);
+        self.set_mass_properties(robot, m + mass_kg, j + inertia_kg_m2);
+    }
+
+    fn payloads(&self, robot: usize) -> Vec<PayloadBox> {
+        self.robots[robot]
+            .payloads
+            .iter()
+            .map(|p| {
+                let b = &self.world.bodies[p.body];
+                let (t, x) = (b.translation(), *b.rotation() * Vector::X);
+                PayloadBox {
+                    center_m: [t.x, t.y, t.z].map(f64::from),
+                    size_m: p.size_m,
+                    yaw_rad: f64::from(x.y.atan2(x.x)),
+                }
+            })
+            .collect()
     }
 
     fn set_friction(&mut self, robot: usize, friction: Friction) {
@@ -704,6 +847,17 @@ impl Plant for RapierPlant {
     fn wheel_angles_rad(&self, robot: usize) -> [f64; 3] {
         let w = &self.robots[robot].wheels;
         [w[0].angle_rad, w[1].angle_rad, w[2].angle_rad]
+    }
+
+    fn roller_angles_rad(&self, robot: usize) -> Vec<Vec<f64>> {
+        let wheels = &self.robots[robot].wheels;
+        if wheels.iter().all(|w| w.rollers.is_empty()) {
+            return Vec::new();
+        }
+        wheels
+            .iter()
+            .map(|w| w.rollers.iter().map(|r| r.2).collect())
+            .collect()
     }
 
     fn apply_impulse(&mut self, robot: usize, impulse_n_s: [f64; 2]) {
