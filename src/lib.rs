@@ -10,14 +10,19 @@
 //! - [`scene`]: RON scene files and their validation;
 //! - [`sim`]: the fixed-step loop tying them together;
 //! - [`metrics`], [`telemetry`]: what a run reports;
-//! - [`bench`]: the speed benchmark behind `omnibot bench`.
+//! - [`bench`]: the speed benchmark behind `omnibot bench`;
+//! - `render` (feature `render`): the wgpu renderer drawing [`snapshot::Snapshot`]s offscreen;
+//! - [`plots`]: PNG plots of a run's telemetry (paths, errors, voltages, estimates).
 
 pub mod bench;
 pub mod control;
 pub mod fastmath;
 pub mod metrics;
 pub mod plant;
+pub mod plots;
 pub mod reference;
+#[cfg(feature = "render")]
+pub mod render;
 pub mod robot;
 pub mod scene;
 pub mod sensor;

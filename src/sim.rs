@@ -322,6 +322,23 @@ impl Sim {
         self.names.iter().map(String::as_str).collect()
     }
 
+    /// The run's length (s).
+    pub fn duration_s(&self) -> f64 {
+        self.clock.total_steps as f64 * self.clock.dt_s
+    }
+
+    /// Each robot's parameters, in robot order.
+    pub fn robot_params(&self) -> Vec<RobotParams> {
+        let mut v: Vec<(usize, RobotParams)> = self
+            .world
+            .query::<(&RobotId, &RobotParams)>()
+            .iter()
+            .map(|(id, p)| (id.0, *p))
+            .collect();
+        v.sort_by_key(|(i, _)| *i);
+        v.into_iter().map(|(_, p)| p).collect()
+    }
+
     /// The plant (for tests and cross-checks).
     pub fn plant(&self) -> &dyn Plant {
         self.plant.as_ref()
@@ -399,6 +416,7 @@ impl Sim {
                     wheel_radius_m: params.wheel_radius_m,
                     wheel_angles_rad: self.plant.wheel_angles_rad(id.0),
                     roller_angles_rad: self.plant.roller_angles_rad(id.0),
+                    roller_layout: self.plant.roller_layout(id.0),
                     reference_pose: sensed.reference.z.into(),
                     goal: tracking.goal.map(Into::into),
                     trail: log.trail.clone(),

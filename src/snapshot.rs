@@ -3,7 +3,7 @@
 //! a renderer never touches the simulation's internals.
 
 use crate::control::Estimates;
-use crate::plant::{Obstacle, PayloadBox, Zone};
+use crate::plant::{Obstacle, PayloadBox, RollerLayout, Zone};
 
 /// The whole scene at one instant.
 #[derive(Debug, Clone, PartialEq)]
@@ -35,6 +35,8 @@ pub struct RobotSnapshot {
     pub wheel_angles_rad: [f64; 3],
     /// Roller angles (rad) per wheel, for wheel models with rollers; empty otherwise.
     pub roller_angles_rad: Vec<Vec<f64>>,
+    /// Where the rollers sit on each hub, for wheel models with rollers.
+    pub roller_layout: Option<RollerLayout>,
     /// The reference pose now, and the goal pose for pose goals.
     pub reference_pose: [f64; 3],
     pub goal: Option<[f64; 3]>,

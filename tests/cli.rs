@@ -43,8 +43,18 @@ fn check_variant(dir: &Path, name: &str, from: &str, to: &str) -> (i32, String) 
     )
 }
 
+/// stderr without the renderer's adapter log line.
+fn errors_only(stderr: &str) -> String {
+    stderr
+        .lines()
+        .filter(|l| !l.starts_with("render: adapter "))
+        .map(|l| format!("{l}\n"))
+        .collect()
+}
+
 fn assert_one_line_error(stderr: &str, want: &[&str]) {
     assert!(!stderr.contains("panicked"), "{stderr}");
+    let stderr = &errors_only(stderr);
     assert_eq!(stderr.lines().count(), 1, "not one line: {stderr}");
     assert!(stderr.starts_with("error: "), "{stderr}");
     for w in want {
@@ -219,7 +229,7 @@ fn a_diverging_plant_stops_with_the_robot_and_the_time_and_keeps_the_telemetry()
         out_dir.to_str().unwrap(),
     ]);
     assert_eq!(out.status.code(), Some(1));
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = errors_only(&String::from_utf8_lossy(&out.stderr));
     let first = stderr.lines().next().unwrap();
     assert!(
         first.starts_with("error: robot \"robot\": the plant diverged at t = "),

@@ -47,6 +47,18 @@ pub struct PayloadBox {
     pub yaw_rad: f64,
 }
 
+/// Where a wheel's passive rollers sit, for drawing: `rows` staggered rows of `per_row` rollers
+/// whose axes lie `centre_radius_m` from the hub axis, each `2·half_length_m` long, with a surface
+/// on the sphere of radius `envelope_radius_m` about the hub centre (a barrel).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RollerLayout {
+    pub rows: usize,
+    pub per_row: usize,
+    pub centre_radius_m: f64,
+    pub half_length_m: f64,
+    pub envelope_radius_m: f64,
+}
+
 /// Why a plant could not advance.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlantError {
@@ -91,6 +103,10 @@ pub trait Plant: Send {
     /// Each roller's angle about its own axis (rad), per wheel, for wheel models with rollers.
     fn roller_angles_rad(&self, _robot: usize) -> Vec<Vec<f64>> {
         Vec::new()
+    }
+    /// The roller geometry of robot `robot`'s wheels, for wheel models with rollers.
+    fn roller_layout(&self, _robot: usize) -> Option<RollerLayout> {
+        None
     }
     /// A shove: an instantaneous horizontal impulse (N·s) on robot `robot`'s chassis at its centre.
     fn apply_impulse(&mut self, robot: usize, impulse_n_s: [f64; 2]);

@@ -16,7 +16,7 @@
 //! Everything Rapier stays in this file: the rest of the crate sees poses and twists in f64.
 
 use super::barrel::Barrel;
-use super::{Friction, PayloadBox, Plant, PlantError, RobotState};
+use super::{Friction, PayloadBox, Plant, PlantError, RobotState, RollerLayout};
 use crate::robot::{RobotParams, Vec3, WHEEL_ANGLES_RAD, wrap_angle};
 use rapier3d::prelude::*;
 
@@ -847,6 +847,20 @@ impl Plant for RapierPlant {
     fn wheel_angles_rad(&self, robot: usize) -> [f64; 3] {
         let w = &self.robots[robot].wheels;
         [w[0].angle_rad, w[1].angle_rad, w[2].angle_rad]
+    }
+
+    fn roller_layout(&self, robot: usize) -> Option<RollerLayout> {
+        if self.settings.wheels != WheelModel::Rollers {
+            return None;
+        }
+        let r = self.robots[robot].params.wheel_radius_m;
+        Some(RollerLayout {
+            rows: 2,
+            per_row: ROLLERS_PER_ROW,
+            centre_radius_m: ROLLER_CENTRE_RADIUS * r,
+            half_length_m: r * ROLLER_HALF_ANGLE_RAD.sin(),
+            envelope_radius_m: r,
+        })
     }
 
     fn roller_angles_rad(&self, robot: usize) -> Vec<Vec<f64>> {

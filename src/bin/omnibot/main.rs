@@ -1,12 +1,18 @@
-//! The `omnibot` command line: run a scene and report its figures, check a scene, benchmark.
+//! The `omnibot` command line: run a scene and report its figures and pictures, render one frame,
+//! check a scene, benchmark.
+
+mod pictures;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use omnibot::metrics::Summary;
+use omnibot::plots::RunPlots;
+use omnibot::render::{RenderOptions, write_png};
 use omnibot::scene::{PlantSpec, RapierSpec, Scene, WheelSpec};
 use omnibot::sim::{PlantChoice, Sim, SimError};
 use omnibot::telemetry::CsvWriter;
+use pictures::{CameraArg, FrameSeries, non_negative_seconds, parse_size, render_failure};
 use std::io::{BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -29,7 +35,8 @@ enum Command {
     Run {
         /// Scene file (RON), e.g. assets/scenes/paper-ellipse.ron.
         scene: PathBuf,
-        /// Write telemetry.csv and summary.json into this directory (created if needed).
+        /// Write telemetry.csv, summary.json, plots.png and final.png into this directory
+        /// (created if needed).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Print the summary as JSON on stdout and nothing else there.
@@ -41,6 +48,32 @@ enum Command {
         /// Plant to run on, instead of the scene's.
         #[arg(long, value_enum)]
         plant: Option<PlantArg>,
+        #[command(flatten)]
+        pictures: PictureArgs,
+    },
+    /// Simulate a scene up to a time and draw that instant into a PNG.
+    Render {
+        /// Scene file (RON).
+        scene: PathBuf,
+        /// The PNG to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Simulated time of the picture (s); the scene's end if not given.
+        #[arg(long, value_parser = non_negative_seconds, allow_negative_numbers = true)]
+        at: Option<f64>,
+        /// Image size in pixels.
+        #[arg(long, value_parser = parse_size, default_value = "1280x720")]
+        size: (u32, u32),
+        /// Camera.
+        #[arg(long, value_enum, default_value = "top")]
+        camera: CameraArg,
+        /// Plant to run on, instead of the scene's.
+        #[arg(long, value_enum)]
+        plant: Option<PlantArg>,
+        /// Graphics adapter: a part of its name (e.g. llvmpipe, vulkan, nvidia) or `software`;
+        /// by default a real GPU when there is one, else a software one.
+        #[arg(long)]
+        adapter: Option<String>,
     },
     /// Parse and validate a scene without running it.
     Check { scene: PathBuf },
@@ -52,7 +85,36 @@ enum Command {
         /// Timed runs per plant (after one warm-up).
         #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..))]
         runs: u32,
+        /// Measure the renderer instead: frame time at 1280x720 with the ellipse's full 60 s trail.
+        #[arg(long)]
+        render: bool,
+        /// Graphics adapter for --render (see `omnibot render --help`); `software` by default.
+        #[arg(long, requires = "render")]
+        adapter: Option<String>,
     },
+}
+
+/// Pictures of `run --out DIR`.
+#[derive(clap::Args)]
+struct PictureArgs {
+    /// Also write N frames evenly spaced over the run as DIR/frames/frame-NNNN.png.
+    #[arg(long, value_name = "N", requires = "out", value_parser = clap::value_parser!(u32).range(1..))]
+    frames: Option<u32>,
+    /// Also write an animated DIR/run.gif (of the --frames frames, 60 if not given).
+    #[arg(long, requires = "out")]
+    gif: bool,
+    /// Size of final.png and the frames.
+    #[arg(long, value_parser = parse_size, default_value = "1280x720")]
+    size: (u32, u32),
+    /// Camera of final.png and the frames.
+    #[arg(long, value_enum, default_value = "top")]
+    camera: CameraArg,
+    /// Graphics adapter (see `omnibot render --help`).
+    #[arg(long)]
+    adapter: Option<String>,
+    /// Write no final.png (for machines with no graphics adapter); plots.png is still written.
+    #[arg(long, conflicts_with_all = ["frames", "gif"])]
+    no_render: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -98,6 +160,14 @@ fn sim_failure(e: SimError) -> Failure {
 }
 
 fn main() -> ExitCode {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none()
+        && std::env::var_os("NODEVICE_SELECT").is_none()
+    {
+        // Headless: Mesa's Vulkan device-select layer would probe Wayland and print a warning with
+        // "error:" in it. We choose the adapter ourselves, so the layer has nothing to add.
+        // SAFETY: first thing in main, before any thread exists.
+        unsafe { std::env::set_var("NODEVICE_SELECT", "1") };
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run {
@@ -106,9 +176,25 @@ fn main() -> ExitCode {
             json,
             duration,
             plant,
-        } => run(&scene, out.as_deref(), json, duration, plant),
+            pictures,
+        } => run(&scene, out.as_deref(), json, duration, plant, &pictures),
+        Command::Render {
+            scene,
+            out,
+            at,
+            size,
+            camera,
+            plant,
+            adapter,
+        } => render(&scene, &out, at, size, camera, plant, adapter.as_deref()),
         Command::Check { scene } => check(&scene),
-        Command::Bench { json, runs } => bench(json, runs as usize),
+        Command::Bench {
+            json,
+            runs,
+            render: true,
+            adapter,
+        } => bench_render(json, runs as usize, adapter.as_deref()),
+        Command::Bench { json, runs, .. } => bench(json, runs as usize),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -117,6 +203,48 @@ fn main() -> ExitCode {
             ExitCode::from(f.code)
         }
     }
+}
+
+fn render(
+    path: &Path,
+    out: &Path,
+    at: Option<f64>,
+    size: (u32, u32),
+    camera: CameraArg,
+    plant: Option<PlantArg>,
+    adapter: Option<&str>,
+) -> Result<(), Failure> {
+    let scene = Scene::load(path).map_err(bad_input)?;
+    let mut sim = Sim::new(&scene, plant_choice(plant), None).map_err(sim_failure)?;
+    let end_s = sim.duration_s();
+    let at_s = at.unwrap_or(end_s);
+    if at_s > end_s + 0.5 * scene.dt_s {
+        return Err(bad_input(anyhow::anyhow!(
+            "--at {at_s} s is past the end of {} ({end_s} s)",
+            path.display()
+        )));
+    }
+    let opts = RenderOptions {
+        width: size.0,
+        height: size.1,
+        camera: camera.into(),
+    };
+    let mut renderer = pictures::renderer(adapter, &opts)?;
+    pictures::check_writable(out)?;
+    while !sim.is_done() && sim.time_s() + 0.5 * scene.dt_s < at_s {
+        sim.advance(&mut |_| {}).map_err(sim_failure)?;
+    }
+    let snap = sim.snapshot();
+    let img = renderer.render(&snap, &opts).map_err(render_failure)?;
+    write_png(&img, out).map_err(render_failure)?;
+    println!(
+        "wrote {} ({}x{}, t = {:.3} s)",
+        out.display(),
+        size.0,
+        size.1,
+        snap.t_s
+    );
+    Ok(())
 }
 
 fn check(path: &Path) -> Result<(), Failure> {
@@ -178,24 +306,76 @@ impl OutDir {
     }
 }
 
+fn plant_choice(plant: Option<PlantArg>) -> PlantChoice {
+    match plant {
+        None => PlantChoice::Scene,
+        Some(PlantArg::Analytic) => PlantChoice::Analytic,
+        Some(PlantArg::Rapier) => PlantChoice::Rapier,
+    }
+}
+
+/// The renderer, options and frame series of `run --out DIR`.
+struct RunPictures {
+    renderer: omnibot::render::Renderer,
+    opts: RenderOptions,
+    frames: Option<FrameSeries>,
+}
+
 fn run(
     path: &Path,
     out: Option<&Path>,
     json: bool,
     duration: Option<f64>,
     plant: Option<PlantArg>,
+    pics_args: &PictureArgs,
 ) -> Result<(), Failure> {
+    let pics = pics_args;
     let scene = Scene::load(path).map_err(bad_input)?;
-    let choice = match plant {
-        None => PlantChoice::Scene,
-        Some(PlantArg::Analytic) => PlantChoice::Analytic,
-        Some(PlantArg::Rapier) => PlantChoice::Rapier,
-    };
-    let mut sim = Sim::new(&scene, choice, duration).map_err(sim_failure)?;
+    let mut sim = Sim::new(&scene, plant_choice(plant), duration).map_err(sim_failure)?;
     let names: Vec<String> = sim.robot_names().into_iter().map(String::from).collect();
     let mut out_dir = match out {
-        Some(dir) => Some(OutDir::create(dir, names)?),
+        Some(dir) => Some(OutDir::create(dir, names.clone())?),
         None => None,
+    };
+    let limits: Vec<f64> = sim
+        .robot_params()
+        .iter()
+        .map(|p| p.voltage_limit_v)
+        .collect();
+    let mut plots = out.map(|_| RunPlots::new(&names, &limits));
+    // The renderer comes up before the run, so that a missing adapter fails at once.
+    let mut pictures = match out {
+        Some(dir) if !pics.no_render => {
+            let opts = RenderOptions {
+                width: pics.size.0,
+                height: pics.size.1,
+                camera: pics.camera.into(),
+            };
+            let renderer =
+                pictures::renderer(pics.adapter.as_deref(), &opts).map_err(|f| Failure {
+                    code: f.code,
+                    error: anyhow::anyhow!(
+                        "{:#}; pass --no-render to run without final.png",
+                        f.error
+                    ),
+                })?;
+            let frames = if pics.frames.is_some() || pics.gif {
+                Some(FrameSeries::new(
+                    pics.frames.unwrap_or(60),
+                    sim.duration_s(),
+                    pics.frames.map(|_| dir.join("frames")),
+                    pics.gif.then(|| dir.join("run.gif")).as_deref(),
+                )?)
+            } else {
+                None
+            };
+            Some(RunPictures {
+                renderer,
+                opts,
+                frames,
+            })
+        }
+        _ => None,
     };
 
     let bar = ProgressBar::with_draw_target(Some(sim.progress().1), ProgressDrawTarget::hidden());
@@ -206,9 +386,29 @@ fn run(
     );
     let show_bar = !json && std::io::stderr().is_terminal();
     let start = Instant::now();
+    // Time spent drawing frames, kept out of the simulation's wall time.
+    let mut picture_time = Duration::ZERO;
+    let dt_s = scene.dt_s;
     let mut write_error: Option<std::io::Error> = None;
-    while !sim.is_done() {
+    loop {
+        if let Some(RunPictures {
+            renderer,
+            opts,
+            frames: Some(f),
+        }) = pictures.as_mut()
+            && f.due(sim.time_s(), dt_s)
+        {
+            let t0 = Instant::now();
+            f.take(renderer, opts, &sim.snapshot(), dt_s)?;
+            picture_time += t0.elapsed();
+        }
+        if sim.is_done() {
+            break;
+        }
         let mut record = |row: &omnibot::sim::Row| {
+            if let Some(p) = plots.as_mut() {
+                p.record(row);
+            }
             if let Some(o) = out_dir.as_mut()
                 && write_error.is_none()
                 && let Err(e) = o.telemetry.write(row)
@@ -253,9 +453,34 @@ fn run(
             anyhow::Error::new(e).context("cannot write telemetry"),
         ));
     }
-    let summary = sim.summary(start.elapsed().as_secs_f64());
+    let summary = sim.summary(start.elapsed().saturating_sub(picture_time).as_secs_f64());
+    let mut wrote: Vec<String> = vec!["telemetry.csv".into(), "summary.json".into()];
     if let Some(o) = out_dir {
+        let dir = o.dir.clone();
         o.finish(&summary).map_err(failed)?;
+        if let Some(p) = &plots {
+            let title = format!("{} on the {} plant", summary.scene, summary.plant);
+            p.write_png(&title, &dir.join("plots.png"))
+                .map_err(failed)?;
+            wrote.push("plots.png".into());
+        }
+        if let Some(mut pics) = pictures {
+            let img = pics
+                .renderer
+                .render(&sim.snapshot(), &pics.opts)
+                .map_err(render_failure)?;
+            write_png(&img, &dir.join("final.png")).map_err(render_failure)?;
+            wrote.push("final.png".into());
+            if let Some(f) = pics.frames {
+                let n = f.finish()?;
+                if pics_args.frames.is_some() {
+                    wrote.push(format!("frames/ ({n} PNGs)"));
+                }
+                if pics_args.gif {
+                    wrote.push(format!("run.gif ({n} frames)"));
+                }
+            }
+        }
     }
     if json {
         let text = serde_json::to_string_pretty(&summary).map_err(failed)?;
@@ -263,10 +488,11 @@ fn run(
     } else {
         print_table(&summary);
         if let Some(dir) = out {
-            println!(
-                "wrote {0}/telemetry.csv and {0}/summary.json",
-                dir.display()
-            );
+            let list: Vec<String> = wrote
+                .iter()
+                .map(|w| format!("{}/{w}", dir.display()))
+                .collect();
+            println!("wrote {}", list.join(", "));
         }
     }
     Ok(())
@@ -362,6 +588,52 @@ fn print_table(s: &Summary) {
             );
         }
     }
+}
+
+fn bench_render(json: bool, runs: usize, adapter: Option<&str>) -> Result<(), Failure> {
+    let scene = Scene::parse(omnibot::bench::BENCH_SCENE, "paper-ellipse.ron (built in)")
+        .map_err(failed)?;
+    if cfg!(debug_assertions) && !json {
+        eprintln!(
+            "note: this is a debug build; run `cargo run --release -- bench --render` for figures worth reporting"
+        );
+    }
+    let opts = RenderOptions::default();
+    let mut renderer = pictures::renderer(Some(adapter.unwrap_or("software")), &opts)?;
+    // At least 20 timed frames: one frame is quick, and its time varies more than a run's.
+    let frames = (runs * 4).max(20);
+    for camera in [CameraArg::Top, CameraArg::Orbit] {
+        let r = omnibot::render::bench::bench_render(
+            &mut renderer,
+            &scene,
+            camera.into(),
+            opts.width,
+            opts.height,
+            frames,
+        )
+        .map_err(failed)?;
+        if json {
+            println!("{}", serde_json::to_string(&r).map_err(failed)?);
+        } else {
+            println!(
+                "render {:<5} {}x{}, {} triangles, {} line segments, {}x MSAA: {:.2} ms/frame median of {} (min {:.2}, max {:.2}; geometry {:.2} ms), PNG encode {:.1} ms; adapter {}",
+                r.camera,
+                r.width,
+                r.height,
+                r.triangles,
+                r.line_segments,
+                r.msaa_samples,
+                r.frame_ms,
+                r.frames,
+                r.min_frame_ms,
+                r.max_frame_ms,
+                r.geometry_ms,
+                r.png_ms,
+                r.adapter
+            );
+        }
+    }
+    Ok(())
 }
 
 fn bench(json: bool, runs: usize) -> Result<(), Failure> {

@@ -1,0 +1,429 @@
+//! Plots of a run, as the paper draws its results (Figs. 3–6): the xy path against the reference,
+//! position and heading error against time, the three wheel voltages with the supply limit, and the
+//! estimates m̂, Ĵ, k̂ with the true m and J. Drawn with plotters into a PNG; no GPU needed.
+//!
+//! Fed with telemetry rows; knows nothing of plants or controllers beyond what a row says.
+
+use crate::sim::Row;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// Why the plots could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    #[error("drawing the plots: {0}")]
+    Draw(String),
+    #[error("{path}: cannot write: {reason}")]
+    Write { path: PathBuf, reason: String },
+}
+
+/// What one robot's rows say, kept for plotting.
+#[derive(Debug, Default, Clone)]
+struct Series {
+    name: String,
+    voltage_limit_v: f64,
+    t: Vec<f64>,
+    xy: Vec<(f64, f64)>,
+    xy_ref: Vec<(f64, f64)>,
+    err_pos_mm: Vec<f64>,
+    err_heading_deg: Vec<f64>,
+    u_v: [Vec<f64>; 3],
+    m_hat: Vec<f64>,
+    j_hat: Vec<f64>,
+    k_hat: Vec<f64>,
+    m_true: Vec<f64>,
+    j_true: Vec<f64>,
+}
+
+/// Collects telemetry rows of every robot and draws them.
+#[derive(Debug, Default, Clone)]
+pub struct RunPlots {
+    robots: Vec<Series>,
+}
+
+/// One colour per robot, as the renderer draws them (Tableau 10).
+const COLORS: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+const FONT: &str = "sans-serif";
+
+fn register_font() -> Result<(), PlotError> {
+    static DONE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    let ok = *DONE.get_or_init(|| {
+        plotters::style::register_font(
+            FONT,
+            FontStyle::Normal,
+            include_bytes!("../assets/fonts/DejaVuSans.ttf"),
+        )
+        .is_ok()
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(PlotError::Draw("the embedded font does not load".into()))
+    }
+}
+
+fn draw_err(e: impl std::fmt::Display) -> PlotError {
+    PlotError::Draw(e.to_string())
+}
+
+/// (min, max) of `values`, widened when flat and padded by 5 %.
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    if hi - lo < 1e-9 {
+        let pad = (hi.abs() * 0.05).max(1e-3);
+        return (lo - pad, hi + pad);
+    }
+    let pad = 0.05 * (hi - lo);
+    (lo - pad, hi + pad)
+}
+
+impl RunPlots {
+    /// Plots for robots named `names`, with the supply limit of each (V).
+    pub fn new(names: &[String], voltage_limits_v: &[f64]) -> Self {
+        Self {
+            robots: names
+                .iter()
+                .zip(voltage_limits_v)
+                .map(|(n, &v)| Series {
+                    name: n.clone(),
+                    voltage_limit_v: v,
+                    ..Series::default()
+                })
+                .collect(),
+        }
+    }
+
+    /// Keeps what the plots need from one telemetry row.
+    pub fn record(&mut self, row: &Row) {
+        let Some(s) = self.robots.get_mut(row.robot) else {
+            return;
+        };
+        s.t.push(row.t_s);
+        s.xy.push((row.state.pose.x, row.state.pose.y));
+        s.xy_ref.push((row.reference.z.x, row.reference.z.y));
+        s.err_pos_mm.push(row.error.x.hypot(row.error.y) * 1e3);
+        s.err_heading_deg.push(row.error.z.to_degrees());
+        for (k, u) in s.u_v.iter_mut().enumerate() {
+            u.push(row.output.applied_v[k]);
+        }
+        if let Some(e) = row.estimates {
+            s.m_hat.push(e.m_hat_kg);
+            s.j_hat.push(e.j_hat_kg_m2);
+            s.k_hat.push(e.k_hat_n);
+        }
+        s.m_true.push(row.mass_kg);
+        s.j_true.push(row.inertia_kg_m2);
+    }
+
+    /// Draws the four panels into an RGB image of `width`×`height`.
+    pub fn draw(&self, title: &str, width: u32, height: u32) -> Result<image::RgbImage, PlotError> {
+        register_font()?;
+        let mut buf = vec![0u8; (width * height * 3) as usize];
+        {
+            let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
+            root.fill(&WHITE).map_err(draw_err)?;
+            let root = root.titled(title, (FONT, 26)).map_err(draw_err)?;
+            let panels = root.split_evenly((2, 2));
+            self.draw_path(&panels[0])?;
+            let errors = panels[1].split_evenly((2, 1));
+            self.draw_time(
+                &errors[0],
+                "position error (mm)",
+                |s| vec![(s.err_pos_mm.as_slice(), 0)],
+                None,
+            )?;
+            self.draw_time(
+                &errors[1],
+                "heading error (°)",
+                |s| vec![(s.err_heading_deg.as_slice(), 0)],
+                None,
+            )?;
+            self.draw_voltages(&panels[2])?;
+            let est = panels[3].split_evenly((3, 1));
+            self.draw_time(
+                &est[0],
+                "m̂ (kg), true m dashed",
+                |s| vec![(s.m_hat.as_slice(), 0)],
+                Some(|s: &Series| s.m_true.as_slice()),
+            )?;
+            self.draw_time(
+                &est[1],
+                "Ĵ (kg·m²), true J dashed",
+                |s| vec![(s.j_hat.as_slice(), 0)],
+                Some(|s: &Series| s.j_true.as_slice()),
+            )?;
+            self.draw_time(&est[2], "k̂ (N)", |s| vec![(s.k_hat.as_slice(), 0)], None)?;
+            root.present().map_err(draw_err)?;
+        }
+        image::RgbImage::from_raw(width, height, buf)
+            .ok_or_else(|| PlotError::Draw("plot buffer has the wrong size".into()))
+    }
+
+    /// Draws and writes a PNG at `path` (through `path.partial`, renamed into place).
+    pub fn write_png(&self, title: &str, path: &Path) -> Result<(), PlotError> {
+        let img = self.draw(title, 1600, 1200)?;
+        let err = |e: &dyn std::fmt::Display| PlotError::Write {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        };
+        let mut tmp = path.file_name().unwrap_or_default().to_os_string();
+        tmp.push(".partial");
+        let tmp = path.with_file_name(tmp);
+        img.save_with_format(&tmp, image::ImageFormat::Png)
+            .map_err(|e| err(&e))?;
+        std::fs::rename(&tmp, path).map_err(|e| err(&e))
+    }
+
+    /// The xy path of every robot (solid) against its reference (dashed), equal scales.
+    fn draw_path<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, plotters::coord::Shift>,
+    ) -> Result<(), PlotError> {
+        let pts = || {
+            self.robots
+                .iter()
+                .flat_map(|s| s.xy.iter().chain(&s.xy_ref))
+        };
+        let (mut x0, mut x1) = range(pts().map(|p| p.0));
+        let (mut y0, mut y1) = range(pts().map(|p| p.1));
+        // Equal metres per pixel on both axes (the plot area is about 0.85 × 0.8 of the panel).
+        let (w, h) = area.dim_in_pixel();
+        let aspect = (w as f64 * 0.85) / (h as f64 * 0.8);
+        let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+        let (mut hw, mut hh) = (0.5 * (x1 - x0), 0.5 * (y1 - y0));
+        if hw / hh > aspect {
+            hh = hw / aspect;
+        } else {
+            hw = hh * aspect;
+        }
+        (x0, x1, y0, y1) = (cx - hw, cx + hw, cy - hh, cy + hh);
+        let mut chart = ChartBuilder::on(area)
+            .caption("path: actual (solid) and reference (dashed)", (FONT, 20))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(56)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(draw_err)?;
+        chart
+            .configure_mesh()
+            .x_desc("x (m)")
+            .y_desc("y (m)")
+            .label_style((FONT, 14))
+            .draw()
+            .map_err(draw_err)?;
+        for (i, s) in self.robots.iter().enumerate() {
+            let c = COLORS[i % COLORS.len()];
+            chart
+                .draw_series(LineSeries::new(s.xy.iter().copied(), c.stroke_width(2)))
+                .map_err(draw_err)?
+                .label(s.name.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                });
+            // The reference on top, so that it shows where the robot tracks it well.
+            chart
+                .draw_series(DashedLineSeries::new(
+                    s.xy_ref.iter().copied(),
+                    6,
+                    4,
+                    ShapeStyle::from(&BLACK).stroke_width(1),
+                ))
+                .map_err(draw_err)?;
+            if let Some(&p) = s.xy.first() {
+                chart
+                    .draw_series(std::iter::once(Circle::new(p, 4, c.filled())))
+                    .map_err(draw_err)?;
+            }
+        }
+        if self.robots.len() > 1 {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font((FONT, 13))
+                .draw()
+                .map_err(draw_err)?;
+        }
+        Ok(())
+    }
+
+    /// Each robot's three voltages against time (shades of its colour) and the supply limit.
+    fn draw_voltages<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, plotters::coord::Shift>,
+    ) -> Result<(), PlotError> {
+        let t1 = self
+            .robots
+            .iter()
+            .filter_map(|s| s.t.last())
+            .fold(1e-3_f64, |a, &b| a.max(b));
+        let limit = self
+            .robots
+            .iter()
+            .map(|s| s.voltage_limit_v)
+            .fold(0.0_f64, f64::max);
+        let (lo, hi) = range(
+            self.robots
+                .iter()
+                .flat_map(|s| s.u_v.iter().flatten().copied())
+                .chain([-limit, limit]),
+        );
+        let mut chart = ChartBuilder::on(area)
+            .caption("wheel voltages U₁ U₂ U₃ (V), limit dashed", (FONT, 20))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(56)
+            .build_cartesian_2d(0.0..t1, lo..hi)
+            .map_err(draw_err)?;
+        chart
+            .configure_mesh()
+            .x_desc("t (s)")
+            .y_desc("U (V)")
+            .label_style((FONT, 14))
+            .draw()
+            .map_err(draw_err)?;
+        for l in [-limit, limit] {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(0.0, l), (t1, l)],
+                    8,
+                    5,
+                    ShapeStyle::from(&BLACK).stroke_width(1),
+                ))
+                .map_err(draw_err)?;
+        }
+        for (i, s) in self.robots.iter().enumerate() {
+            let c = COLORS[i % COLORS.len()];
+            for (k, u) in s.u_v.iter().enumerate() {
+                // One robot: a colour per wheel; several: shades of the robot's colour.
+                let ck = if self.robots.len() == 1 {
+                    COLORS[k]
+                } else {
+                    let shade = [1.0, 0.65, 0.35][k];
+                    RGBColor(
+                        (f64::from(c.0) * shade) as u8,
+                        (f64::from(c.1) * shade) as u8,
+                        (f64::from(c.2) * shade) as u8,
+                    )
+                };
+                let series = chart
+                    .draw_series(LineSeries::new(
+                        s.t.iter().copied().zip(u.iter().copied()),
+                        ck.stroke_width(1),
+                    ))
+                    .map_err(draw_err)?;
+                if self.robots.len() == 1 {
+                    series.label(format!("U{}", k + 1)).legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], ck.stroke_width(2))
+                    });
+                }
+            }
+        }
+        if self.robots.len() == 1 {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font((FONT, 13))
+                .draw()
+                .map_err(draw_err)?;
+        }
+        Ok(())
+    }
+
+    /// One quantity per robot against time, with an optional dashed truth.
+    fn draw_time<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, plotters::coord::Shift>,
+        caption: &str,
+        values: impl Fn(&Series) -> Vec<(&[f64], usize)>,
+        truth: Option<fn(&Series) -> &[f64]>,
+    ) -> Result<(), PlotError> {
+        let t1 = self
+            .robots
+            .iter()
+            .filter_map(|s| s.t.last())
+            .fold(1e-3_f64, |a, &b| a.max(b));
+        let mut all: Vec<f64> = Vec::new();
+        for s in &self.robots {
+            for (v, _) in values(s) {
+                all.extend_from_slice(v);
+            }
+            if let Some(f) = truth
+                && !values(s).iter().all(|(v, _)| v.is_empty())
+            {
+                all.extend_from_slice(f(s));
+            }
+        }
+        let (lo, hi) = range(all.iter().copied());
+        let mut chart = ChartBuilder::on(area)
+            .caption(caption, (FONT, 18))
+            .margin(8)
+            .x_label_area_size(40)
+            .y_label_area_size(56)
+            .build_cartesian_2d(0.0..t1, lo..hi)
+            .map_err(draw_err)?;
+        chart
+            .configure_mesh()
+            .x_desc("t (s)")
+            .label_style((FONT, 13))
+            .x_label_formatter(&|v| format!("{v}"))
+            .draw()
+            .map_err(draw_err)?;
+        let mut any = false;
+        for (i, s) in self.robots.iter().enumerate() {
+            let c = COLORS[i % COLORS.len()];
+            for (v, _) in values(s) {
+                if v.is_empty() {
+                    continue;
+                }
+                any = true;
+                // Estimates exist only for adaptive robots, one per row like t.
+                chart
+                    .draw_series(LineSeries::new(
+                        s.t.iter().copied().zip(v.iter().copied()),
+                        c.stroke_width(2),
+                    ))
+                    .map_err(draw_err)?;
+                if let Some(f) = truth {
+                    chart
+                        .draw_series(DashedLineSeries::new(
+                            s.t.iter().copied().zip(f(s).iter().copied()),
+                            8,
+                            5,
+                            ShapeStyle::from(&c).stroke_width(1),
+                        ))
+                        .map_err(draw_err)?;
+                }
+            }
+        }
+        if !any {
+            area.draw(&Text::new(
+                "no adaptive estimates in this run",
+                (80, 60),
+                (FONT, 16).into_font().color(&BLACK.mix(0.6)),
+            ))
+            .map_err(draw_err)?;
+        }
+        Ok(())
+    }
+}

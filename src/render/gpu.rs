@@ -1,0 +1,484 @@
+//! The wgpu side: adapter choice, the two pipelines, an offscreen target with MSAA, and readback
+//! into an RGBA image. It draws `SceneGeometry` and knows nothing of snapshots or simulations.
+
+use super::RenderError;
+use super::geometry::{BACKGROUND, LineVertex, MeshVertex, SceneGeometry};
+use glam::{Mat4, Vec3};
+use wgpu::util::DeviceExt;
+
+/// Which adapter renders.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum AdapterChoice {
+    /// A real GPU when there is one, else a software rasteriser.
+    #[default]
+    Auto,
+    /// A software rasteriser only (lavapipe or llvmpipe): what golden images are made with.
+    Software,
+    /// The first adapter whose description (`name (backend, type)`) contains this, any case.
+    Named(String),
+}
+
+/// The adapter a renderer uses, as logged.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AdapterSummary {
+    pub name: String,
+    pub backend: String,
+    pub device_type: String,
+    pub driver: String,
+}
+
+impl std::fmt::Display for AdapterSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} ({}, {})", self.name, self.backend, self.device_type)?;
+        if !self.driver.is_empty() {
+            write!(f, " driver {}", self.driver)?;
+        }
+        Ok(())
+    }
+}
+
+fn summary(info: &wgpu::AdapterInfo) -> AdapterSummary {
+    AdapterSummary {
+        name: info.name.clone(),
+        backend: format!("{:?}", info.backend),
+        device_type: format!("{:?}", info.device_type),
+        driver: info.driver_info.clone(),
+    }
+}
+
+/// Rank for `Auto`: real GPUs first, then software; Vulkan before GL on ties.
+fn rank(info: &wgpu::AdapterInfo) -> (u8, u8) {
+    let kind = match info.device_type {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Cpu => 3,
+        wgpu::DeviceType::Other => 4,
+    };
+    let backend = match info.backend {
+        wgpu::Backend::Vulkan => 0,
+        wgpu::Backend::Gl => 1,
+        _ => 2,
+    };
+    (kind, backend)
+}
+
+const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct Globals {
+    view_proj: [[f32; 4]; 4],
+    viewport: [f32; 4],
+    light: [f32; 4],
+}
+
+/// The textures and readback buffer for one image size.
+struct Target {
+    width: u32,
+    height: u32,
+    resolved: wgpu::Texture,
+    msaa_view: Option<wgpu::TextureView>,
+    resolved_view: wgpu::TextureView,
+    depth_view: wgpu::TextureView,
+    readback: wgpu::Buffer,
+    padded_row_bytes: u32,
+}
+
+/// A device with the pipelines to draw scene geometry offscreen.
+pub struct Gpu {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    adapter: AdapterSummary,
+    max_dimension: u32,
+    sample_count: u32,
+    globals: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+    mesh_pipeline: wgpu::RenderPipeline,
+    line_pipeline: wgpu::RenderPipeline,
+    target: Option<Target>,
+}
+
+impl Gpu {
+    pub fn new(choice: &AdapterChoice) -> Result<Self, RenderError> {
+        // Vulkan first (real GPUs, and lavapipe); GL (llvmpipe) only when Vulkan offers nothing that
+        // fits, since probing EGL on a headless machine prints warnings.
+        let mut found: Vec<AdapterSummary> = Vec::new();
+        let mut pick = None;
+        for backends in [wgpu::Backends::VULKAN, wgpu::Backends::GL] {
+            let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
+                backends,
+                ..wgpu::InstanceDescriptor::new_without_display_handle()
+            });
+            let mut adapters = pollster::block_on(instance.enumerate_adapters(backends));
+            adapters.sort_by_key(|a| rank(&a.get_info()));
+            found.extend(adapters.iter().map(|a| summary(&a.get_info())));
+            pick = adapters.into_iter().find(|a| {
+                let info = a.get_info();
+                match choice {
+                    AdapterChoice::Auto => true,
+                    AdapterChoice::Software => info.device_type == wgpu::DeviceType::Cpu,
+                    AdapterChoice::Named(n) => summary(&info)
+                        .to_string()
+                        .to_lowercase()
+                        .contains(&n.to_lowercase()),
+                }
+            });
+            if pick.is_some() {
+                break;
+            }
+        }
+        let Some(adapter) = pick else {
+            return Err(RenderError::NoAdapter {
+                wanted: match choice {
+                    AdapterChoice::Auto => "any adapter".into(),
+                    AdapterChoice::Software => "a software adapter (lavapipe or llvmpipe)".into(),
+                    AdapterChoice::Named(n) => format!("an adapter matching `{n}`"),
+                },
+                found: found.iter().map(ToString::to_string).collect(),
+            });
+        };
+        let info = summary(&adapter.get_info());
+        let limits = wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits());
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("omnibot"),
+            required_features: wgpu::Features::empty(),
+            required_limits: limits.clone(),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .map_err(|e| RenderError::Device(format!("{info}: {e}")))?;
+        let msaa_ok = |f: wgpu::TextureFormat| {
+            adapter
+                .get_texture_format_features(f)
+                .flags
+                .sample_count_supported(4)
+        };
+        let sample_count = if msaa_ok(COLOR_FORMAT) && msaa_ok(DEPTH_FORMAT) {
+            4
+        } else {
+            1
+        };
+
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("omnibot shader"),
+            source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
+        });
+        let globals = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("globals"),
+            size: std::mem::size_of::<Globals>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("globals"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            }],
+        });
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("globals"),
+            layout: &layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: globals.as_entire_binding(),
+            }],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("omnibot"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let mesh_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4];
+        let line_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4, 3 => Float32x3];
+        let pipeline = |entry: &str, stride: usize, attrs: &[wgpu::VertexAttribute]| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(entry),
+                layout: Some(&pipeline_layout),
+                vertex: wgpu::VertexState {
+                    module: &shader,
+                    entry_point: Some(entry),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(wgpu::VertexBufferLayout {
+                        array_stride: stride as u64,
+                        step_mode: wgpu::VertexStepMode::Vertex,
+                        attributes: attrs,
+                    })],
+                },
+                primitive: wgpu::PrimitiveState {
+                    topology: wgpu::PrimitiveTopology::TriangleList,
+                    cull_mode: None,
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::LessEqual),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: wgpu::MultisampleState {
+                    count: sample_count,
+                    mask: !0,
+                    alpha_to_coverage_enabled: false,
+                },
+                fragment: Some(wgpu::FragmentState {
+                    module: &shader,
+                    entry_point: Some("fs_main"),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: COLOR_FORMAT,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let mesh_pipeline = pipeline("vs_mesh", std::mem::size_of::<MeshVertex>(), &mesh_attrs);
+        let line_pipeline = pipeline("vs_line", std::mem::size_of::<LineVertex>(), &line_attrs);
+        Ok(Self {
+            device,
+            queue,
+            adapter: info,
+            max_dimension: limits.max_texture_dimension_2d,
+            sample_count,
+            globals,
+            bind_group,
+            mesh_pipeline,
+            line_pipeline,
+            target: None,
+        })
+    }
+
+    pub fn adapter(&self) -> &AdapterSummary {
+        &self.adapter
+    }
+
+    /// The largest width or height a frame may have (px).
+    pub fn max_dimension(&self) -> u32 {
+        self.max_dimension
+    }
+
+    /// MSAA samples per pixel (4 where the adapter has it, else 1).
+    pub fn sample_count(&self) -> u32 {
+        self.sample_count
+    }
+
+    fn target(&mut self, width: u32, height: u32) -> &Target {
+        if self
+            .target
+            .as_ref()
+            .is_none_or(|t| t.width != width || t.height != height)
+        {
+            let size = wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            };
+            let texture = |label, format, samples, usage| {
+                self.device.create_texture(&wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size,
+                    mip_level_count: 1,
+                    sample_count: samples,
+                    dimension: wgpu::TextureDimension::D2,
+                    format,
+                    usage,
+                    view_formats: &[],
+                })
+            };
+            let resolved = texture(
+                "frame",
+                COLOR_FORMAT,
+                1,
+                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            );
+            let msaa_view = (self.sample_count > 1).then(|| {
+                texture(
+                    "frame msaa",
+                    COLOR_FORMAT,
+                    self.sample_count,
+                    wgpu::TextureUsages::RENDER_ATTACHMENT,
+                )
+                .create_view(&Default::default())
+            });
+            let depth_view = texture(
+                "depth",
+                DEPTH_FORMAT,
+                self.sample_count,
+                wgpu::TextureUsages::RENDER_ATTACHMENT,
+            )
+            .create_view(&Default::default());
+            let padded_row_bytes = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+                * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+            let readback = self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("readback"),
+                size: u64::from(padded_row_bytes) * u64::from(height),
+                usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+                mapped_at_creation: false,
+            });
+            self.target = Some(Target {
+                width,
+                height,
+                resolved_view: resolved.create_view(&Default::default()),
+                resolved,
+                msaa_view,
+                depth_view,
+                readback,
+                padded_row_bytes,
+            });
+        }
+        self.target.as_ref().expect("target was just made")
+    }
+
+    /// Draws `geometry` through `view_proj` and reads the frame back as tightly packed RGBA rows.
+    pub fn draw(
+        &mut self,
+        geometry: &SceneGeometry,
+        view_proj: Mat4,
+        width: u32,
+        height: u32,
+    ) -> Result<Vec<u8>, RenderError> {
+        if width == 0 || height == 0 || width > self.max_dimension || height > self.max_dimension {
+            return Err(RenderError::Size {
+                width,
+                height,
+                max: self.max_dimension,
+            });
+        }
+        let light = Vec3::new(0.35, -0.5, 1.0).normalize();
+        let globals = Globals {
+            view_proj: view_proj.to_cols_array_2d(),
+            viewport: [width as f32, height as f32, 0.0, 0.0],
+            light: [light.x, light.y, light.z, 0.0],
+        };
+        self.queue
+            .write_buffer(&self.globals, 0, bytemuck::bytes_of(&globals));
+        let buffer = |label, data: &[u8]| {
+            (!data.is_empty()).then(|| {
+                self.device
+                    .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some(label),
+                        contents: data,
+                        usage: wgpu::BufferUsages::VERTEX,
+                    })
+            })
+        };
+        let mesh = buffer("mesh", bytemuck::cast_slice(&geometry.triangles));
+        let lines = buffer("lines", bytemuck::cast_slice(&geometry.lines));
+        let (mesh_count, line_count) =
+            (geometry.triangles.len() as u32, geometry.lines.len() as u32);
+        self.target(width, height);
+        let t = self.target.as_ref().expect("target exists");
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        {
+            let bg = BACKGROUND.map(f64::from);
+            let (view, resolve_target) = match &t.msaa_view {
+                Some(msaa) => (msaa, Some(&t.resolved_view)),
+                None => (&t.resolved_view, None),
+            };
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("frame"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view,
+                    depth_slice: None,
+                    resolve_target,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: bg[0],
+                            g: bg[1],
+                            b: bg[2],
+                            a: 1.0,
+                        }),
+                        // The multisampled texture is only resolved, never read again.
+                        store: if resolve_target.is_some() {
+                            wgpu::StoreOp::Discard
+                        } else {
+                            wgpu::StoreOp::Store
+                        },
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &t.depth_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_bind_group(0, &self.bind_group, &[]);
+            if let Some(b) = &mesh {
+                pass.set_pipeline(&self.mesh_pipeline);
+                pass.set_vertex_buffer(0, b.slice(..));
+                pass.draw(0..mesh_count, 0..1);
+            }
+            if let Some(b) = &lines {
+                pass.set_pipeline(&self.line_pipeline);
+                pass.set_vertex_buffer(0, b.slice(..));
+                pass.draw(0..line_count, 0..1);
+            }
+        }
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &t.resolved,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &t.readback,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(t.padded_row_bytes),
+                    rows_per_image: Some(height),
+                },
+            },
+            wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+        );
+        let index = self.queue.submit([encoder.finish()]);
+        let slice = t.readback.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::Wait {
+                submission_index: Some(index),
+                timeout: None,
+            })
+            .map_err(|e| RenderError::Device(format!("waiting for the frame: {e}")))?;
+        rx.recv()
+            .map_err(|e| RenderError::Device(format!("reading the frame back: {e}")))?
+            .map_err(|e| RenderError::Device(format!("reading the frame back: {e}")))?;
+        let mut rgba = Vec::with_capacity((width * height * 4) as usize);
+        {
+            let view = slice
+                .get_mapped_range()
+                .map_err(|e| RenderError::Device(format!("reading the frame back: {e}")))?;
+            for row in view.chunks(t.padded_row_bytes as usize) {
+                rgba.extend_from_slice(&row[..(width * 4) as usize]);
+            }
+        }
+        t.readback.unmap();
+        Ok(rgba)
+    }
+}

@@ -1,0 +1,226 @@
+//! The renderer: draws a [`Snapshot`] — plain data, never a Rapier set or an ECS world — with wgpu,
+//! offscreen, and hands back an RGBA image; also writes PNGs and animated GIFs of runs.
+//!
+//! - [`geometry`]: snapshot → lit triangles and wide lines (CPU only, testable without a GPU);
+//! - [`camera`]: bounds that frame everything, the top, orbit and wheel views;
+//! - [`gpu`]: adapter choice, pipelines, MSAA target and readback;
+//! - [`bench`]: frame time, for `omnibot bench --render`.
+//!
+//! The same renderer serves headless runs (software adapters: lavapipe or llvmpipe) and windows.
+
+pub mod bench;
+pub mod camera;
+pub mod geometry;
+pub mod gpu;
+
+pub use camera::{Bounds, Camera, CameraView};
+pub use geometry::SceneGeometry;
+pub use gpu::{AdapterChoice, AdapterSummary};
+
+use crate::snapshot::Snapshot;
+use image::RgbaImage;
+use std::path::{Path, PathBuf};
+
+/// Why a frame could not be drawn or written.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    #[error("no graphics adapter: wanted {wanted}; found {}", if found.is_empty() { "none (install mesa-vulkan-drivers for lavapipe, or Mesa's EGL for llvmpipe)".to_string() } else { found.join("; ") })]
+    NoAdapter { wanted: String, found: Vec<String> },
+    #[error(
+        "image size {width}x{height} is not allowed: each side must be 1 to {max} pixels on this adapter"
+    )]
+    Size { width: u32, height: u32, max: u32 },
+    #[error("graphics device: {0}")]
+    Device(String),
+    #[error("{path}: cannot write: {reason}")]
+    Write { path: PathBuf, reason: String },
+}
+
+/// How one frame is drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RenderOptions {
+    pub width: u32,
+    pub height: u32,
+    pub camera: CameraView,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        Self {
+            width: 1280,
+            height: 720,
+            camera: CameraView::Top,
+        }
+    }
+}
+
+/// A GPU device ready to draw snapshots.
+pub struct Renderer {
+    pub(crate) gpu: gpu::Gpu,
+}
+
+impl Renderer {
+    pub fn new(choice: &AdapterChoice) -> Result<Self, RenderError> {
+        Ok(Self {
+            gpu: gpu::Gpu::new(choice)?,
+        })
+    }
+
+    /// The adapter in use, for logs.
+    pub fn adapter(&self) -> &AdapterSummary {
+        self.gpu.adapter()
+    }
+
+    /// The largest width or height a frame may have (px).
+    pub fn max_dimension(&self) -> u32 {
+        self.gpu.max_dimension()
+    }
+
+    /// MSAA samples per pixel.
+    pub fn sample_count(&self) -> u32 {
+        self.gpu.sample_count()
+    }
+
+    /// Draws `snap` as `opts` says and reads it back.
+    pub fn render(
+        &mut self,
+        snap: &Snapshot,
+        opts: &RenderOptions,
+    ) -> Result<RgbaImage, RenderError> {
+        let bounds = Bounds::of(snap);
+        let geometry = SceneGeometry::build(snap, &bounds);
+        let aspect = opts.width.max(1) as f32 / opts.height.max(1) as f32;
+        let camera = Camera::frame(opts.camera, snap, &bounds, aspect);
+        let rgba = self
+            .gpu
+            .draw(&geometry, camera.view_proj, opts.width, opts.height)?;
+        RgbaImage::from_raw(opts.width, opts.height, rgba)
+            .ok_or_else(|| RenderError::Device("the frame read back has the wrong size".into()))
+    }
+}
+
+/// Writes `img` as a PNG at `path`, through `path.partial` renamed into place, so that a failed
+/// write never leaves a half-written file under the final name.
+pub fn write_png(img: &RgbaImage, path: &Path) -> Result<(), RenderError> {
+    let err = |e: &dyn std::fmt::Display| RenderError::Write {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    };
+    let tmp = partial_path(path);
+    img.save_with_format(&tmp, image::ImageFormat::Png)
+        .map_err(|e| err(&e))?;
+    std::fs::rename(&tmp, path).map_err(|e| err(&e))
+}
+
+/// `NAME.partial` beside `path`.
+pub fn partial_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".partial");
+    path.with_file_name(name)
+}
+
+/// A file writer that keeps its first error, because the GIF encoder writes its trailer on drop
+/// where errors would otherwise vanish.
+struct CheckedFile {
+    out: std::io::BufWriter<std::fs::File>,
+    error: std::sync::Arc<std::sync::Mutex<Option<String>>>,
+}
+
+impl CheckedFile {
+    fn keep<T>(&self, r: std::io::Result<T>) -> std::io::Result<T> {
+        if let Err(e) = &r
+            && let Ok(mut slot) = self.error.lock()
+        {
+            slot.get_or_insert_with(|| e.to_string());
+        }
+        r
+    }
+}
+
+impl std::io::Write for CheckedFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let r = self.out.write(buf);
+        self.keep(r)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        let r = self.out.flush();
+        self.keep(r)
+    }
+}
+
+impl Drop for CheckedFile {
+    fn drop(&mut self) {
+        let r = std::io::Write::flush(&mut self.out);
+        let _ = self.keep(r);
+    }
+}
+
+/// An animated GIF written frame by frame (through `path.partial`, renamed by `finish`).
+pub struct GifWriter {
+    encoder: image::codecs::gif::GifEncoder<CheckedFile>,
+    error: std::sync::Arc<std::sync::Mutex<Option<String>>>,
+    path: PathBuf,
+    delay_ms: u32,
+}
+
+impl GifWriter {
+    /// A GIF at `path` showing each frame for `delay_ms`; it loops forever.
+    pub fn create(path: &Path, delay_ms: u32) -> Result<Self, RenderError> {
+        let err = |e: &dyn std::fmt::Display| RenderError::Write {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        };
+        let file = std::fs::File::create(partial_path(path)).map_err(|e| err(&e))?;
+        let error = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let out = CheckedFile {
+            out: std::io::BufWriter::new(file),
+            error: error.clone(),
+        };
+        // Speed 10 of 1..=30: a fair palette at a few frames a second on one core.
+        let mut encoder = image::codecs::gif::GifEncoder::new_with_speed(out, 10);
+        encoder
+            .set_repeat(image::codecs::gif::Repeat::Infinite)
+            .map_err(|e| err(&e))?;
+        Ok(Self {
+            encoder,
+            error,
+            path: path.to_path_buf(),
+            delay_ms,
+        })
+    }
+
+    pub fn add(&mut self, img: RgbaImage) -> Result<(), RenderError> {
+        let frame = image::Frame::from_parts(
+            img,
+            0,
+            0,
+            image::Delay::from_numer_denom_ms(self.delay_ms, 1),
+        );
+        self.encoder
+            .encode_frame(frame)
+            .map_err(|e| RenderError::Write {
+                path: self.path.clone(),
+                reason: e.to_string(),
+            })
+    }
+
+    /// Writes the trailer and renames the file into place.
+    pub fn finish(self) -> Result<(), RenderError> {
+        let Self {
+            encoder,
+            error,
+            path,
+            ..
+        } = self;
+        // Dropping the encoder writes the trailer and flushes the file.
+        drop(encoder);
+        let err = |reason: String| RenderError::Write {
+            path: path.clone(),
+            reason,
+        };
+        if let Some(e) = error.lock().ok().and_then(|mut e| e.take()) {
+            return Err(err(e));
+        }
+        std::fs::rename(partial_path(&path), &path).map_err(|e| err(e.to_string()))
+    }
+}

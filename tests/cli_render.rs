@@ -1,0 +1,215 @@
+//! The picture side of the `omnibot` binary: `render` and `run --out` write PNGs (and a GIF) of the
+//! requested size; bad sizes, times, paths and adapters get a clear error, exit code 2, no panic.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn omnibot_env(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_omnibot"));
+    c.args(args);
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    c.output().unwrap()
+}
+
+fn omnibot(args: &[&str]) -> Output {
+    omnibot_env(args, &[])
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("omnibot-render-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn scene(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("assets/scenes")
+        .join(name)
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// Exit code 2, no panic, and every `want` in stderr.
+fn assert_bad_input(out: &Output, want: &[&str]) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    for w in want {
+        assert!(stderr.contains(w), "missing `{w}` in: {stderr}");
+    }
+}
+
+#[test]
+fn render_writes_a_png_of_the_requested_size() {
+    let dir = temp_dir("size");
+    let png = dir.join("shot.png");
+    let out = omnibot(&[
+        "render",
+        &scene("paper-line.ron"),
+        "--out",
+        png.to_str().unwrap(),
+        "--at",
+        "3",
+        "--size",
+        "320x200",
+        "--camera",
+        "orbit",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("render: adapter "),
+        "adapter not logged: {stderr}"
+    );
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (320, 200));
+    assert!(!dir.join("shot.png.partial").exists());
+}
+
+#[test]
+fn bad_sizes_times_paths_and_adapters_are_refused() {
+    let dir = temp_dir("bad");
+    let png = dir.join("shot.png");
+    let png = png.to_str().unwrap();
+    let line = scene("paper-line.ron");
+    assert_bad_input(
+        &omnibot(&["render", &line, "--out", png, "--size", "0x0"]),
+        &["0x0 has no pixels"],
+    );
+    assert_bad_input(
+        &omnibot(&["render", &line, "--out", png, "--size", "wide"]),
+        &["is not WIDTHxHEIGHT"],
+    );
+    assert_bad_input(
+        &omnibot(&["render", &line, "--out", png, "--size", "100000x100"]),
+        &["image size 100000x100 is not allowed: each side must be 1 to"],
+    );
+    assert_bad_input(
+        &omnibot(&["render", &line, "--out", png, "--at", "999"]),
+        &["--at 999 s is past the end of", "paper-line.ron"],
+    );
+    assert_bad_input(
+        &omnibot(&["render", &line, "--out", png, "--at", "-1"]),
+        &["must be a finite number of seconds ≥ 0, got -1"],
+    );
+    assert_bad_input(
+        &omnibot(&["render", &line, "--out", "/nonexistent/dir/shot.png"]),
+        &["/nonexistent/dir/shot.png: cannot write"],
+    );
+    assert_bad_input(
+        &omnibot(&["render", &line, "--out", png, "--adapter", "no-such-gpu"]),
+        &["no graphics adapter: wanted an adapter matching `no-such-gpu`; found llvmpipe"],
+    );
+    // No driver at all: no Vulkan ICD and no EGL vendor.
+    assert_bad_input(
+        &omnibot_env(
+            &["render", &line, "--out", png],
+            &[
+                ("VK_ICD_FILENAMES", "/nonexistent.json"),
+                ("VK_DRIVER_FILES", "/nonexistent.json"),
+                ("__EGL_VENDOR_LIBRARY_FILENAMES", "/nonexistent.json"),
+            ],
+        ),
+        &["no graphics adapter: wanted any adapter; found none"],
+    );
+    assert!(!Path::new(png).exists());
+}
+
+#[test]
+fn run_out_writes_plots_final_frame_png_sequence_and_gif() {
+    let dir = temp_dir("run");
+    let out_dir = dir.join("out");
+    let out = omnibot(&[
+        "run",
+        &scene("paper-ellipse.ron"),
+        "--duration",
+        "4",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--frames",
+        "5",
+        "--gif",
+        "--size",
+        "240x160",
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("frames/ (5 PNGs)"), "{stdout}");
+    let plots = image::open(out_dir.join("plots.png")).unwrap();
+    assert_eq!((plots.width(), plots.height()), (1600, 1200));
+    let last = image::open(out_dir.join("final.png")).unwrap();
+    assert_eq!((last.width(), last.height()), (240, 160));
+    for k in 0..5 {
+        let f = image::open(out_dir.join(format!("frames/frame-{k:04}.png"))).unwrap();
+        assert_eq!((f.width(), f.height()), (240, 160));
+    }
+    assert!(!out_dir.join("frames/frame-0005.png").exists());
+    // The last frame is the end of the run, the same picture as final.png.
+    let f4 = image::open(out_dir.join("frames/frame-0004.png")).unwrap();
+    assert!(
+        f4.as_bytes() == last.as_bytes(),
+        "last frame differs from final.png"
+    );
+    let gif = std::fs::File::open(out_dir.join("run.gif")).unwrap();
+    let decoder = image::codecs::gif::GifDecoder::new(std::io::BufReader::new(gif)).unwrap();
+    let frames = image::AnimationDecoder::into_frames(decoder)
+        .collect_frames()
+        .unwrap();
+    assert_eq!(frames.len(), 5);
+    let leftovers: Vec<_> = std::fs::read_dir(&out_dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".partial"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+#[test]
+fn run_without_a_renderer_still_writes_the_plots() {
+    let dir = temp_dir("norender");
+    let out_dir = dir.join("out");
+    let out = omnibot_env(
+        &[
+            "run",
+            &scene("paper-stabilize.ron"),
+            "--duration",
+            "2",
+            "--out",
+            out_dir.to_str().unwrap(),
+            "--no-render",
+        ],
+        &[
+            ("VK_ICD_FILENAMES", "/nonexistent.json"),
+            ("VK_DRIVER_FILES", "/nonexistent.json"),
+            ("__EGL_VENDOR_LIBRARY_FILENAMES", "/nonexistent.json"),
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out_dir.join("plots.png").exists() && !out_dir.join("final.png").exists());
+    // Without --no-render the missing adapter stops the run before it starts.
+    let out = omnibot_env(
+        &[
+            "run",
+            &scene("paper-stabilize.ron"),
+            "--out",
+            dir.join("o2").to_str().unwrap(),
+        ],
+        &[
+            ("VK_ICD_FILENAMES", "/nonexistent.json"),
+            ("VK_DRIVER_FILES", "/nonexistent.json"),
+            ("__EGL_VENDOR_LIBRARY_FILENAMES", "/nonexistent.json"),
+        ],
+    );
+    assert_bad_input(&out, &["no graphics adapter", "--no-render"]);
+}
