@@ -38,8 +38,21 @@ fn vs_line(
     // width (px), side (−1 or 1), end (0 at a, 1 at b)
     @location(3) params: vec3<f32>,
 ) -> Out {
-    let ca = g.view_proj * vec4<f32>(a, 1.0);
-    let cb = g.view_proj * vec4<f32>(b, 1.0);
+    var ca = g.view_proj * vec4<f32>(a, 1.0);
+    var cb = g.view_proj * vec4<f32>(b, 1.0);
+    // Clip the segment to the near plane (clip z ≥ 0) before projecting, so that a line running
+    // behind the camera does not flip across the screen.
+    if (ca.z < 0.0 && cb.z < 0.0) {
+        var o: Out;
+        o.pos = vec4<f32>(0.0, 0.0, -1.0, 1.0);
+        o.color = color;
+        return o;
+    }
+    if (ca.z < 0.0) {
+        ca = mix(ca, cb, ca.z / (ca.z - cb.z));
+    } else if (cb.z < 0.0) {
+        cb = mix(cb, ca, cb.z / (cb.z - ca.z));
+    }
     let half_vp = 0.5 * g.viewport.xy;
     let sa = ca.xy / ca.w * half_vp;
     let sb = cb.xy / cb.w * half_vp;
