@@ -15,6 +15,8 @@ pub mod gpu;
 
 pub use camera::{Bounds, Camera, CameraView};
 pub use geometry::SceneGeometry;
+/// The math types of `Camera` (glam 0.33).
+pub use glam;
 pub use gpu::{AdapterChoice, AdapterSummary};
 
 use crate::snapshot::Snapshot;
