@@ -12,6 +12,7 @@
 //! - [`metrics`], [`telemetry`]: what a run reports;
 //! - [`bench`]: the speed benchmark behind `omnibot bench`;
 //! - `render` (feature `render`): the wgpu renderer drawing [`snapshot::Snapshot`]s offscreen;
+//! - `report` (feature `render`): `omnibot paper`, the paper's experiments written up;
 //! - [`plots`]: PNG plots of a run's telemetry (paths, errors, voltages, estimates).
 
 pub mod bench;
@@ -23,6 +24,8 @@ pub mod plots;
 pub mod reference;
 #[cfg(feature = "render")]
 pub mod render;
+#[cfg(feature = "render")]
+pub mod report;
 pub mod robot;
 pub mod scene;
 pub mod sensor;

@@ -180,17 +180,7 @@ impl RunPlots {
 
     /// Draws and writes a PNG at `path` (through `path.partial`, renamed into place).
     pub fn write_png(&self, title: &str, path: &Path) -> Result<(), PlotError> {
-        let img = self.draw(title, 1600, 1200)?;
-        let err = |e: &dyn std::fmt::Display| PlotError::Write {
-            path: path.to_path_buf(),
-            reason: e.to_string(),
-        };
-        let mut tmp = path.file_name().unwrap_or_default().to_os_string();
-        tmp.push(".partial");
-        let tmp = path.with_file_name(tmp);
-        img.save_with_format(&tmp, image::ImageFormat::Png)
-            .map_err(|e| err(&e))?;
-        std::fs::rename(&tmp, path).map_err(|e| err(&e))
+        save_png(&self.draw(title, 1600, 1200)?, path)
     }
 
     /// The xy path of every robot (solid) against its reference (dashed), equal scales.
@@ -426,4 +416,97 @@ impl RunPlots {
         }
         Ok(())
     }
+}
+
+/// One line of a [`line_chart`].
+#[derive(Debug, Clone)]
+pub struct ChartLine {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+    /// Index into the robot palette.
+    pub color: usize,
+    pub dashed: bool,
+}
+
+/// A single chart of labelled lines, written as a PNG at `path` (through `path.partial`).
+pub fn line_chart(
+    path: &Path,
+    title: &str,
+    x_desc: &str,
+    y_desc: &str,
+    lines: &[ChartLine],
+) -> Result<(), PlotError> {
+    register_font()?;
+    let (width, height) = (1200u32, 700u32);
+    let mut buf = vec![0u8; (width * height * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err)?;
+        let (x0, x1) = range(lines.iter().flat_map(|l| l.points.iter().map(|p| p.0)));
+        let (y0, y1) = range(lines.iter().flat_map(|l| l.points.iter().map(|p| p.1)));
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, (FONT, 24))
+            .margin(16)
+            .x_label_area_size(44)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(draw_err)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .label_style((FONT, 15))
+            .draw()
+            .map_err(draw_err)?;
+        for l in lines {
+            let c = COLORS[l.color % COLORS.len()];
+            let legend = move |(x, y): (i32, i32)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+            };
+            if l.dashed {
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        l.points.iter().copied(),
+                        8,
+                        5,
+                        ShapeStyle::from(&c).stroke_width(2),
+                    ))
+                    .map_err(draw_err)?
+                    .label(l.label.clone())
+                    .legend(legend);
+            } else {
+                chart
+                    .draw_series(LineSeries::new(l.points.iter().copied(), c.stroke_width(2)))
+                    .map_err(draw_err)?
+                    .label(l.label.clone())
+                    .legend(legend);
+            }
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font((FONT, 15))
+            .draw()
+            .map_err(draw_err)?;
+        root.present().map_err(draw_err)?;
+    }
+    let img = image::RgbImage::from_raw(width, height, buf)
+        .ok_or_else(|| PlotError::Draw("plot buffer has the wrong size".into()))?;
+    save_png(&img, path)
+}
+
+/// Writes `img` at `path` through `path.partial`, renamed into place.
+fn save_png(img: &image::RgbImage, path: &Path) -> Result<(), PlotError> {
+    let err = |e: &dyn std::fmt::Display| PlotError::Write {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    };
+    let mut tmp = path.file_name().unwrap_or_default().to_os_string();
+    tmp.push(".partial");
+    let tmp = path.with_file_name(tmp);
+    img.save_with_format(&tmp, image::ImageFormat::Png)
+        .map_err(|e| err(&e))?;
+    std::fs::rename(&tmp, path).map_err(|e| err(&e))
 }

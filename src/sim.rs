@@ -41,6 +41,8 @@ pub enum SimError {
         t_s: f64,
         detail: String,
     },
+    #[error("no robot named \"{0}\" in the scene")]
+    UnknownRobot(String),
     #[error("event at t = {t_s} s for robot \"{robot}\": {source}")]
     Event {
         t_s: f64,
@@ -320,6 +322,27 @@ impl Sim {
 
     pub fn robot_names(&self) -> Vec<&str> {
         self.names.iter().map(String::as_str).collect()
+    }
+
+    /// Replaces the controller of the robot named `name`: how a user's own law (any
+    /// [`Controller`]) drives a scene's robot. Takes effect from the next control tick.
+    pub fn set_controller(
+        &mut self,
+        name: &str,
+        controller: Box<dyn Controller>,
+    ) -> Result<(), SimError> {
+        let mut controller = Some(controller);
+        for (n, drive) in self.world.query_mut::<(&Name, &mut Drive)>() {
+            if n.0 == name
+                && let Some(c) = controller.take()
+            {
+                drive.controller = c;
+            }
+        }
+        match controller {
+            None => Ok(()),
+            Some(_) => Err(SimError::UnknownRobot(name.to_string())),
+        }
     }
 
     /// The run's length (s).

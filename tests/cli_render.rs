@@ -213,3 +213,42 @@ fn run_without_a_renderer_still_writes_the_plots() {
     );
     assert_bad_input(&out, &["no graphics adapter", "--no-render"]);
 }
+
+#[test]
+fn paper_writes_a_report_whose_figures_all_exist() {
+    let dir = temp_dir("paper");
+    let out_dir = dir.join("report");
+    let out = omnibot(&[
+        "paper",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--plant",
+        "analytic",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let md = std::fs::read_to_string(out_dir.join("report.md")).unwrap();
+    for section in [
+        "(§4.2, Figs. 3 and 4)",
+        "(§4.3, Fig. 5)",
+        "(§4.4, Fig. 6)",
+        "law as printed",
+        "Adaptive against fixed gains",
+        "## Reading",
+    ] {
+        assert!(md.contains(section), "report lacks {section}");
+    }
+    // Every linked picture exists and is a PNG.
+    let mut links = 0;
+    for part in md.split("](").skip(1) {
+        let file = &part[..part.find(')').unwrap()];
+        assert!(file.ends_with(".png"), "{file}");
+        image::open(out_dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
+        links += 1;
+    }
+    assert!(links >= 6, "only {links} figures linked");
+    assert!(!out_dir.join("report.md.partial").exists());
+}

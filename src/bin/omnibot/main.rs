@@ -75,6 +75,18 @@ enum Command {
         #[arg(long)]
         adapter: Option<String>,
     },
+    /// Run the paper's three experiments (§4) and write DIR/report.md with its figures.
+    Paper {
+        /// Output directory (created if needed).
+        #[arg(long)]
+        out: PathBuf,
+        /// Which plants: the analytic model, Rapier (both wheel models), or all three.
+        #[arg(long, value_enum, default_value = "both")]
+        plant: PaperPlant,
+        /// Graphics adapter (see `omnibot render --help`).
+        #[arg(long)]
+        adapter: Option<String>,
+    },
     /// Parse and validate a scene without running it.
     Check { scene: PathBuf },
     /// Measure simulation speed on the paper's ellipse (60 s); use a release build.
@@ -115,6 +127,13 @@ struct PictureArgs {
     /// Write no final.png (for machines with no graphics adapter); plots.png is still written.
     #[arg(long, conflicts_with_all = ["frames", "gif"])]
     no_render: bool,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum PaperPlant {
+    Analytic,
+    Rapier,
+    Both,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -188,6 +207,11 @@ fn main() -> ExitCode {
             adapter,
         } => render(&scene, &out, at, size, camera, plant, adapter.as_deref()),
         Command::Check { scene } => check(&scene),
+        Command::Paper {
+            out,
+            plant,
+            adapter,
+        } => paper(&out, plant, adapter.as_deref()),
         Command::Bench {
             json,
             runs,
@@ -243,6 +267,48 @@ fn render(
         size.0,
         size.1,
         snap.t_s
+    );
+    Ok(())
+}
+
+fn paper(out: &Path, plant: PaperPlant, adapter: Option<&str>) -> Result<(), Failure> {
+    use omnibot::report::PlantKind;
+    let kinds = match plant {
+        PaperPlant::Analytic => vec![PlantKind::Analytic],
+        PaperPlant::Rapier => vec![PlantKind::Contact, PlantKind::Rollers],
+        PaperPlant::Both => vec![PlantKind::Analytic, PlantKind::Contact, PlantKind::Rollers],
+    };
+    let mut renderer = pictures::renderer(adapter, &RenderOptions::default())?;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create the output directory", out.display()))
+        .map_err(bad_input)?;
+    pictures::check_writable(&out.join("report.md"))?;
+    let start = Instant::now();
+    let total = 8 * kinds.len() + 3 * kinds.len();
+    let bar = ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::hidden());
+    if std::io::stderr().is_terminal() {
+        bar.set_draw_target(ProgressDrawTarget::stderr());
+    }
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} paper [{bar:30}] {pos}/{len} {msg} eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let progress = |msg: &str| {
+        bar.inc(1);
+        bar.set_message(msg.to_string());
+    };
+    let path = omnibot::report::write_report(out, &kinds, &mut renderer, &progress).map_err(
+        |e| match e {
+            omnibot::report::ReportError::Render(r) => render_failure(r),
+            other => failed(other),
+        },
+    )?;
+    bar.finish_and_clear();
+    println!(
+        "wrote {} and its figures in {:.1} s",
+        path.display(),
+        start.elapsed().as_secs_f64()
     );
     Ok(())
 }
