@@ -13,6 +13,7 @@
 //! - [`bench`]: the speed benchmark behind `omnibot bench`;
 //! - `render` (feature `render`): the wgpu renderer drawing [`snapshot::Snapshot`]s offscreen;
 //! - `report` (feature `render`): `omnibot paper`, the paper's experiments written up;
+//! - [`sweep`]: parameter sweeps over scene fields, sharded and resumable;
 //! - [`plots`]: PNG plots of a run's telemetry (paths, errors, voltages, estimates).
 
 pub mod bench;
@@ -31,4 +32,5 @@ pub mod scene;
 pub mod sensor;
 pub mod sim;
 pub mod snapshot;
+pub mod sweep;
 pub mod telemetry;

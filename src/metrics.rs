@@ -130,7 +130,7 @@ impl Accumulator {
 }
 
 /// The figures of one robot (the summary adds its name and estimates).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Figures {
     pub rms_position_error_m: f64,
     pub rms_position_error_last_half_m: f64,

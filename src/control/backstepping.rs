@@ -70,7 +70,7 @@ impl SignMode {
 }
 
 /// What the adaptation does while the voltage request is over the limit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
 pub enum AntiWindup {
     /// Adapt as if unsaturated (the paper's laws).
     Off,

@@ -63,7 +63,7 @@ pub trait Controller: Send + Sync + std::fmt::Debug {
 }
 
 /// How a voltage request beyond the limit is brought back into range.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Deserialize, serde::Serialize)]
 pub enum Saturation {
     /// Apply the request as it is (the paper's law; the motors would not allow it).
     None,

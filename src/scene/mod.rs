@@ -17,7 +17,7 @@ use crate::reference::{Heading, Limits, Path, PathError, Reference};
 use crate::robot::{RobotParams, Vec3};
 use crate::sensor::{Odometry, Sensor};
 use nalgebra::Vector2;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::path::Path as FsPath;
 
 /// Why a scene could not be loaded.
@@ -41,7 +41,7 @@ pub enum SceneError {
 }
 
 /// A whole scene file.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
     /// Shown in tables and summaries; defaults to the file name without `.ron`.
@@ -85,7 +85,7 @@ pub struct Scene {
 }
 
 /// The plant a scene runs on.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub enum PlantSpec {
     /// Model (4) with RK4.
@@ -120,7 +120,7 @@ impl PlantSpec {
 }
 
 /// The Rapier plant's settings in a scene.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RapierSpec {
     #[serde(default)]
@@ -187,7 +187,7 @@ impl RapierSpec {
 }
 
 /// How the Rapier plant models a wheel.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
 #[serde(deny_unknown_fields)]
 pub enum WheelSpec {
     /// One round collider per wheel; grip and roller friction by force-limited joint motors.
@@ -198,7 +198,7 @@ pub enum WheelSpec {
 }
 
 /// A static obstacle.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub enum ObstacleSpec {
     /// A box standing on the ground: centre (x, y), full size (x, y, z), turned by `yaw_rad`.
@@ -229,7 +229,7 @@ impl ObstacleSpec {
 }
 
 /// A rectangle of ground with its own friction coefficient.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ZoneSpec {
     #[serde(default)]
@@ -248,7 +248,7 @@ impl Default for PlantSpec {
     }
 }
 
-#[derive(Debug, Clone, Deserialize, Default)]
+#[derive(Debug, Clone, Deserialize, Serialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct AnalyticSpec {
     #[serde(default)]
@@ -256,7 +256,7 @@ pub struct AnalyticSpec {
 }
 
 /// Friction of the analytic model.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub enum FrictionSpec {
     None,
@@ -310,7 +310,7 @@ impl FrictionSpec {
 }
 
 /// One robot of a scene.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RobotSpec {
     /// Defaults to "robot" (or "robot-N" when there are several).
@@ -331,7 +331,7 @@ pub struct RobotSpec {
 }
 
 /// How a robot senses itself.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Default)]
 #[serde(deny_unknown_fields)]
 pub enum SensorSpec {
     /// The plant's true pose and twist.
@@ -375,7 +375,7 @@ impl SensorSpec {
 }
 
 /// Overrides of the paper's parameters (`RobotParams::PAPER`); unset fields keep the paper's value.
-#[derive(Debug, Clone, Copy, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct ParamsSpec {
     #[serde(default, deserialize_with = "check::opt_positive")]
@@ -410,7 +410,7 @@ impl ParamsSpec {
 }
 
 /// A pose: x, y in metres, theta in radians.
-#[derive(Debug, Clone, Copy, Deserialize, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, Default, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PoseSpec {
     #[serde(default, deserialize_with = "check::finite")]
@@ -428,7 +428,7 @@ impl PoseSpec {
 }
 
 /// Which controller drives a robot.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub enum ControllerSpec {
     /// Law (8) with update laws (12)–(14) (or (16)–(18) with `tau`).
@@ -446,7 +446,7 @@ impl Default for ControllerSpec {
 }
 
 /// sgn(η) in law (8).
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub enum SignSpec {
     Exact,
@@ -470,7 +470,7 @@ impl SignSpec {
     }
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct AdaptiveSpec {
     #[serde(default = "defaults::k_p", deserialize_with = "check::positive3")]
@@ -532,7 +532,7 @@ impl Default for AdaptiveSpec {
     }
 }
 
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FixedSpec {
     #[serde(default = "defaults::k_p", deserialize_with = "check::positive3")]
@@ -555,7 +555,7 @@ pub struct FixedSpec {
 }
 
 /// Open-loop voltages.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub enum ScriptSpec {
     /// [(start time s, (U₁, U₂, U₃) V), ...], each held until the next.
@@ -564,7 +564,7 @@ pub enum ScriptSpec {
     Sines([SineSpec; 3]),
 }
 
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScriptStep {
     #[serde(deserialize_with = "check::non_negative")]
@@ -573,7 +573,7 @@ pub struct ScriptStep {
     pub volts: [f64; 3],
 }
 
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SineSpec {
     #[serde(deserialize_with = "check::finite")]
@@ -587,7 +587,7 @@ pub struct SineSpec {
 }
 
 /// Limits of a path or smooth goal.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct LimitsSpec {
     #[serde(default = "defaults::speed_mps", deserialize_with = "check::positive")]
@@ -630,7 +630,7 @@ impl LimitsSpec {
 }
 
 /// Heading rule of a curve.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub enum HeadingSpec {
     /// A constant heading (rad).
@@ -653,7 +653,7 @@ fn default_heading() -> HeadingSpec {
 }
 
 /// What a robot should follow.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub enum ReferenceSpec {
     /// A fixed pose, reached by a raw step (the paper's stabilization problem).
@@ -776,7 +776,7 @@ impl ReferenceSpec {
 }
 
 /// A timed event.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct EventSpec {
     /// When it happens (s).
@@ -789,7 +789,7 @@ pub struct EventSpec {
 }
 
 /// What an event does.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub enum ActionSpec {
     /// Set the true mass (kg), e.g. a payload put on.

@@ -2,6 +2,7 @@
 //! check a scene, benchmark.
 
 mod pictures;
+mod sweep;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
@@ -87,6 +88,51 @@ enum Command {
         #[arg(long)]
         adapter: Option<String>,
     },
+    /// Sweep numeric scene fields over a grid (or Monte Carlo draws) on all cores; one JSON line per
+    /// run in DIR/runs.jsonl and a heat map or curve in DIR/sweep.png.
+    Sweep {
+        /// Scene file (RON), the base every run edits.
+        scene: PathBuf,
+        /// PATH=LO..HI:N, e.g. robots.0.params.mass_kg=20..80:8 or ground_mu=0.2..1:8; repeat
+        /// for a grid over several (paths: field names, enum variants and list indices or *).
+        #[arg(long = "param", required = true, value_name = "PATH=LO..HI:N")]
+        params: Vec<String>,
+        /// Runs per grid point (each with seed S + k).
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+        runs_per_point: u32,
+        /// Seed of the runs and of Monte Carlo draws.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Draw M points uniformly from the ranges instead of the grid (N is then ignored).
+        #[arg(long, value_name = "M", value_parser = clap::value_parser!(u32).range(1..))]
+        monte_carlo: Option<u32>,
+        /// Run only share I of N (1-based), for job arrays; join the files with sweep-merge.
+        #[arg(long, default_value = "1/1", value_parser = parse_shard_arg)]
+        shard: (usize, usize),
+        /// The robot figure to chart (the largest over the robots of a run).
+        #[arg(long, default_value = "rms_position_error_last_half_m")]
+        metric: String,
+        /// Plant to run on, instead of the scene's.
+        #[arg(long, value_enum)]
+        plant: Option<PlantArg>,
+        /// Worker threads (default: every core).
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+        jobs: Option<u32>,
+        /// Output directory (created if needed); a rerun skips the runs already in it.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Join the runs files of a sharded sweep into DIR/runs.jsonl and draw DIR/sweep.png.
+    SweepMerge {
+        /// The shards' runs files.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// The robot figure to chart.
+        #[arg(long, default_value = "rms_position_error_last_half_m")]
+        metric: String,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Parse and validate a scene without running it.
     Check { scene: PathBuf },
     /// Measure simulation speed on the paper's ellipse (60 s); use a release build.
@@ -140,6 +186,10 @@ enum PaperPlant {
 enum PlantArg {
     Analytic,
     Rapier,
+}
+
+fn parse_shard_arg(s: &str) -> Result<(usize, usize), String> {
+    omnibot::sweep::parse_shard(s).map_err(|e| e.to_string())
 }
 
 fn positive_seconds(s: &str) -> Result<f64, String> {
@@ -207,6 +257,32 @@ fn main() -> ExitCode {
             adapter,
         } => render(&scene, &out, at, size, camera, plant, adapter.as_deref()),
         Command::Check { scene } => check(&scene),
+        Command::Sweep {
+            scene,
+            params,
+            runs_per_point,
+            seed,
+            monte_carlo,
+            shard,
+            metric,
+            plant,
+            jobs,
+            out,
+        } => sweep::sweep(
+            &scene,
+            &params,
+            sweep::Options {
+                runs_per_point: runs_per_point as usize,
+                seed,
+                monte_carlo: monte_carlo.map(|m| m as usize),
+                shard,
+                metric,
+                plant: plant_choice(plant),
+                jobs: jobs.map(|j| j as usize),
+            },
+            &out,
+        ),
+        Command::SweepMerge { files, metric, out } => sweep::merge(&files, &metric, &out),
         Command::Paper {
             out,
             plant,
