@@ -127,6 +127,10 @@ impl Experiment {
         if self == Experiment::NoPayload {
             scene.events.clear();
         }
+        if matches!(self, Experiment::Payload | Experiment::NoPayload) {
+            // Two robots on one path: on rigid bodies they would shove each other off it.
+            scene.robots_collide = false;
+        }
         Ok(scene)
     }
 

@@ -333,3 +333,20 @@ fn unwritable_out_is_a_clear_error() {
         &["cannot create the output directory"],
     );
 }
+
+#[test]
+fn a_closed_stdout_ends_the_run_quietly_instead_of_panicking() {
+    // As in `omnibot run scene.ron | head -1`: the reader goes away before the table is printed.
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/paper-stabilize.ron");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_omnibot"))
+        .args(["run", scene.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(out.status.code(), Some(141), "{stderr}");
+}

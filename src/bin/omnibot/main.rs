@@ -1,8 +1,28 @@
 //! The `omnibot` command line: run a scene and report its figures and pictures, render one frame,
 //! check a scene, benchmark.
 
+/// `println!` that ends the program quietly when stdout is closed (`omnibot run .. | head`)
+/// instead of panicking; the status is 141, as a process killed by SIGPIPE reports.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::write_out(format_args!($($arg)*))
+    };
+}
+
 mod pictures;
 mod sweep;
+
+fn write_out(args: std::fmt::Arguments) {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_fmt(args).and_then(|_| out.write_all(b"\n")) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(141);
+        }
+        eprintln!("error: cannot write to stdout: {e}");
+        std::process::exit(1);
+    }
+}
 
 use anyhow::Context;
 use clap::{Parser, Subcommand, ValueEnum};
@@ -337,7 +357,7 @@ fn render(
     let snap = sim.snapshot();
     let img = renderer.render(&snap, &opts).map_err(render_failure)?;
     write_png(&img, out).map_err(render_failure)?;
-    println!(
+    outln!(
         "wrote {} ({}x{}, t = {:.3} s)",
         out.display(),
         size.0,
@@ -381,7 +401,7 @@ fn paper(out: &Path, plant: PaperPlant, adapter: Option<&str>) -> Result<(), Fai
         },
     )?;
     bar.finish_and_clear();
-    println!(
+    outln!(
         "wrote {} and its figures in {:.1} s",
         path.display(),
         start.elapsed().as_secs_f64()
@@ -393,7 +413,7 @@ fn check(path: &Path) -> Result<(), Failure> {
     let scene = Scene::load(path).map_err(bad_input)?;
     // Building the run checks what only a built scene can show (references, controllers).
     Sim::new(&scene, PlantChoice::Scene, None).map_err(bad_input)?;
-    println!(
+    outln!(
         "{}: ok — {} robot(s), {} event(s), {} s at dt = {} s, control at {} Hz",
         path.display(),
         scene.robots.len(),
@@ -626,7 +646,7 @@ fn run(
     }
     if json {
         let text = serde_json::to_string_pretty(&summary).map_err(failed)?;
-        println!("{text}");
+        outln!("{text}");
     } else {
         print_table(&summary);
         if let Some(dir) = out {
@@ -634,7 +654,7 @@ fn run(
                 .iter()
                 .map(|w| format!("{}/{w}", dir.display()))
                 .collect();
-            println!("wrote {}", list.join(", "));
+            outln!("wrote {}", list.join(", "));
         }
     }
     Ok(())
@@ -645,7 +665,7 @@ fn opt(v: Option<f64>, scale: f64, prec: usize) -> String {
 }
 
 fn print_table(s: &Summary) {
-    println!(
+    outln!(
         "scene {} on the {} plant: {:.1} s simulated in {} steps ({:.3} s wall, {:.1}× real time)",
         s.scene,
         s.plant,
@@ -712,7 +732,7 @@ fn print_table(s: &Summary) {
                 }
             })
             .collect();
-        println!("{}", parts.join("  "));
+        outln!("{}", parts.join("  "));
     };
     line(header.iter().map(|h| h.to_string()).collect());
     for row in rows {
@@ -723,7 +743,7 @@ fn print_table(s: &Summary) {
         .any(|r| r.figures.rms_position_error_after_event_m.is_some())
     {
         for r in &s.robots {
-            println!(
+            outln!(
                 "  {}: rms error after its first event {} mm",
                 r.name,
                 opt(r.figures.rms_position_error_after_event_m, 1e3, 3)
@@ -755,9 +775,9 @@ fn bench_render(json: bool, runs: usize, adapter: Option<&str>) -> Result<(), Fa
         )
         .map_err(failed)?;
         if json {
-            println!("{}", serde_json::to_string(&r).map_err(failed)?);
+            outln!("{}", serde_json::to_string(&r).map_err(failed)?);
         } else {
-            println!(
+            outln!(
                 "render {:<5} {}x{}, {} triangles, {} line segments, {}x MSAA: {:.2} ms/frame median of {} (min {:.2}, max {:.2}; geometry {:.2} ms), PNG encode {:.1} ms; adapter {}",
                 r.camera,
                 r.width,

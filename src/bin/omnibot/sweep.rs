@@ -182,7 +182,7 @@ pub fn sweep(scene_path: &Path, specs: &[String], o: Options, out: &Path) -> Res
     let png = out.join("sweep.png");
     draw(&lines, &o.metric, &png)?;
     let ran = pending.len();
-    println!(
+    outln!(
         "{} run(s) in {} ({} new, {} already there, {} failed): {:.1} s wall on {} thread(s), {:.2} runs/s, {:.2} runs/s per thread",
         total,
         file.display(),
@@ -194,7 +194,7 @@ pub fn sweep(scene_path: &Path, specs: &[String], o: Options, out: &Path) -> Res
         ran as f64 / wall.max(1e-9),
         ran as f64 / wall.max(1e-9) / threads as f64
     );
-    println!("wrote {}", png.display());
+    outln!("wrote {}", png.display());
     Ok(())
 }
 
@@ -208,7 +208,7 @@ pub fn merge(files: &[PathBuf], metric: &str, out: &Path) -> Result<(), Failure>
     write_sorted(&file, &lines).map_err(sweep_failure)?;
     let png = out.join("sweep.png");
     draw(&lines, metric, &png)?;
-    println!(
+    outln!(
         "merged {} run(s) from {} file(s) into {}; wrote {}",
         lines.len(),
         files.len(),
