@@ -10,12 +10,15 @@
 //! - [`scene`]: RON scene files and their validation;
 //! - [`sim`]: the fixed-step loop tying them together;
 //! - [`metrics`], [`telemetry`]: what a run reports;
+//! - `app` (feature `app`): `omnibot drive`, the interactive window;
 //! - [`bench`]: the speed benchmark behind `omnibot bench`;
 //! - `render` (feature `render`): the wgpu renderer drawing [`snapshot::Snapshot`]s offscreen;
 //! - `report` (feature `render`): `omnibot paper`, the paper's experiments written up;
 //! - [`sweep`]: parameter sweeps over scene fields, sharded and resumable;
 //! - [`plots`]: PNG plots of a run's telemetry (paths, errors, voltages, estimates).
 
+#[cfg(feature = "app")]
+pub mod app;
 pub mod bench;
 pub mod control;
 pub mod fastmath;

@@ -51,6 +51,16 @@ pub enum SimError {
     },
 }
 
+/// What `Sim::snapshot_robot` tells.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotBrief {
+    /// True pose (x m, y m, θ rad).
+    pub pose: [f64; 3],
+    /// |Ż_r| now (mixed units: a "still" test).
+    pub reference_speed: f64,
+    pub estimates: Option<Estimates>,
+}
+
 /// One telemetry row: what robot `robot` sensed, was asked and did at `t_s`.
 #[derive(Debug, Clone, Copy)]
 pub struct Row {
@@ -148,6 +158,8 @@ type TickQuery = PreparedQuery<(
 
 /// Points of the reference drawn in a snapshot.
 const REFERENCE_PATH_POINTS: usize = 400;
+/// How far before and after now a snapshot samples the reference (s).
+const REFERENCE_WINDOW_S: f64 = 90.0;
 
 /// Fixed-step time keeping, and when the controllers tick and telemetry is written.
 struct Clock {
@@ -345,6 +357,80 @@ impl Sim {
         }
     }
 
+    /// Makes `action` happen to the robot named `robot` (every robot: `None`) at the next tick, as
+    /// a scene event would: a payload, a push, a new goal or path, a friction change.
+    pub fn schedule(&mut self, robot: Option<&str>, action: ActionSpec) -> Result<(), SimError> {
+        let index = match robot {
+            None => None,
+            Some(n) => Some(
+                self.names
+                    .iter()
+                    .position(|m| m == n)
+                    .ok_or_else(|| SimError::UnknownRobot(n.to_string()))?,
+            ),
+        };
+        self.events.insert(
+            self.next_event,
+            Event {
+                at_s: self.time_s(),
+                robot: index,
+                action,
+            },
+        );
+        Ok(())
+    }
+
+    /// Drives the robot named `name` by hand: its reference accelerates (within `accel`) towards
+    /// the world velocity `v_cmd` (m/s, m/s, rad/s), reaching it within `horizon_s`.
+    pub fn steer(
+        &mut self,
+        name: &str,
+        v_cmd: Vec3,
+        accel: Vec3,
+        horizon_s: f64,
+    ) -> Result<(), SimError> {
+        let t = self.time_s();
+        let mut found = false;
+        for (n, tracking, drive) in self.world.query_mut::<(&Name, &mut Tracking, &mut Drive)>() {
+            if n.0 != name {
+                continue;
+            }
+            found = true;
+            let now = match &tracking.reference {
+                Reference::Teleop(tp) => *tp,
+                other => {
+                    // Take over from wherever the reference is, at rest.
+                    drive.controller.on_new_reference();
+                    tracking.goal = None;
+                    tracking.segment = None;
+                    crate::reference::Teleop::hold(t, other.sample(t).z)
+                }
+            };
+            tracking.reference = Reference::Teleop(now.steer(t, v_cmd, accel, horizon_s));
+        }
+        if found {
+            Ok(())
+        } else {
+            Err(SimError::UnknownRobot(name.to_string()))
+        }
+    }
+
+    /// A quick look at one robot, without copying its trails as `snapshot` does.
+    pub fn snapshot_robot(&self, name: &str) -> Option<RobotBrief> {
+        let t = self.time_s();
+        let mut q = self.world.query::<(&Name, &Sensed, &Tracking, &Drive)>();
+        q.iter()
+            .find(|(n, ..)| n.0 == name)
+            .map(|(_, sensed, tracking, drive)| {
+                let r = tracking.reference.sample(t);
+                RobotBrief {
+                    pose: sensed.state.pose.into(),
+                    reference_speed: r.dz.norm(),
+                    estimates: drive.controller.estimates(),
+                }
+            })
+    }
+
     /// The run's length (s).
     pub fn duration_s(&self) -> f64 {
         self.clock.total_steps as f64 * self.clock.dt_s
@@ -415,6 +501,13 @@ impl Sim {
     /// A plain-data picture of the scene now, for renderers.
     pub fn snapshot(&self) -> Snapshot {
         let duration_s = self.clock.total_steps as f64 * self.clock.dt_s;
+        // The reference 90 s either side of now (the whole run for runs up to 90 s), so
+        // that long interactive sessions keep a fine path near the robot.
+        let now = self.time_s();
+        let window = (
+            (now - REFERENCE_WINDOW_S).max(0.0),
+            (now + REFERENCE_WINDOW_S).min(duration_s),
+        );
         let mut robots: Vec<(usize, RobotSnapshot)> = self
             .world
             .query::<(
@@ -452,7 +545,11 @@ impl Sim {
                         .map(|k| {
                             let z = tracking
                                 .reference
-                                .sample(duration_s * k as f64 / REFERENCE_PATH_POINTS as f64)
+                                .sample(
+                                    window.0
+                                        + (window.1 - window.0) * k as f64
+                                            / REFERENCE_PATH_POINTS as f64,
+                                )
                                 .z;
                             [z.x, z.y]
                         })
@@ -545,27 +642,54 @@ fn events_system(
                 ActionSpec::Push { impulse_n_s } => {
                     plant.apply_impulse(i, [impulse_n_s.0, impulse_n_s.1])
                 }
-                ActionSpec::NewGoal { pose, limits } => {
-                    let from = tracking.reference.sample(t).z;
-                    let goal = pose.to_vec();
-                    let path =
-                        Path::through(&[from, goal], limits.to_limits(), t).map_err(|source| {
-                            SimError::Event {
-                                t_s: t,
-                                robot: name.0.clone(),
-                                source,
-                            }
-                        })?;
-                    let p = plant.state(i).pose;
-                    tracking.segment = Some(([p.x, p.y], [goal.x, goal.y]));
-                    tracking.goal = Some(path.end_pose());
-                    tracking.reference = Reference::Path(path);
-                    drive.controller.on_new_reference();
+                ActionSpec::NewGoal { pose, limits } => new_path(
+                    tracking,
+                    drive,
+                    plant,
+                    i,
+                    &name.0,
+                    t,
+                    &[pose.to_vec()],
+                    limits,
+                )?,
+                ActionSpec::NewPath { poses, limits } => {
+                    let poses: Vec<Vec3> = poses.iter().map(|p| p.to_vec()).collect();
+                    new_path(tracking, drive, plant, i, &name.0, t, &poses, limits)?
                 }
             }
         }
         *next += 1;
     }
+    Ok(())
+}
+
+/// A robot's new reference: a C² path from its current reference pose through `poses`.
+#[allow(clippy::too_many_arguments)]
+fn new_path(
+    tracking: &mut Tracking,
+    drive: &mut Drive,
+    plant: &dyn Plant,
+    i: usize,
+    name: &str,
+    t: f64,
+    poses: &[Vec3],
+    limits: &crate::scene::LimitsSpec,
+) -> Result<(), SimError> {
+    let from = tracking.reference.sample(t).z;
+    let mut all = Vec::with_capacity(poses.len() + 1);
+    all.push(from);
+    all.extend_from_slice(poses);
+    let path = Path::through(&all, limits.to_limits(), t).map_err(|source| SimError::Event {
+        t_s: t,
+        robot: name.to_string(),
+        source,
+    })?;
+    let p = plant.state(i).pose;
+    let goal = path.end_pose();
+    tracking.segment = Some(([p.x, p.y], [goal.x, goal.y]));
+    tracking.goal = Some(goal);
+    tracking.reference = Reference::Path(path);
+    drive.controller.on_new_reference();
     Ok(())
 }
 

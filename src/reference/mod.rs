@@ -70,6 +70,57 @@ pub enum Reference {
     },
     /// A C² path through poses with limits (also a "smooth goal": a path of two poses).
     Path(Path),
+    /// Driving by hand: constant acceleration from a pose and velocity at `t0_s`, replaced as the
+    /// commanded velocity changes (`Teleop::steer`).
+    Teleop(Teleop),
+}
+
+/// One constant-acceleration stretch of a hand-driven reference, in world coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Teleop {
+    pub t0_s: f64,
+    pub z0: Vec3,
+    pub v0: Vec3,
+    pub a: Vec3,
+}
+
+impl Teleop {
+    /// Held still at `z`.
+    pub fn hold(t_s: f64, z: Vec3) -> Self {
+        Self {
+            t0_s: t_s,
+            z0: z,
+            v0: Vec3::zeros(),
+            a: Vec3::zeros(),
+        }
+    }
+
+    pub fn sample(&self, t_s: f64) -> RefSample {
+        let dt = (t_s - self.t0_s).max(0.0);
+        RefSample {
+            z: self.z0 + self.v0 * dt + self.a * (0.5 * dt * dt),
+            dz: self.v0 + self.a * dt,
+            ddz: self.a,
+        }
+    }
+
+    /// The next stretch from `t_s`: accelerate towards the commanded world velocity `v_cmd`
+    /// (m/s, m/s, rad/s) at most at `accel` (m/s², m/s², rad/s²), reaching it within `horizon_s`.
+    pub fn steer(&self, t_s: f64, v_cmd: Vec3, accel: Vec3, horizon_s: f64) -> Self {
+        let now = self.sample(t_s);
+        let a = (v_cmd - now.dz) / horizon_s.max(1e-3);
+        let a = Vec3::new(
+            a.x.clamp(-accel.x, accel.x),
+            a.y.clamp(-accel.y, accel.y),
+            a.z.clamp(-accel.z, accel.z),
+        );
+        Self {
+            t0_s: t_s,
+            z0: now.z,
+            v0: now.dz,
+            a,
+        }
+    }
 }
 
 impl Reference {
@@ -131,6 +182,7 @@ impl Reference {
                 )
             }
             Reference::Path(path) => path.sample(t_s),
+            Reference::Teleop(t) => t.sample(t_s),
         }
     }
 

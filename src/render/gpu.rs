@@ -63,6 +63,41 @@ fn rank(info: &wgpu::AdapterInfo) -> (u8, u8) {
     (kind, backend)
 }
 
+/// Whether `adapter` is one `choice` accepts.
+pub fn matches(choice: &AdapterChoice, adapter: &wgpu::Adapter) -> bool {
+    let info = adapter.get_info();
+    match choice {
+        AdapterChoice::Auto => true,
+        AdapterChoice::Software => info.device_type == wgpu::DeviceType::Cpu,
+        AdapterChoice::Named(n) => summary(&info)
+            .to_string()
+            .to_lowercase()
+            .contains(&n.to_lowercase()),
+    }
+}
+
+/// Sorts adapters as `Auto` prefers them: real GPUs first, Vulkan before GL.
+pub fn sort_adapters(adapters: &mut [wgpu::Adapter]) {
+    adapters.sort_by_key(|a| rank(&a.get_info()));
+}
+
+/// The error for no adapter matching `choice` among `found`.
+pub fn no_adapter(choice: &AdapterChoice, found: &[AdapterSummary]) -> RenderError {
+    RenderError::NoAdapter {
+        wanted: match choice {
+            AdapterChoice::Auto => "any adapter".into(),
+            AdapterChoice::Software => "a software adapter (lavapipe or llvmpipe)".into(),
+            AdapterChoice::Named(n) => format!("an adapter matching `{n}`"),
+        },
+        found: found.iter().map(ToString::to_string).collect(),
+    }
+}
+
+/// How an adapter is logged.
+pub fn describe(adapter: &wgpu::Adapter) -> AdapterSummary {
+    summary(&adapter.get_info())
+}
+
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
@@ -93,6 +128,7 @@ pub struct Gpu {
     adapter: AdapterSummary,
     max_dimension: u32,
     sample_count: u32,
+    color_format: wgpu::TextureFormat,
     globals: wgpu::Buffer,
     bind_group: wgpu::BindGroup,
     mesh_pipeline: wgpu::RenderPipeline,
@@ -101,6 +137,7 @@ pub struct Gpu {
 }
 
 impl Gpu {
+    /// An offscreen renderer on the adapter `choice` picks.
     pub fn new(choice: &AdapterChoice) -> Result<Self, RenderError> {
         // Vulkan first (real GPUs, and lavapipe); GL (llvmpipe) only when Vulkan offers nothing that
         // fits, since probing EGL on a headless machine prints warnings.
@@ -112,33 +149,24 @@ impl Gpu {
                 ..wgpu::InstanceDescriptor::new_without_display_handle()
             });
             let mut adapters = pollster::block_on(instance.enumerate_adapters(backends));
-            adapters.sort_by_key(|a| rank(&a.get_info()));
+            sort_adapters(&mut adapters);
             found.extend(adapters.iter().map(|a| summary(&a.get_info())));
-            pick = adapters.into_iter().find(|a| {
-                let info = a.get_info();
-                match choice {
-                    AdapterChoice::Auto => true,
-                    AdapterChoice::Software => info.device_type == wgpu::DeviceType::Cpu,
-                    AdapterChoice::Named(n) => summary(&info)
-                        .to_string()
-                        .to_lowercase()
-                        .contains(&n.to_lowercase()),
-                }
-            });
+            pick = adapters.into_iter().find(|a| matches(choice, a));
             if pick.is_some() {
                 break;
             }
         }
         let Some(adapter) = pick else {
-            return Err(RenderError::NoAdapter {
-                wanted: match choice {
-                    AdapterChoice::Auto => "any adapter".into(),
-                    AdapterChoice::Software => "a software adapter (lavapipe or llvmpipe)".into(),
-                    AdapterChoice::Named(n) => format!("an adapter matching `{n}`"),
-                },
-                found: found.iter().map(ToString::to_string).collect(),
-            });
+            return Err(no_adapter(choice, &found));
         };
+        Self::from_adapter(&adapter, COLOR_FORMAT)
+    }
+
+    /// A renderer on `adapter` drawing into targets of `color_format` (a window's surface format).
+    pub fn from_adapter(
+        adapter: &wgpu::Adapter,
+        color_format: wgpu::TextureFormat,
+    ) -> Result<Self, RenderError> {
         let info = summary(&adapter.get_info());
         let limits = wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits());
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
@@ -156,7 +184,7 @@ impl Gpu {
                 .flags
                 .sample_count_supported(4)
         };
-        let sample_count = if msaa_ok(COLOR_FORMAT) && msaa_ok(DEPTH_FORMAT) {
+        let sample_count = if msaa_ok(color_format) && msaa_ok(DEPTH_FORMAT) {
             4
         } else {
             1
@@ -236,7 +264,7 @@ impl Gpu {
                     entry_point: Some("fs_main"),
                     compilation_options: Default::default(),
                     targets: &[Some(wgpu::ColorTargetState {
-                        format: COLOR_FORMAT,
+                        format: color_format,
                         blend: None,
                         write_mask: wgpu::ColorWrites::ALL,
                     })],
@@ -253,6 +281,7 @@ impl Gpu {
             adapter: info,
             max_dimension: limits.max_texture_dimension_2d,
             sample_count,
+            color_format,
             globals,
             bind_group,
             mesh_pipeline,
@@ -300,14 +329,14 @@ impl Gpu {
             };
             let resolved = texture(
                 "frame",
-                COLOR_FORMAT,
+                self.color_format,
                 1,
                 wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
             );
             let msaa_view = (self.sample_count > 1).then(|| {
                 texture(
                     "frame msaa",
-                    COLOR_FORMAT,
+                    self.color_format,
                     self.sample_count,
                     wgpu::TextureUsages::RENDER_ATTACHMENT,
                 )
@@ -342,14 +371,16 @@ impl Gpu {
         self.target.as_ref().expect("target was just made")
     }
 
-    /// Draws `geometry` through `view_proj` and reads the frame back as tightly packed RGBA rows.
-    pub fn draw(
-        &mut self,
-        geometry: &SceneGeometry,
-        view_proj: Mat4,
-        width: u32,
-        height: u32,
-    ) -> Result<Vec<u8>, RenderError> {
+    /// The device, for callers that own a window surface.
+    pub fn device(&self) -> &wgpu::Device {
+        &self.device
+    }
+
+    pub fn queue(&self) -> &wgpu::Queue {
+        &self.queue
+    }
+
+    fn check_size(&self, width: u32, height: u32) -> Result<(), RenderError> {
         if width == 0 || height == 0 || width > self.max_dimension || height > self.max_dimension {
             return Err(RenderError::Size {
                 width,
@@ -357,6 +388,11 @@ impl Gpu {
                 max: self.max_dimension,
             });
         }
+        Ok(())
+    }
+
+    /// Uploads the globals and the vertices of one frame.
+    fn prepare(&self, geometry: &SceneGeometry, view_proj: Mat4, width: u32, height: u32) -> Frame {
         let light = Vec3::new(0.35, -0.5, 1.0).normalize();
         let globals = Globals {
             view_proj: view_proj.to_cols_array_2d(),
@@ -375,63 +411,120 @@ impl Gpu {
                     })
             })
         };
-        let mesh = buffer("mesh", bytemuck::cast_slice(&geometry.triangles));
-        let lines = buffer("lines", bytemuck::cast_slice(&geometry.lines));
-        let (mesh_count, line_count) =
-            (geometry.triangles.len() as u32, geometry.lines.len() as u32);
+        Frame {
+            mesh: buffer("mesh", bytemuck::cast_slice(&geometry.triangles)),
+            lines: buffer("lines", bytemuck::cast_slice(&geometry.lines)),
+            mesh_count: geometry.triangles.len() as u32,
+            line_count: geometry.lines.len() as u32,
+        }
+    }
+
+    /// Records the frame's pass: clear, triangles, then lines, resolved into `resolve` with MSAA.
+    fn encode(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        frame: &Frame,
+        view: &wgpu::TextureView,
+        resolve_target: Option<&wgpu::TextureView>,
+        depth_view: &wgpu::TextureView,
+    ) {
+        let bg = BACKGROUND.map(f64::from);
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("frame"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color {
+                        r: bg[0],
+                        g: bg[1],
+                        b: bg[2],
+                        a: 1.0,
+                    }),
+                    // The multisampled texture is only resolved, never read again.
+                    store: if resolve_target.is_some() {
+                        wgpu::StoreOp::Discard
+                    } else {
+                        wgpu::StoreOp::Store
+                    },
+                },
+            })],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: depth_view,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Discard,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_bind_group(0, &self.bind_group, &[]);
+        if let Some(b) = &frame.mesh {
+            pass.set_pipeline(&self.mesh_pipeline);
+            pass.set_vertex_buffer(0, b.slice(..));
+            pass.draw(0..frame.mesh_count, 0..1);
+        }
+        if let Some(b) = &frame.lines {
+            pass.set_pipeline(&self.line_pipeline);
+            pass.set_vertex_buffer(0, b.slice(..));
+            pass.draw(0..frame.line_count, 0..1);
+        }
+    }
+
+    /// Draws `geometry` into a window's texture `view` of `width`×`height` (its surface format).
+    pub fn draw_into(
+        &mut self,
+        geometry: &SceneGeometry,
+        view_proj: Mat4,
+        view: &wgpu::TextureView,
+        width: u32,
+        height: u32,
+    ) -> Result<(), RenderError> {
+        self.check_size(width, height)?;
+        let frame = self.prepare(geometry, view_proj, width, height);
         self.target(width, height);
         let t = self.target.as_ref().expect("target exists");
         let mut encoder = self.device.create_command_encoder(&Default::default());
-        {
-            let bg = BACKGROUND.map(f64::from);
-            let (view, resolve_target) = match &t.msaa_view {
-                Some(msaa) => (msaa, Some(&t.resolved_view)),
-                None => (&t.resolved_view, None),
-            };
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("frame"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view,
-                    depth_slice: None,
-                    resolve_target,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color {
-                            r: bg[0],
-                            g: bg[1],
-                            b: bg[2],
-                            a: 1.0,
-                        }),
-                        // The multisampled texture is only resolved, never read again.
-                        store: if resolve_target.is_some() {
-                            wgpu::StoreOp::Discard
-                        } else {
-                            wgpu::StoreOp::Store
-                        },
-                    },
-                })],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &t.depth_view,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Discard,
-                    }),
-                    stencil_ops: None,
-                }),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            pass.set_bind_group(0, &self.bind_group, &[]);
-            if let Some(b) = &mesh {
-                pass.set_pipeline(&self.mesh_pipeline);
-                pass.set_vertex_buffer(0, b.slice(..));
-                pass.draw(0..mesh_count, 0..1);
-            }
-            if let Some(b) = &lines {
-                pass.set_pipeline(&self.line_pipeline);
-                pass.set_vertex_buffer(0, b.slice(..));
-                pass.draw(0..line_count, 0..1);
-            }
+        match &t.msaa_view {
+            Some(msaa) => self.encode(&mut encoder, &frame, msaa, Some(view), &t.depth_view),
+            None => self.encode(&mut encoder, &frame, view, None, &t.depth_view),
+        }
+        self.queue.submit([encoder.finish()]);
+        Ok(())
+    }
+
+    /// Draws `geometry` through `view_proj` offscreen and reads the frame back as tightly packed
+    /// RGBA rows.
+    pub fn draw(
+        &mut self,
+        geometry: &SceneGeometry,
+        view_proj: Mat4,
+        width: u32,
+        height: u32,
+    ) -> Result<Vec<u8>, RenderError> {
+        self.check_size(width, height)?;
+        if self.color_format != COLOR_FORMAT {
+            return Err(RenderError::Device(
+                "this renderer draws into windows only".into(),
+            ));
+        }
+        let frame = self.prepare(geometry, view_proj, width, height);
+        self.target(width, height);
+        let t = self.target.as_ref().expect("target exists");
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        match &t.msaa_view {
+            Some(msaa) => self.encode(
+                &mut encoder,
+                &frame,
+                msaa,
+                Some(&t.resolved_view),
+                &t.depth_view,
+            ),
+            None => self.encode(&mut encoder, &frame, &t.resolved_view, None, &t.depth_view),
         }
         encoder.copy_texture_to_buffer(
             wgpu::TexelCopyTextureInfo {
@@ -481,4 +574,12 @@ impl Gpu {
         t.readback.unmap();
         Ok(rgba)
     }
+}
+
+/// The vertex buffers of one frame.
+struct Frame {
+    mesh: Option<wgpu::Buffer>,
+    lines: Option<wgpu::Buffer>,
+    mesh_count: u32,
+    line_count: u32,
 }

@@ -18,6 +18,8 @@ pub use geometry::SceneGeometry;
 /// The math types of `Camera` (glam 0.33).
 pub use glam;
 pub use gpu::{AdapterChoice, AdapterSummary};
+/// The graphics API, for callers that own a window surface.
+pub use wgpu;
 
 use crate::snapshot::Snapshot;
 use image::RgbaImage;
@@ -81,6 +83,52 @@ impl Renderer {
     /// MSAA samples per pixel.
     pub fn sample_count(&self) -> u32 {
         self.gpu.sample_count()
+    }
+
+    /// A renderer on `adapter` for a window whose surface has `format`.
+    pub fn for_window(
+        adapter: &wgpu::Adapter,
+        format: wgpu::TextureFormat,
+    ) -> Result<Self, RenderError> {
+        Ok(Self {
+            gpu: gpu::Gpu::from_adapter(adapter, format)?,
+        })
+    }
+
+    pub fn device(&self) -> &wgpu::Device {
+        self.gpu.device()
+    }
+
+    pub fn queue(&self) -> &wgpu::Queue {
+        self.gpu.queue()
+    }
+
+    /// Draws `snap` through the caller's camera into a window texture.
+    pub fn draw_into(
+        &mut self,
+        snap: &Snapshot,
+        view_proj: glam::Mat4,
+        view: &wgpu::TextureView,
+        width: u32,
+        height: u32,
+    ) -> Result<(), RenderError> {
+        let geometry = SceneGeometry::build(snap, &Bounds::of(snap));
+        self.gpu
+            .draw_into(&geometry, view_proj, view, width, height)
+    }
+
+    /// Draws `snap` through the caller's camera offscreen and reads it back.
+    pub fn render_with(
+        &mut self,
+        snap: &Snapshot,
+        view_proj: glam::Mat4,
+        width: u32,
+        height: u32,
+    ) -> Result<RgbaImage, RenderError> {
+        let geometry = SceneGeometry::build(snap, &Bounds::of(snap));
+        let rgba = self.gpu.draw(&geometry, view_proj, width, height)?;
+        RgbaImage::from_raw(width, height, rgba)
+            .ok_or_else(|| RenderError::Device("the frame read back has the wrong size".into()))
     }
 
     /// Draws `snap` as `opts` says and reads it back.

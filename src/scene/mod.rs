@@ -816,6 +816,28 @@ pub enum ActionSpec {
         #[serde(default)]
         limits: LimitsSpec,
     },
+    /// A new C² path from the robot's current reference pose through these poses.
+    NewPath {
+        #[serde(deserialize_with = "check::at_least_one")]
+        poses: Vec<PoseSpec>,
+        #[serde(default)]
+        limits: LimitsSpec,
+    },
+}
+
+impl Default for FixedSpec {
+    /// As `Fixed()` in a scene.
+    fn default() -> Self {
+        Self {
+            k_p: defaults::k_p(),
+            k: defaults::k(),
+            sign: SignSpec::default(),
+            saturation: Saturation::default(),
+            m_hat: None,
+            j_hat: None,
+            k_hat: 0.0,
+        }
+    }
 }
 
 /// Builds the controller a robot spec asks for. `params` are the robot's parameters at the start.

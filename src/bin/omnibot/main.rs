@@ -153,6 +153,29 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Open the interactive sandbox: click the floor to send the robot there, drive with W A S D.
+    Drive {
+        /// Scene file (RON); the built-in playground if not given.
+        scene: Option<PathBuf>,
+        /// Plant to run on, instead of the scene's.
+        #[arg(long, value_enum)]
+        plant: Option<PlantArg>,
+        /// Graphics adapter (see `omnibot render --help`).
+        #[arg(long)]
+        adapter: Option<String>,
+        /// Window size in pixels.
+        #[arg(long, value_parser = parse_size, default_value = "1280x720")]
+        size: (u32, u32),
+        /// Start in the top view (T toggles).
+        #[arg(long)]
+        top: bool,
+        /// Write the session's state as JSON here when the window closes.
+        #[arg(long)]
+        state_file: Option<PathBuf>,
+        /// Where F12 saves screenshots.
+        #[arg(long, default_value = ".")]
+        screenshot_dir: PathBuf,
+    },
     /// Parse and validate a scene without running it.
     Check { scene: PathBuf },
     /// Measure simulation speed on the paper's ellipse (60 s); use a release build.
@@ -277,6 +300,23 @@ fn main() -> ExitCode {
             adapter,
         } => render(&scene, &out, at, size, camera, plant, adapter.as_deref()),
         Command::Check { scene } => check(&scene),
+        Command::Drive {
+            scene,
+            plant,
+            adapter,
+            size,
+            top,
+            state_file,
+            screenshot_dir,
+        } => drive(
+            scene.as_deref(),
+            plant,
+            adapter.as_deref(),
+            size,
+            top,
+            state_file,
+            screenshot_dir,
+        ),
         Command::Sweep {
             scene,
             params,
@@ -407,6 +447,41 @@ fn paper(out: &Path, plant: PaperPlant, adapter: Option<&str>) -> Result<(), Fai
         start.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+fn drive(
+    scene: Option<&Path>,
+    plant: Option<PlantArg>,
+    adapter: Option<&str>,
+    size: (u32, u32),
+    top: bool,
+    state_file: Option<PathBuf>,
+    screenshot_dir: PathBuf,
+) -> Result<(), Failure> {
+    use omnibot::app::{AppError, DriveOptions, HELP};
+    let scene = match scene {
+        Some(p) => Some(Scene::load(p).map_err(bad_input)?),
+        None => None,
+    };
+    if let Some(p) = &state_file {
+        pictures::check_writable(p)?;
+    }
+    eprintln!("{HELP}");
+    omnibot::app::drive(DriveOptions {
+        scene,
+        plant: plant_choice(plant),
+        adapter: pictures::adapter_choice(adapter),
+        size,
+        top,
+        state_file,
+        screenshot_dir,
+    })
+    .map_err(|e| match e {
+        AppError::Window(_) | AppError::Scene(_) => bad_input(e),
+        AppError::Render(r) => render_failure(r),
+        AppError::Sim(s) => sim_failure(s),
+        AppError::Write { .. } => failed(e),
+    })
 }
 
 fn check(path: &Path) -> Result<(), Failure> {

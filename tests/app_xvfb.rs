@@ -1,0 +1,172 @@
+//! The sandbox end to end, in a real window under Xvfb, driven by xdotool: a click on the floor
+//! sends the robot there; holding D drives it along +x. Needs `xvfb-run` and `xdotool` (the CI
+//! script installs them); without them these tests fail rather than pass unseen.
+
+use omnibot::render::{Bounds, Camera, CameraView};
+use omnibot::scene::Scene;
+use omnibot::sim::{PlantChoice, Sim};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const SCENE: &str = r#"Scene(
+    name: "drive-test",
+    duration_s: 60.0,
+    robots: [(name: "robot", controller: Adaptive(k_hat0: 15.0))],
+)"#;
+const SIZE: (u32, u32) = (640, 360);
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("omnibot-xvfb-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs `omnibot drive` on the test scene under Xvfb with `actions` (shell, `$WID` is the window)
+/// and returns the state file's JSON.
+fn drive(dir: &Path, actions: &str) -> serde_json::Value {
+    for tool in ["xvfb-run", "xdotool"] {
+        let found = Command::new("sh")
+            .args(["-c", &format!("command -v {tool}")])
+            .output()
+            .unwrap()
+            .status
+            .success();
+        assert!(found, "{tool} is missing: apt-get install -y xvfb xdotool");
+    }
+    let scene = dir.join("scene.ron");
+    std::fs::write(&scene, SCENE).unwrap();
+    let state = dir.join("state.json");
+    let script = format!(
+        r#"
+"{bin}" drive "{scene}" --top --size {w}x{h} --state-file "{state}" --screenshot-dir "{shots}" > "{dir}/out.txt" 2> "{dir}/err.txt" &
+PID=$!
+for i in $(seq 1 150); do
+  WID=$(xdotool search --name '^omnibot' 2>/dev/null | head -1)
+  [ -n "$WID" ] && break
+  sleep 0.2
+done
+[ -n "$WID" ] || {{ echo "no window"; kill $PID; exit 3; }}
+sleep 1.5
+xdotool windowfocus --sync "$WID"
+{actions}
+xdotool key F12
+sleep 1
+xdotool key Escape
+wait $PID
+"#,
+        bin = env!("CARGO_BIN_EXE_omnibot"),
+        scene = scene.display(),
+        w = SIZE.0,
+        h = SIZE.1,
+        state = state.display(),
+        shots = dir.join("shots").display(),
+        dir = dir.display(),
+    );
+    let out = Command::new("timeout")
+        .args([
+            "120",
+            "xvfb-run",
+            "-a",
+            "-s",
+            "-screen 0 1280x1024x24",
+            "bash",
+            "-c",
+            &script,
+        ])
+        .output()
+        .unwrap();
+    let err = std::fs::read_to_string(dir.join("err.txt")).unwrap_or_default();
+    assert!(
+        out.status.success(),
+        "drive failed: {}\n{}\n{err}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    serde_json::from_str(&std::fs::read_to_string(&state).unwrap()).unwrap()
+}
+
+/// The window pixel showing world point (x, y) in the sandbox's first top view.
+fn pixel_of(x: f64, y: f64) -> (i64, i64) {
+    let scene = Scene::parse(SCENE, "drive-test").unwrap();
+    let snap = Sim::new(&scene, PlantChoice::Scene, Some(24.0 * 3600.0))
+        .unwrap()
+        .snapshot();
+    let aspect = SIZE.0 as f32 / SIZE.1 as f32;
+    let cam = Camera::frame(CameraView::Top, &snap, &Bounds::of(&snap), aspect);
+    let p = cam
+        .view_proj
+        .project_point3(omnibot::render::glam::Vec3::new(x as f32, y as f32, 0.0));
+    (
+        ((p.x + 1.0) * 0.5 * SIZE.0 as f32).round() as i64,
+        ((1.0 - p.y) * 0.5 * SIZE.1 as f32).round() as i64,
+    )
+}
+
+fn pose(state: &serde_json::Value) -> [f64; 3] {
+    let p = &state["robots"][0]["pose"];
+    [0, 1, 2].map(|i| p[i].as_f64().unwrap())
+}
+
+fn screenshot(dir: &Path) -> image::RgbaImage {
+    let shots: Vec<_> = std::fs::read_dir(dir.join("shots"))
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
+    assert_eq!(shots.len(), 1, "{shots:?}");
+    image::open(&shots[0]).unwrap().to_rgba8()
+}
+
+#[test]
+fn a_click_on_the_floor_sends_the_robot_there() {
+    let dir = temp_dir("click");
+    let target = (0.3, 0.2);
+    let (px, py) = pixel_of(target.0, target.1);
+    let state = drive(
+        &dir,
+        &format!("xdotool mousemove --window \"$WID\" {px} {py} click 1\nsleep 9"),
+    );
+    let goal = &state["last_goal"];
+    let (gx, gy) = (goal[0].as_f64().unwrap(), goal[1].as_f64().unwrap());
+    let miss = (gx - target.0).hypot(gy - target.1);
+    assert!(
+        miss < 0.05,
+        "goal ({gx:.3}, {gy:.3}) is {miss:.3} m from the click"
+    );
+    let p = pose(&state);
+    let off = (p[0] - gx).hypot(p[1] - gy);
+    assert!(
+        off < 0.05,
+        "robot at ({:.3}, {:.3}), {off:.3} m from its goal",
+        p[0],
+        p[1]
+    );
+    // The screenshot shows the scene: not blank, and the robot's blue chassis in it.
+    let img = screenshot(&dir);
+    assert_eq!(img.dimensions(), SIZE);
+    let mut colours: Vec<[u8; 4]> = img.pixels().map(|p| p.0).collect();
+    colours.sort_unstable();
+    colours.dedup();
+    assert!(colours.len() > 20, "only {} colours: blank?", colours.len());
+    let blue = img
+        .pixels()
+        .filter(|p| p[2] > 120 && p[0] < 60 && p[1] > 70 && p[1] < 140)
+        .count();
+    assert!(blue > 100, "only {blue} robot pixels");
+    let rtf = state["real_time_factor"].as_f64().unwrap();
+    assert!(rtf > 0.5, "real-time factor {rtf}");
+}
+
+#[test]
+fn holding_d_drives_the_robot_along_plus_x() {
+    let dir = temp_dir("keys");
+    let state = drive(&dir, "xdotool keydown d\nsleep 1\nxdotool keyup d\nsleep 2");
+    let p = pose(&state);
+    assert!(p[0] > 0.1, "robot moved only {:.3} m along x", p[0]);
+    assert!(
+        p[1].abs() < 0.03 && p[2].abs() < 0.02,
+        "robot drifted: {p:?}"
+    );
+    screenshot(&dir);
+}
