@@ -397,7 +397,7 @@ impl Sim {
             }
             found = true;
             let now = match &tracking.reference {
-                Reference::Teleop(tp) => *tp,
+                Reference::Teleop(tp) => **tp,
                 other => {
                     // Take over from wherever the reference is, at rest.
                     drive.controller.on_new_reference();
@@ -406,7 +406,7 @@ impl Sim {
                     crate::reference::Teleop::hold(t, other.sample(t).z)
                 }
             };
-            tracking.reference = Reference::Teleop(now.steer(t, v_cmd, accel, horizon_s));
+            tracking.reference = Reference::Teleop(Box::new(now.steer(t, v_cmd, accel, horizon_s)));
         }
         if found {
             Ok(())

@@ -71,8 +71,9 @@ pub enum Reference {
     /// A C² path through poses with limits (also a "smooth goal": a path of two poses).
     Path(Path),
     /// Driving by hand: constant acceleration from a pose and velocity at `t0_s`, replaced as the
-    /// commanded velocity changes (`Teleop::steer`).
-    Teleop(Teleop),
+    /// commanded velocity changes (`Teleop::steer`). Boxed: it must not grow the enum, which the
+    /// offline runs carry through every tick.
+    Teleop(Box<Teleop>),
 }
 
 /// One constant-acceleration stretch of a hand-driven reference, in world coordinates.
