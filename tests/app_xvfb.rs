@@ -13,7 +13,8 @@ const SCENE: &str = r#"Scene(
     duration_s: 60.0,
     robots: [(name: "robot", controller: Adaptive(k_hat0: 15.0))],
 )"#;
-const SIZE: (u32, u32) = (640, 360);
+const SIZE: (u32, u32) = (800, 450);
+const PANEL_PX: u32 = 300;
 
 fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("omnibot-xvfb-{}-{name}", std::process::id()));
@@ -93,13 +94,14 @@ fn pixel_of(x: f64, y: f64) -> (i64, i64) {
     let snap = Sim::new(&scene, PlantChoice::Scene, Some(24.0 * 3600.0))
         .unwrap()
         .snapshot();
-    let aspect = SIZE.0 as f32 / SIZE.1 as f32;
+    // The scene takes the window left of the 300 px panel.
+    let aspect = (SIZE.0 - PANEL_PX) as f32 / SIZE.1 as f32;
     let cam = Camera::frame(CameraView::Top, &snap, &Bounds::of(&snap), aspect);
     let p = cam
         .view_proj
         .project_point3(omnibot::render::glam::Vec3::new(x as f32, y as f32, 0.0));
     (
-        ((p.x + 1.0) * 0.5 * SIZE.0 as f32).round() as i64,
+        ((p.x + 1.0) * 0.5 * (SIZE.0 - PANEL_PX) as f32).round() as i64,
         ((1.0 - p.y) * 0.5 * SIZE.1 as f32).round() as i64,
     )
 }
@@ -144,7 +146,7 @@ fn a_click_on_the_floor_sends_the_robot_there() {
     );
     // The screenshot shows the scene: not blank, and the robot's blue chassis in it.
     let img = screenshot(&dir);
-    assert_eq!(img.dimensions(), SIZE);
+    assert_eq!(img.dimensions(), (SIZE.0 - PANEL_PX, SIZE.1));
     let mut colours: Vec<[u8; 4]> = img.pixels().map(|p| p.0).collect();
     colours.sort_unstable();
     colours.dedup();

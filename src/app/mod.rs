@@ -7,14 +7,16 @@
 //! API only, and drawing through [`Renderer`].
 
 mod camera;
+mod panel;
 
 use crate::control::Estimates;
 use crate::render::{AdapterChoice, RenderError, Renderer, wgpu, write_png};
 use crate::robot::Vec3;
-use crate::scene::{ActionSpec, ControllerSpec, LimitsSpec, PoseSpec, Scene, SceneError};
+use crate::scene::{ActionSpec, LimitsSpec, PoseSpec, Scene, SceneError};
 use crate::sim::{PlantChoice, Sim, SimError};
 use crate::snapshot::Snapshot;
 use camera::OrbitCamera;
+use panel::Panel;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -120,6 +122,7 @@ omnibot drive — keys and mouse
   R                     reset the scene          1–9  load a shipped scene
   Space                 pause          + / -  speed 0.25×–8×
   F12                   save a screenshot PNG
+  G                     hide / show the panel
   H                     this help          Esc  quit";
 
 /// What the sandbox is doing, kept between frames.
@@ -149,6 +152,7 @@ struct Session {
     wall_start: Instant,
     shots: usize,
     error: Option<AppError>,
+    panel: Panel,
 }
 
 struct Gfx {
@@ -157,6 +161,9 @@ struct Gfx {
     config: wgpu::SurfaceConfiguration,
     renderer: Renderer,
     offscreen: Option<Renderer>,
+    egui_ctx: egui::Context,
+    egui_state: egui_winit::State,
+    egui_renderer: egui_wgpu::Renderer,
 }
 
 struct App {
@@ -204,6 +211,7 @@ impl Session {
             wall_start: Instant::now(),
             shots: 0,
             error: None,
+            panel: Panel::default(),
             opts,
         })
     }
@@ -216,6 +224,7 @@ impl Session {
         self.waypoints.clear();
         self.last_goal = None;
         self.accumulator_s = 0.0;
+        self.panel.clear();
         let aspect = self.camera.aspect;
         self.camera = OrbitCamera::framing(&self.sim.snapshot(), aspect, self.camera.top);
         Ok(())
@@ -238,8 +247,9 @@ impl Session {
         // At most a quarter second of simulation per frame, so a slow frame cannot snowball.
         let max_steps = (0.25 * SPEEDS[self.speed_index] / dt).ceil() as usize;
         let mut steps = 0;
+        let panel = &mut self.panel;
         while self.accumulator_s >= dt && steps < max_steps && !self.sim.is_done() {
-            self.sim.advance(&mut |_| {})?;
+            self.sim.advance(&mut |row| panel.record(row, 0))?;
             self.accumulator_s -= dt;
             steps += 1;
         }
@@ -353,39 +363,95 @@ impl Session {
         Ok(())
     }
 
-    fn switch_controller(&mut self) -> Result<(), AppError> {
-        let r = self.sim.snapshot_robot(&self.robot);
-        let est = r.and_then(|r| r.estimates).unwrap_or(Estimates {
-            m_hat_kg: 35.0,
-            j_hat_kg_m2: 10.0,
-            k_hat_n: 15.0,
-        });
-        let params = self
+    /// Builds the robot's controller from the panel's settings, starting from its estimates now.
+    fn apply_controller(&mut self) -> Result<(), AppError> {
+        let est = self
+            .sim
+            .snapshot_robot(&self.robot)
+            .and_then(|r| r.estimates)
+            .unwrap_or(Estimates {
+                m_hat_kg: 35.0,
+                j_hat_kg_m2: 10.0,
+                k_hat_n: 15.0,
+            });
+        let mut params = self
             .sim
             .robot_params()
             .into_iter()
             .next()
             .unwrap_or_default();
-        let spec = if self.adaptive {
-            // Freeze the estimates where they are.
-            ControllerSpec::Fixed(crate::scene::FixedSpec {
-                m_hat: Some(est.m_hat_kg),
-                j_hat: Some(est.j_hat_kg_m2),
-                k_hat: est.k_hat_n,
-                ..Default::default()
-            })
-        } else {
-            ControllerSpec::Adaptive(crate::scene::AdaptiveSpec {
-                m_hat0: Some(est.m_hat_kg),
-                j_hat0: Some(est.j_hat_kg_m2),
-                k_hat0: est.k_hat_n,
-                ..Default::default()
-            })
-        };
+        params.voltage_limit_v = self.panel.settings.voltage_limit_v;
+        let spec = self
+            .panel
+            .settings
+            .controller([est.m_hat_kg, est.j_hat_kg_m2, est.k_hat_n]);
         self.sim
             .set_controller(&self.robot, crate::scene::build_controller(&spec, &params))?;
-        self.adaptive = !self.adaptive;
+        self.adaptive = self.panel.settings.adaptive;
         Ok(())
+    }
+
+    /// Tab: adaptive ⇄ fixed gains, the estimates frozen where they are.
+    fn switch_controller(&mut self) -> Result<(), AppError> {
+        self.panel.settings.adaptive = !self.adaptive;
+        self.apply_controller()
+    }
+
+    /// The panel's sensor and wheel model, applied by reloading the scene.
+    fn apply_and_reset(&mut self) -> Result<(), AppError> {
+        let mut scene = self.scene.clone();
+        for r in &mut scene.robots {
+            r.sensor = if self.panel.settings.encoders {
+                crate::scene::SensorSpec::Encoders {
+                    pulses_per_rev: 300,
+                    quadrature: true,
+                    velocity_window_s: 0.05,
+                }
+            } else {
+                crate::scene::SensorSpec::Truth
+            };
+        }
+        if let crate::scene::PlantSpec::Rapier(r) = &mut scene.plant {
+            let rollers = self.panel.settings.rollers;
+            r.wheels = if rollers {
+                crate::scene::WheelSpec::Rollers
+            } else {
+                crate::scene::WheelSpec::Contact
+            };
+            if rollers {
+                scene.dt_s = crate::plant::ROLLERS_DT_S;
+            }
+        }
+        self.load(scene)?;
+        self.apply_controller()
+    }
+
+    /// The window's width left of the panel (px).
+    fn scene_width(&self, width: u32, scale: f64) -> u32 {
+        if self.panel.hidden {
+            width
+        } else {
+            let panel = (f64::from(panel::WIDTH_POINTS) * scale).round() as u32;
+            width.saturating_sub(panel).max(1)
+        }
+    }
+
+    /// The panel's first lines: time, speed, frame rate, real-time factor.
+    fn status(&self) -> String {
+        let recent = &self.frame_ms[self.frame_ms.len().saturating_sub(30)..];
+        let ms = recent.iter().sum::<f64>() / recent.len().max(1) as f64;
+        let wall = self.wall_start.elapsed().as_secs_f64();
+        format!(
+            "{} — t = {:.1} s{}\nspeed {}×, {:.0} fps ({:.1} ms), real-time factor {:.2}\n{} frame — H: help",
+            self.scene.display_name(),
+            self.sim.time_s(),
+            if self.paused { " (paused)" } else { "" },
+            SPEEDS[self.speed_index],
+            1000.0 / ms.max(1e-3),
+            ms,
+            self.sim.time_s() / wall.max(1e-9),
+            if self.robot_frame { "robot" } else { "world" },
+        )
     }
 
     fn title(&self) -> String {
@@ -454,7 +520,8 @@ impl Session {
             }
             KeyCode::KeyT => self.camera.top = !self.camera.top,
             KeyCode::KeyF => self.robot_frame = !self.robot_frame,
-            KeyCode::KeyH => println!("{HELP}"),
+            KeyCode::KeyH => self.panel.show_help = !self.panel.show_help,
+            KeyCode::KeyG => self.panel.hidden = !self.panel.hidden,
             KeyCode::KeyP => {
                 let sign = if self.modifiers.shift_key() {
                     -1.0
@@ -565,13 +632,33 @@ impl App {
             config.format,
             renderer.sample_count()
         );
-        self.session.camera.aspect = config.width as f32 / config.height.max(1) as f32;
+        self.session.camera.aspect =
+            self.session
+                .scene_width(config.width, window.scale_factor()) as f32
+                / config.height.max(1) as f32;
+        let egui_ctx = egui::Context::default();
+        let egui_state = egui_winit::State::new(
+            egui_ctx.clone(),
+            egui::ViewportId::ROOT,
+            &window,
+            Some(window.scale_factor() as f32),
+            None,
+            Some(renderer.max_dimension() as usize),
+        );
+        let egui_renderer = egui_wgpu::Renderer::new(
+            renderer.device(),
+            config.format,
+            egui_wgpu::RendererOptions::default(),
+        );
         self.gfx = Some(Gfx {
             window,
             surface,
             config,
             renderer,
             offscreen: None,
+            egui_ctx,
+            egui_state,
+            egui_renderer,
         });
         Ok(())
     }
@@ -584,7 +671,8 @@ impl App {
             g.config.width = w;
             g.config.height = h;
             g.surface.configure(g.renderer.device(), &g.config);
-            self.session.camera.aspect = w as f32 / h as f32;
+            self.session.camera.aspect =
+                self.session.scene_width(w, g.window.scale_factor()) as f32 / h as f32;
         }
     }
 
@@ -599,6 +687,8 @@ impl App {
         if w == 0 || h == 0 {
             return Ok(());
         }
+        self.session.camera.aspect =
+            self.session.scene_width(w, g.window.scale_factor()) as f32 / h as f32;
         let view_proj = self.session.camera.view_proj();
         let frame = match g.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(t)
@@ -611,8 +701,81 @@ impl App {
             _ => return Ok(()),
         };
         let view = frame.texture.create_view(&Default::default());
-        g.renderer.draw_into(&snap, view_proj, &view, w, h)?;
+        let scene_w = self.session.scene_width(w, g.window.scale_factor());
+        g.renderer
+            .draw_into(&snap, view_proj, &view, (w, h), scene_w)?;
+        // The panel on top of the scene.
+        let status = self.session.status();
+        let raw = g.egui_state.take_egui_input(&g.window);
+        let mut requests = panel::Requests::default();
+        let panel = &mut self.session.panel;
+        let mut out = g
+            .egui_ctx
+            .run_ui(raw, |ui| requests = panel.ui(ui, &status, HELP));
+        // egui insists that every texture change is applied (it checks when they are dropped).
+        let texture_sets: Vec<_> = out.textures_delta.set.drain().collect();
+        let texture_frees: Vec<_> = out.textures_delta.free.drain().collect();
+        g.egui_state
+            .handle_platform_output(&g.window, out.platform_output);
+        let jobs = g.egui_ctx.tessellate(out.shapes, out.pixels_per_point);
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: [w, h],
+            pixels_per_point: out.pixels_per_point,
+        };
+        for (id, deltas) in &texture_sets {
+            for delta in deltas {
+                g.egui_renderer
+                    .update_texture(g.renderer.device(), g.renderer.queue(), *id, delta);
+            }
+        }
+        let mut encoder = g
+            .renderer
+            .device()
+            .create_command_encoder(&Default::default());
+        let extra = g.egui_renderer.update_buffers(
+            g.renderer.device(),
+            g.renderer.queue(),
+            &mut encoder,
+            &jobs,
+            &screen,
+        );
+        {
+            let mut pass = encoder
+                .begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("egui"),
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view: &view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Load,
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })],
+                    depth_stencil_attachment: None,
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                })
+                .forget_lifetime();
+            g.egui_renderer.render(&mut pass, &jobs, &screen);
+        }
+        g.renderer
+            .queue()
+            .submit(extra.into_iter().chain([encoder.finish()]));
+        for id in &texture_frees {
+            g.egui_renderer.free_texture(id);
+        }
         g.renderer.queue().present(frame);
+        if requests.apply_controller {
+            self.session.apply_controller()?;
+        }
+        if requests.apply_and_reset {
+            self.session.apply_and_reset()?;
+        }
+        let Some(g) = &mut self.gfx else {
+            return Ok(());
+        };
         if self.session.shots > 0 {
             self.session.shots -= 1;
             let off = match &mut g.offscreen {
@@ -621,7 +784,9 @@ impl App {
                     g.renderer.adapter().name.clone(),
                 ))?),
             };
-            let img = off.render_with(&snap, view_proj, w, h)?;
+            // The scene part of the window, as the user sees it.
+            let sw = self.session.scene_width(w, g.window.scale_factor());
+            let img = off.render_with(&snap, view_proj, sw, h)?;
             std::fs::create_dir_all(&self.session.opts.screenshot_dir).map_err(|e| {
                 AppError::Write {
                     path: self.session.opts.screenshot_dir.clone(),
@@ -647,12 +812,40 @@ impl App {
 
     fn ground_point(&self, x: f64, y: f64) -> Option<[f64; 2]> {
         let g = self.gfx.as_ref()?;
-        self.session
-            .camera
-            .pick_ground(x, y, g.config.width, g.config.height)
+        let sw = self
+            .session
+            .scene_width(g.config.width, g.window.scale_factor());
+        if x >= f64::from(sw) {
+            return None;
+        }
+        self.session.camera.pick_ground(x, y, sw, g.config.height)
     }
 
     fn handle(&mut self, el: &ActiveEventLoop, event: WindowEvent) -> Result<(), AppError> {
+        // The panel gets the event first; what it uses (a click on a slider) goes no further.
+        if let Some(g) = &mut self.gfx {
+            let used = g.egui_state.on_window_event(&g.window, &event).consumed;
+            let always = matches!(
+                event,
+                WindowEvent::CloseRequested
+                    | WindowEvent::Resized(_)
+                    | WindowEvent::RedrawRequested
+                    | WindowEvent::ModifiersChanged(_)
+            );
+            let releases = matches!(
+                event,
+                WindowEvent::KeyboardInput { ref event, .. } if event.state == ElementState::Released
+            ) || matches!(
+                event,
+                WindowEvent::MouseInput {
+                    state: ElementState::Released,
+                    ..
+                }
+            );
+            if used && !always && !releases {
+                return Ok(());
+            }
+        }
         match event {
             WindowEvent::CloseRequested => el.exit(),
             WindowEvent::Resized(s) => self.resize(s.width, s.height),

@@ -412,6 +412,7 @@ impl Gpu {
             })
         };
         Frame {
+            viewport: None,
             mesh: buffer("mesh", bytemuck::cast_slice(&geometry.triangles)),
             lines: buffer("lines", bytemuck::cast_slice(&geometry.lines)),
             mesh_count: geometry.triangles.len() as u32,
@@ -462,6 +463,9 @@ impl Gpu {
             occlusion_query_set: None,
             multiview_mask: None,
         });
+        if let Some([w, h]) = frame.viewport {
+            pass.set_viewport(0.0, 0.0, w, h, 0.0, 1.0);
+        }
         pass.set_bind_group(0, &self.bind_group, &[]);
         if let Some(b) = &frame.mesh {
             pass.set_pipeline(&self.mesh_pipeline);
@@ -475,17 +479,20 @@ impl Gpu {
         }
     }
 
-    /// Draws `geometry` into a window's texture `view` of `width`×`height` (its surface format).
+    /// Draws `geometry` into a window's texture `view` of `width`×`height` (its surface format),
+    /// the scene in its left `scene_width` pixels (the rest is cleared, for a side panel).
     pub fn draw_into(
         &mut self,
         geometry: &SceneGeometry,
         view_proj: Mat4,
         view: &wgpu::TextureView,
-        width: u32,
-        height: u32,
+        (width, height): (u32, u32),
+        scene_width: u32,
     ) -> Result<(), RenderError> {
         self.check_size(width, height)?;
-        let frame = self.prepare(geometry, view_proj, width, height);
+        let scene_width = scene_width.clamp(1, width);
+        let mut frame = self.prepare(geometry, view_proj, scene_width, height);
+        frame.viewport = Some([scene_width as f32, height as f32]);
         self.target(width, height);
         let t = self.target.as_ref().expect("target exists");
         let mut encoder = self.device.create_command_encoder(&Default::default());
@@ -576,8 +583,9 @@ impl Gpu {
     }
 }
 
-/// The vertex buffers of one frame.
+/// The vertex buffers of one frame, and the part of the target it covers (px; all if None).
 struct Frame {
+    viewport: Option<[f32; 2]>,
     mesh: Option<wgpu::Buffer>,
     lines: Option<wgpu::Buffer>,
     mesh_count: u32,

@@ -103,18 +103,19 @@ impl Renderer {
         self.gpu.queue()
     }
 
-    /// Draws `snap` through the caller's camera into a window texture.
+    /// Draws `snap` through the caller's camera into a window texture of `size`, the scene in its
+    /// left `scene_width` pixels.
     pub fn draw_into(
         &mut self,
         snap: &Snapshot,
         view_proj: glam::Mat4,
         view: &wgpu::TextureView,
-        width: u32,
-        height: u32,
+        size: (u32, u32),
+        scene_width: u32,
     ) -> Result<(), RenderError> {
         let geometry = SceneGeometry::build(snap, &Bounds::of(snap));
         self.gpu
-            .draw_into(&geometry, view_proj, view, width, height)
+            .draw_into(&geometry, view_proj, view, size, scene_width)
     }
 
     /// Draws `snap` through the caller's camera offscreen and reads it back.
