@@ -160,6 +160,12 @@ fn every_shipped_scene_runs_on_both_plants() {
     for name in &names {
         for plant in [PlantChoice::Analytic, PlantChoice::Rapier] {
             let s = scene(name);
+            if !s.obstacles.is_empty() && plant == PlantChoice::Analytic {
+                // Only rigid bodies can bump into boxes: the analytic plant says so.
+                let e = Sim::new(&s, plant, Some(3.0)).err().expect("refused");
+                assert!(e.to_string().contains("--plant rapier"), "{e}");
+                continue;
+            }
             let mut sim = Sim::new(&s, plant, Some(3.0)).unwrap();
             let result = sim.run(&mut |_| {});
             // The paper's unsaturated law asks for thousands of volts: a rigid-body robot flies off,

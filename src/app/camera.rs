@@ -146,8 +146,11 @@ mod tests {
             (q[0] - 1.0).abs() < 1e-3 && (q[1] - 2.0).abs() < 1e-3,
             "{q:?}"
         );
-        // Right of centre in the top view is +x.
+        // Halfway to the right edge of the top view: +x by half of the half width 2 × 1.5.
         let r = cam.pick_ground(450.0, 200.0, 600, 400).unwrap();
-        assert!((r[0] - 2.0).abs() < 1e-3, "{r:?}");
+        assert!(
+            (r[0] - 2.5).abs() < 1e-3 && (r[1] - 2.0).abs() < 1e-3,
+            "{r:?}"
+        );
     }
 }
