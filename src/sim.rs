@@ -415,6 +415,17 @@ impl Sim {
         }
     }
 
+    /// Replaces the ground's friction patches (ice, carpet) from the next step; false when the
+    /// plant has none (the analytic plant, roller wheels).
+    pub fn set_zones(&mut self, zones: Vec<crate::plant::Zone>) -> bool {
+        self.plant.set_zones(zones)
+    }
+
+    /// The ground's friction patches now.
+    pub fn zones(&self) -> Vec<crate::plant::Zone> {
+        self.plant.zones()
+    }
+
     /// A quick look at one robot, without copying its trails as `snapshot` does.
     pub fn snapshot_robot(&self, name: &str) -> Option<RobotBrief> {
         let t = self.time_s();

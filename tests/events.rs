@@ -183,3 +183,32 @@ fn a_payload_rides_on_the_rapier_chassis_as_a_body_and_can_be_taken_off() {
     );
     assert!(s.robots[0].figures.final_position_error_m < 0.01);
 }
+
+#[test]
+fn zones_can_be_taken_off_and_put_back_while_running() {
+    let scene = omnibot::scene::Scene::parse(
+        include_str!("../assets/scenes/playground.ron"),
+        "playground.ron",
+    )
+    .unwrap();
+    let mut sim = omnibot::sim::Sim::new(&scene, omnibot::sim::PlantChoice::Scene, None).unwrap();
+    let zones = sim.zones();
+    assert_eq!(zones.len(), 2);
+    assert!(sim.set_zones(zones[1..].to_vec()));
+    sim.advance(&mut |_| {}).unwrap();
+    assert_eq!(sim.snapshot().zones, zones[1..].to_vec());
+    assert!(sim.set_zones(zones.clone()));
+    assert_eq!(sim.zones(), zones);
+    // The analytic plant has no ground to patch.
+    let mut flat = omnibot::sim::Sim::new(
+        &omnibot::scene::Scene::parse(
+            include_str!("../assets/scenes/paper-line.ron"),
+            "paper-line.ron",
+        )
+        .unwrap(),
+        omnibot::sim::PlantChoice::Scene,
+        None,
+    )
+    .unwrap();
+    assert!(!flat.set_zones(Vec::new()));
+}

@@ -118,6 +118,7 @@ omnibot drive — keys and mouse
   right drag            orbit          middle drag  pan          wheel  zoom
   T                     top view / orbit view
   P                     drop a 10 kg payload on the robot (shift+P: take one off)
+  I                     take the ice off the floor / put it back
   Tab                   adaptive / fixed-gain controller
   R                     reset the scene          1–9  load a shipped scene
   Space                 pause          + / -  speed 0.25×–8×
@@ -153,6 +154,8 @@ struct Session {
     shots: usize,
     error: Option<AppError>,
     panel: Panel,
+    /// Slippery patches taken away with I, to put back.
+    ice_removed: Vec<crate::plant::Zone>,
 }
 
 struct Gfx {
@@ -212,6 +215,7 @@ impl Session {
             shots: 0,
             error: None,
             panel: Panel::default(),
+            ice_removed: Vec::new(),
             opts,
         })
     }
@@ -225,6 +229,7 @@ impl Session {
         self.last_goal = None;
         self.accumulator_s = 0.0;
         self.panel.clear();
+        self.ice_removed.clear();
         let aspect = self.camera.aspect;
         self.camera = OrbitCamera::framing(&self.sim.snapshot(), aspect, self.camera.top);
         Ok(())
@@ -391,6 +396,20 @@ impl Session {
         Ok(())
     }
 
+    /// I: takes the slippery patches (μ < 0.3) off the floor, or puts them back.
+    fn toggle_ice(&mut self) {
+        let mut zones = self.sim.zones();
+        if self.ice_removed.is_empty() {
+            let (ice, rest): (Vec<_>, Vec<_>) = zones.into_iter().partition(|z| z.mu < 0.3);
+            if !ice.is_empty() && self.sim.set_zones(rest) {
+                self.ice_removed = ice;
+            }
+        } else {
+            zones.append(&mut self.ice_removed);
+            self.sim.set_zones(zones);
+        }
+    }
+
     /// Tab: adaptive ⇄ fixed gains, the estimates frozen where they are.
     fn switch_controller(&mut self) -> Result<(), AppError> {
         self.panel.settings.adaptive = !self.adaptive;
@@ -522,6 +541,7 @@ impl Session {
             KeyCode::KeyF => self.robot_frame = !self.robot_frame,
             KeyCode::KeyH => self.panel.show_help = !self.panel.show_help,
             KeyCode::KeyG => self.panel.hidden = !self.panel.hidden,
+            KeyCode::KeyI => self.toggle_ice(),
             KeyCode::KeyP => {
                 let sign = if self.modifiers.shift_key() {
                     -1.0

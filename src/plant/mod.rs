@@ -118,6 +118,10 @@ pub trait Plant: Send {
     fn zones(&self) -> Vec<Zone> {
         Vec::new()
     }
+    /// Replaces the patches of ground; false for plants that cannot have them.
+    fn set_zones(&mut self, _zones: Vec<Zone>) -> bool {
+        false
+    }
     /// Height of the chassis centre above the ground (m), for plants that have one.
     fn chassis_height_m(&self, _robot: usize) -> Option<f64> {
         None

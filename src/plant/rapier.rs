@@ -884,6 +884,15 @@ impl Plant for RapierPlant {
         self.settings.obstacles.clone()
     }
 
+    fn set_zones(&mut self, zones: Vec<Zone>) -> bool {
+        // Roller wheels take their grip from the contacts, which zones do not reach.
+        if self.settings.wheels == WheelModel::Rollers {
+            return false;
+        }
+        self.settings.zones = zones;
+        true
+    }
+
     fn zones(&self) -> Vec<Zone> {
         self.settings.zones.clone()
     }
