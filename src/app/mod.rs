@@ -159,6 +159,7 @@ struct Session {
 }
 
 struct Gfx {
+    instance: wgpu::Instance,
     window: Arc<Window>,
     surface: wgpu::Surface<'static>,
     config: wgpu::SurfaceConfiguration,
@@ -631,7 +632,7 @@ impl App {
                 break;
             }
         }
-        let Some((_instance, surface, adapter)) = chosen else {
+        let Some((instance, surface, adapter)) = chosen else {
             return Err(crate::render::gpu::no_adapter(&self.session.opts.adapter, &found).into());
         };
         let size = window.inner_size();
@@ -671,6 +672,7 @@ impl App {
             egui_wgpu::RendererOptions::default(),
         );
         self.gfx = Some(Gfx {
+            instance,
             window,
             surface,
             config,
@@ -713,7 +715,16 @@ impl App {
         let frame = match g.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(t)
             | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
-            wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
+            wgpu::CurrentSurfaceTexture::Outdated => {
+                g.surface.configure(g.renderer.device(), &g.config);
+                return Ok(());
+            }
+            wgpu::CurrentSurfaceTexture::Lost => {
+                // The surface is gone (the compositor restarted, say): make a new one.
+                g.surface = g
+                    .instance
+                    .create_surface(g.window.clone())
+                    .map_err(|e| AppError::Window(format!("the window's surface was lost: {e}")))?;
                 g.surface.configure(g.renderer.device(), &g.config);
                 return Ok(());
             }
