@@ -22,6 +22,7 @@ pub mod app;
 pub mod bench;
 pub mod control;
 pub mod fastmath;
+pub mod files;
 pub mod metrics;
 pub mod plant;
 pub mod plots;

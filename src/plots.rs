@@ -497,18 +497,14 @@ pub fn line_chart(
     save_png(&img, path)
 }
 
-/// Writes `img` at `path` through `path.partial`, renamed into place.
+/// Writes `img` as a PNG at `path`, whole or not at all (see [`crate::files`]).
 fn save_png(img: &image::RgbImage, path: &Path) -> Result<(), PlotError> {
     let err = |e: &dyn std::fmt::Display| PlotError::Write {
         path: path.to_path_buf(),
         reason: e.to_string(),
     };
-    let mut tmp = path.file_name().unwrap_or_default().to_os_string();
-    tmp.push(".partial");
-    let tmp = path.with_file_name(tmp);
-    img.save_with_format(&tmp, image::ImageFormat::Png)
-        .map_err(|e| err(&e))?;
-    std::fs::rename(&tmp, path).map_err(|e| err(&e))
+    let bytes = crate::files::png_bytes(img).map_err(|e| err(&e))?;
+    crate::files::write_whole(path, &bytes).map_err(|e| err(&e))
 }
 
 /// One run of a sweep as the chart sees it: its parameter values and the metric (None: failed).

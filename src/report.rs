@@ -301,9 +301,7 @@ pub fn write_report(
 
     let text = markdown(kinds, &get);
     let path = dir.join("report.md");
-    let tmp = dir.join("report.md.partial");
-    std::fs::write(&tmp, text).map_err(|e| io(&tmp, &e))?;
-    std::fs::rename(&tmp, &path).map_err(|e| io(&path, &e))?;
+    crate::files::write_whole(&path, text.as_bytes()).map_err(|e| io(&path, &e))?;
     Ok(path)
 }
 
@@ -321,6 +319,14 @@ fn opt(v: Option<f64>, scale: f64, prec: usize) -> String {
 
 fn max_by(robots: &[RobotSummary], f: impl Fn(&RobotSummary) -> f64) -> f64 {
     robots.iter().map(f).fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// The largest sideways deviation from the start–goal segment over the robots that have one.
+fn max_deviation(robots: &[RobotSummary]) -> Option<f64> {
+    robots
+        .iter()
+        .filter_map(|r| r.figures.max_path_deviation_m)
+        .reduce(f64::max)
 }
 
 fn markdown<'a>(
@@ -454,10 +460,7 @@ fn markdown<'a>(
             match get(exp, kind) {
                 Some(Ok(run)) => {
                     let rs = &run.summary.robots;
-                    let dev = rs
-                        .iter()
-                        .filter_map(|r| r.figures.max_path_deviation_m)
-                        .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b))));
+                    let dev = max_deviation(rs);
                     let _ = writeln!(
                         s,
                         "| {} | {} | {} | {} | {:.3} | {:.1} | {:.0} | {:.1} | {} |",
@@ -545,10 +548,7 @@ fn reading<'a>(
         let _ = writeln!(s, "**{k}.**\n");
         if let Some(run) = ok(Experiment::Stabilize, kind) {
             let rs = &run.summary.robots;
-            let dev = rs
-                .iter()
-                .filter_map(|r| r.figures.max_path_deviation_m)
-                .fold(0.0, f64::max);
+            let dev = max_deviation(rs).unwrap_or(0.0);
             let fin = max_by(rs, |r| r.figures.final_position_error_m);
             let mut line = format!(
                 "- *Straight paths to the goals* (Fig. 3): with the shipped defaults every robot stays within {} mm of the straight start–goal segment (the goals are 1 m away) and ends within {} mm of its goal",
@@ -558,10 +558,7 @@ fn reading<'a>(
             match get(Experiment::StabilizeFaithful, kind) {
                 Some(Ok(fr)) => {
                     let frs = &fr.summary.robots;
-                    let fdev = frs
-                        .iter()
-                        .filter_map(|r| r.figures.max_path_deviation_m)
-                        .fold(0.0, f64::max);
+                    let fdev = max_deviation(frs).unwrap_or(0.0);
                     let req = max_by(frs, |r| r.figures.max_requested_voltage_v);
                     let _ = write!(
                         line,

@@ -427,9 +427,7 @@ pub fn write_sorted(path: &Path, lines: &BTreeMap<u64, String>) -> Result<(), Sw
         path: path.to_path_buf(),
         reason: e.to_string(),
     };
-    let mut tmp = path.file_name().unwrap_or_default().to_os_string();
-    tmp.push(".partial");
-    let tmp = path.with_file_name(tmp);
+    let tmp = crate::files::partial_path(path);
     let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp).map_err(io)?);
     for l in lines.values() {
         writeln!(f, "{l}").map_err(io)?;

@@ -197,41 +197,25 @@ impl SceneGeometry {
         // Decimetre lines only where there are few metres to show.
         let minor = b.extent_m() < 12.0;
         let step = if minor { 0.1 } else { 1.0 };
-        let (i0, i1) = ((lo[0] / step).ceil() as i64, (hi[0] / step).floor() as i64);
-        for i in i0..=i1 {
-            let x = i as f32 * step;
-            let major = !minor || i % 10 == 0;
-            let (c, w) = if i == 0 {
-                (AXIS_Y, AXIS_PX)
-            } else if major {
-                (GRID_MAJOR, GRID_MAJOR_PX)
-            } else {
-                (GRID_MINOR, GRID_MINOR_PX)
-            };
-            self.line(
-                Vec3::new(x, lo[1], Z_GRID),
-                Vec3::new(x, hi[1], Z_GRID),
-                c,
-                w,
-            );
-        }
-        let (j0, j1) = ((lo[1] / step).ceil() as i64, (hi[1] / step).floor() as i64);
-        for j in j0..=j1 {
-            let y = j as f32 * step;
-            let major = !minor || j % 10 == 0;
-            let (c, w) = if j == 0 {
-                (AXIS_X, AXIS_PX)
-            } else if major {
-                (GRID_MAJOR, GRID_MAJOR_PX)
-            } else {
-                (GRID_MINOR, GRID_MINOR_PX)
-            };
-            self.line(
-                Vec3::new(lo[0], y, Z_GRID),
-                Vec3::new(hi[0], y, Z_GRID),
-                c,
-                w,
-            );
+        // Lines of constant x (the y axis among them), then of constant y (the x axis).
+        for (k, axis) in [(0, AXIS_Y), (1, AXIS_X)] {
+            let (i0, i1) = ((lo[k] / step).ceil() as i64, (hi[k] / step).floor() as i64);
+            for i in i0..=i1 {
+                let v = i as f32 * step;
+                let (c, w) = if i == 0 {
+                    (axis, AXIS_PX)
+                } else if !minor || i % 10 == 0 {
+                    (GRID_MAJOR, GRID_MAJOR_PX)
+                } else {
+                    (GRID_MINOR, GRID_MINOR_PX)
+                };
+                let (a, b) = if k == 0 {
+                    (Vec3::new(v, lo[1], Z_GRID), Vec3::new(v, hi[1], Z_GRID))
+                } else {
+                    (Vec3::new(lo[0], v, Z_GRID), Vec3::new(hi[0], v, Z_GRID))
+                };
+                self.line(a, b, c, w);
+            }
         }
     }
 

@@ -150,25 +150,17 @@ impl Renderer {
     }
 }
 
-/// Writes `img` as a PNG at `path`, through `path.partial` renamed into place, so that a failed
-/// write never leaves a half-written file under the final name.
+/// Writes `img` as a PNG at `path`, whole or not at all (see [`crate::files`]).
 pub fn write_png(img: &RgbaImage, path: &Path) -> Result<(), RenderError> {
     let err = |e: &dyn std::fmt::Display| RenderError::Write {
         path: path.to_path_buf(),
         reason: e.to_string(),
     };
-    let tmp = partial_path(path);
-    img.save_with_format(&tmp, image::ImageFormat::Png)
-        .map_err(|e| err(&e))?;
-    std::fs::rename(&tmp, path).map_err(|e| err(&e))
+    let bytes = crate::files::png_bytes(img).map_err(|e| err(&e))?;
+    crate::files::write_whole(path, &bytes).map_err(|e| err(&e))
 }
 
-/// `NAME.partial` beside `path`.
-pub fn partial_path(path: &Path) -> PathBuf {
-    let mut name = path.file_name().unwrap_or_default().to_os_string();
-    name.push(".partial");
-    path.with_file_name(name)
-}
+pub use crate::files::partial_path;
 
 /// A file writer that keeps its first error, because the GIF encoder writes its trailer on drop
 /// where errors would otherwise vanish.
