@@ -1,7 +1,9 @@
-//! The shipped scenes meet the figures the core issue promises, on the analytic plant.
+//! The shipped scenes meet the figures the core issue promises, on the analytic plant and on both
+//! Rapier wheel models.
 
 use omnibot::metrics::{RobotSummary, Summary};
-use omnibot::scene::Scene;
+use omnibot::plant::ROLLERS_DT_S;
+use omnibot::scene::{PlantSpec, RapierSpec, Scene, WheelSpec};
 use omnibot::sim::{PlantChoice, Sim};
 use omnibot::telemetry::CsvWriter;
 
@@ -131,6 +133,70 @@ fn on_rapier_contact_wheels_paper_line_and_ellipse_track_within_4_mm() {
         assert!(f.max_abs_voltage_v <= 24.0);
         assert_rides_level(&s);
     }
+}
+
+/// A shipped scene on the Rapier plant with roller wheels, at their step.
+fn run_on_rollers(name: &str) -> Summary {
+    let mut s = scene(name);
+    s.plant = PlantSpec::Rapier(RapierSpec {
+        wheels: WheelSpec::Rollers,
+        friction: s.plant.friction(),
+        ..RapierSpec::default()
+    });
+    s.dt_s = ROLLERS_DT_S;
+    let mut sim = Sim::new(&s, PlantChoice::Scene, None).unwrap();
+    sim.run(&mut |_| {}).unwrap();
+    sim.summary(0.0)
+}
+
+#[test]
+fn on_rapier_roller_wheels_paper_stabilize_reaches_every_goal_within_1_cm_and_1_degree() {
+    let s = run_on_rollers("paper-stabilize");
+    for r in &s.robots {
+        let f = &r.figures;
+        assert!(
+            f.final_position_error_m <= 0.01,
+            "{}: final error {} m",
+            r.name,
+            f.final_position_error_m
+        );
+        assert!(
+            f.final_heading_error_rad.abs() <= 1f64.to_radians(),
+            "{}: heading {} rad",
+            r.name,
+            f.final_heading_error_rad
+        );
+        // It follows its path on the way, too (measured 2.8–4.2 mm last-half RMS).
+        assert!(
+            f.rms_position_error_last_half_m <= 0.01,
+            "{}: last-half RMS {} m",
+            r.name,
+            f.rms_position_error_last_half_m
+        );
+        assert!(f.max_abs_voltage_v <= 24.0);
+    }
+    assert_rides_level(&s);
+}
+
+#[test]
+fn on_rapier_roller_wheels_paper_line_and_ellipse_track_within_5_mm() {
+    for name in ["paper-line", "paper-ellipse"] {
+        let s = run_on_rollers(name);
+        let f = &s.robots[0].figures;
+        assert!(
+            f.rms_position_error_last_half_m <= 0.005,
+            "{name}: last-half RMS {} m",
+            f.rms_position_error_last_half_m
+        );
+        assert!(f.max_abs_voltage_v <= 24.0);
+        assert_rides_level(&s);
+    }
+}
+
+#[test]
+fn on_rapier_roller_wheels_the_adaptive_robot_tracks_better_after_the_payload() {
+    let s = run_on_rollers("compare");
+    assert_adaptive_beats_fixed_after_the_event(&s);
 }
 
 #[test]
@@ -319,12 +385,19 @@ fn e_modified_estimates_stay_bounded_over_ten_minutes_with_friction() {
 #[test]
 fn same_scene_gives_the_same_telemetry_bit_for_bit() {
     for plant in [PlantChoice::Analytic, PlantChoice::Rapier] {
-        same_telemetry_twice(plant);
+        same_telemetry_twice(scene("payload-change"), plant);
     }
+    // The roller wheels' contact hook too.
+    let mut s = scene("payload-change");
+    s.plant = PlantSpec::Rapier(RapierSpec {
+        wheels: WheelSpec::Rollers,
+        friction: s.plant.friction(),
+        ..RapierSpec::default()
+    });
+    same_telemetry_twice(s, PlantChoice::Scene);
 }
 
-fn same_telemetry_twice(plant: PlantChoice) {
-    let s = scene("payload-change");
+fn same_telemetry_twice(s: Scene, plant: PlantChoice) {
     let telemetry = || {
         let mut sim = Sim::new(&s, plant, Some(20.0)).unwrap();
         let mut w = CsvWriter::new(Vec::new(), vec!["adaptive".into(), "fixed".into()]).unwrap();

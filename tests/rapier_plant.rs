@@ -2,7 +2,7 @@
 
 use omnibot::plant::{
     AnalyticPlant, Friction, Plant, ROLLERS_DT_S, RapierPlant, RapierSettings, RobotState,
-    WheelModel,
+    WheelModel, Zone,
 };
 use omnibot::robot::{RobotParams, Vec3, p_matrix};
 
@@ -47,18 +47,17 @@ fn contact_wheels_move_the_chassis_at_the_commanded_twist() {
     );
 }
 
-/// The `rollers` model as it stands: the issue asks 2 % and 1°; measured at dt 0.5 ms it is within
-/// 2.7 % / 0.55° (x), 3.9 % / 2.5° (y), 1.1 % / 0.5° (diagonal), 1.4 % and 1.7 cm of wander
-/// (rotation). These bounds hold that and catch regressions; tightening them is open work.
+/// The issue's figures: 2 % and 1°, for the roller wheels too (measured: within 0.16 % and 0.12°;
+/// the rotation's centre moves 0.1 mm). Slow twists (2 cm/s) are where jammed rollers showed.
 #[test]
-fn roller_wheels_move_the_chassis_near_the_commanded_twist_and_the_rollers_turn() {
+fn roller_wheels_move_the_chassis_at_the_commanded_twist_and_the_rollers_turn() {
     commanded_twists_are_met(
         WheelModel::Rollers,
         ROLLERS_DT_S,
         Tolerance {
-            speed: 0.05,
-            heading_rad: 3f64.to_radians(),
-            wander_m: 0.03,
+            speed: 0.02,
+            heading_rad: 1f64.to_radians(),
+            wander_m: 0.01,
         },
     );
     // Strafing along the first wheel's hub axis (x at θ = 0) rolls that wheel on its rollers.
@@ -95,6 +94,56 @@ fn roller_wheels_move_the_chassis_near_the_commanded_twist_and_the_rollers_turn(
     assert!(angles[0].iter().any(|a| a.abs() > 1.0), "{:?}", angles[0]);
 }
 
+#[test]
+fn roller_wheels_slip_on_an_ice_zone_and_grip_outside_it() {
+    // Full voltage for a sideways start asks ~0.8 m/s² of the robot; ice (μ = 0.05) gives at most
+    // μ·g = 0.49 m/s², so the wheels spin faster than the chassis moves.
+    let ice = Zone {
+        min_m: [-1.0, -1.0],
+        max_m: [1.0, 1.0],
+        mu: 0.05,
+    };
+    let u = {
+        let v = voltages_for(Vec3::new(0.0, 0.2, 0.0));
+        let k = 24.0 / v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        v.map(|x| x * k)
+    };
+    let mut speeds = Vec::new();
+    for zones in [vec![], vec![ice]] {
+        let mut plant = RapierPlant::new(
+            RapierSettings {
+                wheels: WheelModel::Rollers,
+                zones,
+                ..RapierSettings::default()
+            },
+            ROLLERS_DT_S,
+            [(RobotParams::PAPER, Friction::None, RobotState::default())],
+        );
+        let s = run_dt(&mut plant, u, 0.4, ROLLERS_DT_S);
+        // Rim speed of the first wheel (its rolling direction is y at θ = 0) against the chassis.
+        let rim = {
+            let before = plant.wheel_angles_rad(0)[0];
+            plant.step(ROLLERS_DT_S).unwrap();
+            (plant.wheel_angles_rad(0)[0] - before) / ROLLERS_DT_S
+                * RobotParams::PAPER.wheel_radius_m
+        };
+        speeds.push((s.twist.y, rim));
+    }
+    let ((grip_v, grip_rim), (ice_v, ice_rim)) = (speeds[0], speeds[1]);
+    assert!(
+        (grip_rim - grip_v).abs() < 0.02 * grip_v,
+        "on the ground the wheel rolls: rim {grip_rim} m/s, chassis {grip_v} m/s"
+    );
+    assert!(
+        ice_v <= 0.05 * 9.81 * 0.4 * 1.05,
+        "on ice the chassis gains at most μ·g·t: {ice_v} m/s"
+    );
+    assert!(
+        ice_rim > 1.5 * ice_v,
+        "on ice the wheel spins: rim {ice_rim} m/s, chassis {ice_v} m/s"
+    );
+}
+
 struct Tolerance {
     speed: f64,
     heading_rad: f64,
@@ -107,6 +156,9 @@ fn commanded_twists_are_met(wheels: WheelModel, dt: f64, tol: Tolerance) {
         Vec3::new(0.0, 0.2, 0.0),
         Vec3::new(0.12, -0.1, 0.0),
         Vec3::new(0.0, 0.0, 0.5),
+        Vec3::new(0.02, 0.0, 0.0),
+        Vec3::new(0.0, -0.02, 0.0),
+        Vec3::new(0.0, 0.0, -0.05),
     ] {
         let settings = RapierSettings {
             wheels,
@@ -119,6 +171,14 @@ fn commanded_twists_are_met(wheels: WheelModel, dt: f64, tol: Tolerance) {
         );
         let s = run_dt(&mut plant, voltages_for(twist), 15.0, dt);
         let got = s.twist;
+        eprintln!(
+            "{wheels:?} {:?}: got {:?}, speed off by {:.3} %, heading {:.4}°, centre at {:.2} mm",
+            twist.as_slice(),
+            got.as_slice(),
+            100.0 * (got - twist).norm() / twist.norm(),
+            s.pose.z.to_degrees(),
+            1e3 * s.pose.xy().norm()
+        );
         if twist.z == 0.0 {
             assert!(
                 (got.xy() - twist.xy()).norm() <= tol.speed * twist.xy().norm(),
@@ -167,16 +227,24 @@ fn open_loop_sines_agree_with_model_4() {
         transverse_n: 0.2,
         smoothing_mps: 0.005,
     };
-    let settings = RapierSettings {
-        ground_mu: 2.0,
-        ..RapierSettings::default()
-    };
     let start = RobotState {
         pose: Vec3::new(0.5, -0.3, 0.4),
         twist: Vec3::zeros(),
     };
     let mut analytic = AnalyticPlant::new([(RobotParams::PAPER, friction, start)]);
-    let mut rapier = RapierPlant::new(settings, 1e-3, [(RobotParams::PAPER, friction, start)]);
+    let rapier = |wheels| {
+        let settings = RapierSettings {
+            wheels,
+            ground_mu: 2.0,
+            ..RapierSettings::default()
+        };
+        RapierPlant::new(settings, 1e-3, [(RobotParams::PAPER, friction, start)])
+    };
+    assert_eq!(
+        ROLLERS_DT_S, 1e-3,
+        "both wheel models run at the script's step"
+    );
+    let (mut contact, mut rollers) = (rapier(WheelModel::Contact), rapier(WheelModel::Rollers));
     for n in 0..5000 {
         let t = n as f64 * 1e-3;
         let input = ControlInput {
@@ -187,20 +255,23 @@ fn open_loop_sines_agree_with_model_4() {
             reference: RefSample::hold(Vec3::zeros()),
         };
         let u = script.update(&input).applied_v;
-        for plant in [&mut analytic as &mut dyn Plant, &mut rapier] {
+        for plant in [&mut analytic as &mut dyn Plant, &mut contact, &mut rollers] {
             plant.set_voltages(0, u);
             plant.step(1e-3).unwrap();
         }
     }
-    let (a, r) = (analytic.state(0).pose, rapier.state(0).pose);
+    let a = analytic.state(0).pose;
     let moved = (a.xy() - start.pose.xy()).norm();
-    let (dp, dth) = ((a.xy() - r.xy()).norm(), (a.z - r.z).abs());
-    eprintln!("analytic {a:?}, rapier {r:?}: {dp} m, {dth} rad apart after moving {moved} m");
     assert!(moved > 0.2, "the script should move the robot: {moved} m");
-    assert!(
-        dp <= 0.03 && dth <= 3f64.to_radians(),
-        "analytic {a:?} vs rapier {r:?}"
-    );
+    for (name, plant) in [("contact", &contact), ("rollers", &rollers)] {
+        let r = plant.state(0).pose;
+        let (dp, dth) = ((a.xy() - r.xy()).norm(), (a.z - r.z).abs());
+        eprintln!("{name}: analytic {a:?}, rapier {r:?}: {dp} m, {dth} rad apart after {moved} m");
+        assert!(
+            dp <= 0.03 && dth <= 3f64.to_radians(),
+            "{name}: analytic {a:?} vs rapier {r:?}"
+        );
+    }
 }
 
 #[test]

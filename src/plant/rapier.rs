@@ -13,6 +13,12 @@
 //! axis t_i (limit min(F_T, μ·N), the rollers' friction). N is the wheel's normal force of the
 //! previous step; both motors are off while the wheel is in the air.
 //!
+//! Wheel model `rollers`: each wheel is one multibody — the hub as its root (tied to the chassis by
+//! an impulse joint) and two staggered rows of four barrel rollers, each on a revolute joint about
+//! its own axis with dry joint friction standing for F_T. The rollers' contacts with the ground are
+//! real Rapier contacts with the ground's (or the zone's) μ; a contact hook keeps only the roller
+//! under the hub on the ground, as on a rigid wheel (see `RollerGroundContacts`).
+//!
 //! Everything Rapier stays in this file: the rest of the crate sees poses and twists in f64.
 
 use super::barrel::Barrel;
@@ -82,15 +88,24 @@ const MOTOR_DAMPING: f32 = 1.0e6;
 const ALLOWED_PENETRATION_M: f32 = 1.0e-4;
 /// Half height of the chassis collider (m); it rides at the wheel centres' height.
 const CHASSIS_HALF_HEIGHT_M: f32 = 0.03;
-/// The plant step the `rollers` model needs (s): at 1 ms with one substep the rollers' contacts
-/// bounce and the robot drifts; 0.5 ms holds the figures the tests check.
-pub const ROLLERS_DT_S: f64 = 5e-4;
+/// The plant step of the `rollers` model (s). The kinematics and closed-loop figures hold at 1 ms
+/// and at 0.5 ms alike; at 2 ms the robot bounces off the ground.
+pub const ROLLERS_DT_S: f64 = 1e-3;
 /// Rollers per row (two rows per wheel).
 const ROLLERS_PER_ROW: usize = 4;
 const ROLLER_MASS_KG: f64 = 0.01;
+/// Reflected inertia added to each roller's spin (kg·m²; Rapier's multibody `armature`, as the
+/// roller's axle and bearing would add). A bare 10 g roller spins with 4.2e-6 kg·m²; against the
+/// 35 kg chassis Rapier's solver then overshoots the roller's friction impulse and the spin
+/// oscillates with period two steps, doubling each step until the contact slides at μ·N (seen
+/// from 0.5 ms to 1 ms steps). 5e-6 still diverges, 1e-5 holds; 2e-5 leaves a margin. Spinning a
+/// roller up from rest to a 0.2 m/s strafe then takes 1.4 mJ, which the motors hardly notice.
+const ROLLER_ARMATURE_KG_M2: f64 = 2e-5;
 /// Distance of the roller axes from the hub axis, as a share of the wheel radius.
 const ROLLER_CENTRE_RADIUS: f64 = 0.5;
-/// Each roller covers ±28° of its row's 60° sector; the other row, turned by 30°, covers the gaps.
+/// Each roller spans ±43° about its centre; the rollers of one row are 90° apart and the other row
+/// is turned by 45°, so every direction is covered twice except at the roller ends. On the ground
+/// only the middle ±23° of each roller is used (see `RollerGroundContacts`).
 const ROLLER_HALF_ANGLE_RAD: f64 = 43.0 * std::f64::consts::PI / 180.0;
 /// The two rows sit this far either side of the wheel's mid-plane (m).
 const ROLLER_ROW_OFFSET_M: f64 = 0.0;
@@ -532,9 +547,13 @@ impl RapierPlant {
                         .can_sleep(false)
                         .allow_fast_rotation(true),
                 );
+                let (hub_index, hub_generation) = wheel.body.into_raw_parts();
                 self.world.insert_collider(
                     ColliderBuilder::new(shape.clone())
                         .density(0.0)
+                        // The hub this roller turns on, for the ground-contact hook.
+                        .user_data(u128::from(hub_index) | (u128::from(hub_generation) << 32))
+                        .active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS)
                         .friction(ROLLER_SURFACE_MU)
                         .friction_combine_rule(CoefficientCombineRule::Min)
                         .collision_groups(groups),
@@ -553,8 +572,8 @@ impl RapierPlant {
         self.set_roller_friction(wheel.roller_joint, transverse_n * rho0);
     }
 
-    /// Zero damping (Rapier gives multibody joints 0.1, which stops free rollers) and dry friction
-    /// `torque_n_m` on every roller joint of the wheel.
+    /// Zero damping (Rapier gives multibody joints 0.1, which stops free rollers), the spin
+    /// armature, and dry friction `torque_n_m` on every roller joint of the wheel.
     fn set_roller_friction(&mut self, roller_joint: Option<MultibodyJointHandle>, torque_n_m: f64) {
         let Some((mb, _)) = roller_joint.and_then(|h| self.world.multibody_joints.get_mut(h))
         else {
@@ -568,17 +587,12 @@ impl RapierPlant {
             .collect();
         for dof in dofs {
             mb.frictions_mut()[dof] = torque_n_m as f32;
+            mb.armature_mut()[dof] = ROLLER_ARMATURE_KG_M2 as f32;
         }
     }
 
     fn ground_mu(&self, x: f64, y: f64) -> f64 {
-        // The last zone that contains the point wins, so scenes can layer patches.
-        self.settings
-            .zones
-            .iter()
-            .rev()
-            .find(|z| x >= z.min_m[0] && x <= z.max_m[0] && y >= z.min_m[1] && y <= z.max_m[1])
-            .map_or(self.settings.ground_mu, |z| z.mu)
+        ground_mu_at(&self.settings.zones, self.settings.ground_mu, x, y)
     }
 
     /// Motor torques on the hubs and the friction motors' frames and limits, before a step.
@@ -676,6 +690,76 @@ impl RapierPlant {
     }
 }
 
+/// The ground friction coefficient at (x, y): the last zone that contains the point wins, so
+/// scenes can layer patches.
+fn ground_mu_at(zones: &[Zone], ground_mu: f64, x: f64, y: f64) -> f64 {
+    zones
+        .iter()
+        .rev()
+        .find(|z| x >= z.min_m[0] && x <= z.max_m[0] && y >= z.min_m[1] && y <= z.max_m[1])
+        .map_or(ground_mu, |z| z.mu)
+}
+
+/// A roller keeps its ground contact while its centre is within this angle of straight down: half
+/// the 45° pitch of the two staggered rows, and 0.5° more so that the two rollers share the
+/// hand-over instead of leaving the wheel unsupported for a step.
+const KEEP_ANGLE_RAD: f64 = (22.5 + 0.5) * std::f64::consts::PI / 180.0;
+
+/// The contact hook of roller wheels on the ground. Rapier's contacts are soft: a loaded roller
+/// sinks 0.05–0.1 mm, so the ends of the neighbouring rollers, a degree or two from the bottom,
+/// touch too — ahead of and behind the real contact along the rolling direction. A rigid wheel
+/// cannot roll on two points along its rolling direction without slipping, so it jammed: a slow
+/// turn in place ran 29 % slow and its centre wandered 17 cm in 25 s. A rigid wheel touches the
+/// ground on the roller under its hub only, so only that roller keeps its ground contact (both
+/// rollers there are on the round envelope, so the hand-over is smooth), and that contact gets
+/// the friction of the ground zone it lies in. Obstacles are not filtered: they see every roller.
+struct RollerGroundContacts<'a> {
+    ground: ColliderHandle,
+    ground_mu: f64,
+    zones: &'a [Zone],
+    /// cos of `KEEP_ANGLE_RAD`.
+    cos_keep: f32,
+}
+
+impl PhysicsHooks for RollerGroundContacts<'_> {
+    fn modify_solver_contacts(&self, ctx: &mut ContactModificationContext) {
+        let (roller_collider, roller_body) = if ctx.collider1 == self.ground {
+            (ctx.collider2, ctx.rigid_body2)
+        } else if ctx.collider2 == self.ground {
+            (ctx.collider1, ctx.rigid_body1)
+        } else {
+            return;
+        };
+        let (Some(collider), Some(roller)) = (
+            ctx.colliders.get(roller_collider),
+            roller_body.and_then(|h| ctx.bodies.get(h)),
+        ) else {
+            return;
+        };
+        let data = collider.user_data;
+        let hub = RigidBodyHandle::from_raw_parts(data as u32, (data >> 32) as u32);
+        let Some(hub) = ctx.bodies.get(hub) else {
+            return;
+        };
+        // The roller's centre and straight down, both in the wheel's plane.
+        let axis = *hub.rotation() * Vector::X;
+        let centre = roller.translation() - hub.translation();
+        let centre = (centre - axis * centre.dot(axis)).normalize_or_zero();
+        let down = (-Vector::Z + axis * axis.z).normalize_or_zero();
+        let keep = centre.dot(down) >= self.cos_keep;
+        let Some(rigid) = ctx.rigid_mut() else {
+            return;
+        };
+        if !keep {
+            rigid.solver_contacts.clear();
+        } else if let Some(c) = rigid.solver_contacts.first() {
+            // Hooks see world-space anchors.
+            let (x, y) = (f64::from(c.anchor1.x), f64::from(c.anchor1.y));
+            *rigid.friction = ground_mu_at(self.zones, self.ground_mu, x, y) as f32;
+        }
+    }
+}
+
 impl RapierPlant {
     /// Spin rates (rad/s) of wheel `wheel`'s rollers about their own axes, relative to the hub;
     /// empty for `contact` wheels.
@@ -718,7 +802,13 @@ impl Plant for RapierPlant {
     fn step(&mut self, dt_s: f64) -> Result<(), PlantError> {
         self.world.integration_parameters.dt = dt_s as f32;
         self.actuate();
-        self.world.step();
+        let hook = RollerGroundContacts {
+            ground: self.ground_collider,
+            ground_mu: self.settings.ground_mu,
+            zones: &self.settings.zones,
+            cos_keep: KEEP_ANGLE_RAD.cos() as f32,
+        };
+        self.world.step_with_events(&hook, &());
         self.read_normals(dt_s as f32);
         self.t_s += dt_s;
         for (i, r) in self.robots.iter_mut().enumerate() {
@@ -885,10 +975,6 @@ impl Plant for RapierPlant {
     }
 
     fn set_zones(&mut self, zones: Vec<Zone>) -> bool {
-        // Roller wheels take their grip from the contacts, which zones do not reach.
-        if self.settings.wheels == WheelModel::Rollers {
-            return false;
-        }
         self.settings.zones = zones;
         true
     }

@@ -1009,10 +1009,16 @@ impl Scene {
             ));
         }
         if let PlantSpec::Rapier(r) = &self.plant {
-            if r.wheels == WheelSpec::Rollers && !r.zones.is_empty() {
+            if r.wheels == WheelSpec::Rollers
+                && self.dt_s > crate::plant::ROLLERS_DT_S * (1.0 + 1e-9)
+            {
                 return Err(invalid(
-                    "plant.zones".into(),
-                    "friction zones work with `wheels: Contact` only so far; the roller wheels take the ground's μ from `ground_mu`".into(),
+                    "dt_s".into(),
+                    format!(
+                        "{} s is too coarse for `wheels: Rollers`: the rollers bounce off the ground above {} s (`wheels: Contact` runs at coarser steps)",
+                        self.dt_s,
+                        crate::plant::ROLLERS_DT_S
+                    ),
                 ));
             }
             for (i, z) in r.zones.iter().enumerate() {
