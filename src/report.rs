@@ -48,7 +48,7 @@ impl PlantKind {
                     friction: scene.plant.friction(),
                     ..RapierSpec::default()
                 });
-                s.dt_s = ROLLERS_DT_S;
+                s.dt_s = s.dt_s.min(ROLLERS_DT_S);
                 (s, PlantChoice::Scene)
             }
         }

@@ -416,7 +416,7 @@ impl Sim {
     }
 
     /// Replaces the ground's friction patches (ice, carpet) from the next step; false when the
-    /// plant has none (the analytic plant, roller wheels).
+    /// plant has none (the analytic plant).
     pub fn set_zones(&mut self, zones: Vec<crate::plant::Zone>) -> bool {
         self.plant.set_zones(zones)
     }

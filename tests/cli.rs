@@ -170,6 +170,16 @@ fn bad_scenes_report_file_line_column_and_reason_with_exit_2() {
             "robots: [], unused: [",
             &["no-robots.ron:", "at least one robot"],
         ),
+        (
+            "coarse-rollers",
+            "duration_s: 2.0,",
+            "duration_s: 2.0, dt_s: 0.002, plant: Rapier(wheels: Rollers),",
+            &[
+                "coarse-rollers.ron: dt_s:",
+                "0.002 s is too coarse for `wheels: Rollers`",
+                "above 0.001 s",
+            ],
+        ),
     ];
     for (name, from, to, want) in cases {
         let (code, err) = check_variant(&dir, name, from, to);

@@ -246,6 +246,25 @@ fn every_shipped_scene_runs_on_both_plants() {
                 result.unwrap_or_else(|e| panic!("{name} on {plant:?}: {e}"));
             }
         }
+        // And on roller wheels, zones, walls, payloads and several robots included.
+        if !name.ends_with("-faithful") {
+            let mut s = scene(name);
+            let spec = match &s.plant {
+                PlantSpec::Rapier(r) => r.clone(),
+                PlantSpec::Analytic(a) => RapierSpec {
+                    friction: a.friction,
+                    ..RapierSpec::default()
+                },
+            };
+            s.plant = PlantSpec::Rapier(RapierSpec {
+                wheels: WheelSpec::Rollers,
+                ..spec
+            });
+            s.dt_s = s.dt_s.min(ROLLERS_DT_S);
+            let mut sim = Sim::new(&s, PlantChoice::Scene, Some(1.0)).unwrap();
+            sim.run(&mut |_| {})
+                .unwrap_or_else(|e| panic!("{name} on roller wheels: {e}"));
+        }
     }
 }
 

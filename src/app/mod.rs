@@ -439,7 +439,7 @@ impl Session {
                 crate::scene::WheelSpec::Contact
             };
             if rollers {
-                scene.dt_s = crate::plant::ROLLERS_DT_S;
+                scene.dt_s = scene.dt_s.min(crate::plant::ROLLERS_DT_S);
             }
         }
         self.load(scene)?;

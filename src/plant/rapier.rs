@@ -99,7 +99,7 @@ const ROLLER_MASS_KG: f64 = 0.01;
 /// 35 kg chassis Rapier's solver then overshoots the roller's friction impulse and the spin
 /// oscillates with period two steps, doubling each step until the contact slides at μ·N (seen
 /// from 0.5 ms to 1 ms steps). 5e-6 still diverges, 1e-5 holds; 2e-5 leaves a margin. Spinning a
-/// roller up from rest to a 0.2 m/s strafe then takes 1.4 mJ, which the motors hardly notice.
+/// roller up from rest to a 0.2 m/s strafe then takes about 0.6 mJ, which the motors hardly notice.
 const ROLLER_ARMATURE_KG_M2: f64 = 2e-5;
 /// Distance of the roller axes from the hub axis, as a share of the wheel radius.
 const ROLLER_CENTRE_RADIUS: f64 = 0.5;

@@ -882,7 +882,7 @@ fn bench(json: bool, runs: usize) -> Result<(), Failure> {
         );
     }
     let mut stdout = std::io::stdout().lock();
-    // The roller wheels need a finer step (see the Rapier plant's docs).
+    // The roller wheels at their step (see the Rapier plant's docs).
     let mut rollers = scene.clone();
     rollers.plant = PlantSpec::Rapier(RapierSpec {
         wheels: WheelSpec::Rollers,
