@@ -173,7 +173,7 @@ fn bad_scenes_report_file_line_column_and_reason_with_exit_2() {
         (
             "coarse-rollers",
             "duration_s: 2.0,",
-            "duration_s: 2.0, dt_s: 0.002, plant: Rapier(wheels: Rollers),",
+            "duration_s: 2.0, dt_s: 0.002, control_rate_hz: 500, plant: Rapier(wheels: Rollers),",
             &[
                 "coarse-rollers.ron: dt_s:",
                 "0.002 s is too coarse for `wheels: Rollers`",
