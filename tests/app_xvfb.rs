@@ -5,8 +5,12 @@
 use omnibot::render::{Bounds, Camera, CameraView};
 use omnibot::scene::Scene;
 use omnibot::sim::{PlantChoice, Sim};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
+
+mod common;
+
+use common::temp_dir;
 
 const SCENE: &str = r#"Scene(
     name: "drive-test",
@@ -15,13 +19,6 @@ const SCENE: &str = r#"Scene(
 )"#;
 const SIZE: (u32, u32) = (800, 450);
 const PANEL_PX: u32 = 300;
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("omnibot-xvfb-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 /// Runs `omnibot drive` on the test scene under Xvfb with `actions` (shell, `$WID` is the window)
 /// and returns the state file's JSON.

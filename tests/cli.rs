@@ -1,22 +1,11 @@
 //! The `omnibot` binary: bad input gives one line naming the place and the reason, exit code 2, no
 //! panic; `run --out` writes complete files; `--json` prints only JSON.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn omnibot(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_omnibot"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("omnibot-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::{omnibot, scene_path, temp_dir};
+use std::path::Path;
+use std::process::Command;
 
 const GOOD: &str = r#"Scene(
     duration_s: 2.0,
@@ -228,7 +217,7 @@ fn missing_file_and_bad_duration_exit_2() {
 fn a_diverging_plant_stops_with_the_robot_and_the_time_and_keeps_the_telemetry() {
     // The paper's unsaturated law asks for thousands of volts: on rigid bodies the robot tips over.
     let dir = temp_dir("diverge");
-    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/paper-line-faithful.ron");
+    let scene = scene_path("paper-line-faithful.ron");
     let out_dir = dir.join("out");
     let out = omnibot(&[
         "run",
@@ -347,7 +336,7 @@ fn unwritable_out_is_a_clear_error() {
 #[test]
 fn a_closed_stdout_ends_the_run_quietly_instead_of_panicking() {
     // As in `omnibot run scene.ron | head -1`: the reader goes away before the table is printed.
-    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/paper-stabilize.ron");
+    let scene = scene_path("paper-stabilize.ron");
     let mut child = Command::new(env!("CARGO_BIN_EXE_omnibot"))
         .args(["run", scene.to_str().unwrap()])
         .stdout(std::process::Stdio::piped())

@@ -1,35 +1,14 @@
 //! The picture side of the `omnibot` binary: `render` and `run --out` write PNGs (and a GIF) of the
 //! requested size; bad sizes, times, paths and adapters get a clear error, exit code 2, no panic.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn omnibot_env(args: &[&str], env: &[(&str, &str)]) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_omnibot"));
-    c.args(args);
-    for (k, v) in env {
-        c.env(k, v);
-    }
-    c.output().unwrap()
-}
-
-fn omnibot(args: &[&str]) -> Output {
-    omnibot_env(args, &[])
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("omnibot-render-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::{omnibot, omnibot_env, temp_dir};
+use std::path::Path;
+use std::process::Output;
 
 fn scene(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("assets/scenes")
-        .join(name)
-        .to_string_lossy()
-        .into_owned()
+    common::scene_path(name).to_string_lossy().into_owned()
 }
 
 /// Exit code 2, no panic, and every `want` in stderr.

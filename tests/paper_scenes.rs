@@ -97,10 +97,9 @@ fn paper_line_and_ellipse_track_within_4_mm_on_24_v() {
     }
 }
 
-#[test]
-fn on_rapier_contact_wheels_paper_stabilize_reaches_every_goal_within_1_cm_and_1_degree() {
-    let s = run_on("paper-stabilize", PlantChoice::Rapier);
-    assert_eq!(s.plant, "rapier");
+/// Every robot ended within 1 cm and 1° of its goal, followed its path to within 1 cm over the
+/// second half (measured 2.8–4.6 mm on both wheel models), on 24 V, riding level.
+fn assert_every_goal_reached_within_1_cm_and_1_degree(s: &Summary) {
     for r in &s.robots {
         let f = &r.figures;
         assert!(
@@ -115,58 +114,6 @@ fn on_rapier_contact_wheels_paper_stabilize_reaches_every_goal_within_1_cm_and_1
             r.name,
             f.final_heading_error_rad
         );
-        assert!(f.max_abs_voltage_v <= 24.0);
-    }
-    assert_rides_level(&s);
-}
-
-#[test]
-fn on_rapier_contact_wheels_paper_line_and_ellipse_track_within_4_mm() {
-    for name in ["paper-line", "paper-ellipse"] {
-        let s = run_on(name, PlantChoice::Rapier);
-        let f = &s.robots[0].figures;
-        assert!(
-            f.rms_position_error_last_half_m <= 0.004,
-            "{name}: last-half RMS {} m",
-            f.rms_position_error_last_half_m
-        );
-        assert!(f.max_abs_voltage_v <= 24.0);
-        assert_rides_level(&s);
-    }
-}
-
-/// A shipped scene on the Rapier plant with roller wheels, at their step.
-fn run_on_rollers(name: &str) -> Summary {
-    let mut s = scene(name);
-    s.plant = PlantSpec::Rapier(RapierSpec {
-        wheels: WheelSpec::Rollers,
-        friction: s.plant.friction(),
-        ..RapierSpec::default()
-    });
-    s.dt_s = ROLLERS_DT_S;
-    let mut sim = Sim::new(&s, PlantChoice::Scene, None).unwrap();
-    sim.run(&mut |_| {}).unwrap();
-    sim.summary(0.0)
-}
-
-#[test]
-fn on_rapier_roller_wheels_paper_stabilize_reaches_every_goal_within_1_cm_and_1_degree() {
-    let s = run_on_rollers("paper-stabilize");
-    for r in &s.robots {
-        let f = &r.figures;
-        assert!(
-            f.final_position_error_m <= 0.01,
-            "{}: final error {} m",
-            r.name,
-            f.final_position_error_m
-        );
-        assert!(
-            f.final_heading_error_rad.abs() <= 1f64.to_radians(),
-            "{}: heading {} rad",
-            r.name,
-            f.final_heading_error_rad
-        );
-        // It follows its path on the way, too (measured 2.8–4.2 mm last-half RMS).
         assert!(
             f.rms_position_error_last_half_m <= 0.01,
             "{}: last-half RMS {} m",
@@ -175,21 +122,69 @@ fn on_rapier_roller_wheels_paper_stabilize_reaches_every_goal_within_1_cm_and_1_
         );
         assert!(f.max_abs_voltage_v <= 24.0);
     }
-    assert_rides_level(&s);
+    assert_rides_level(s);
+}
+
+/// The one robot tracked to `rms_m` over the second half, on 24 V, riding level.
+fn assert_tracks_within(s: &Summary, rms_m: f64) {
+    let f = &s.robots[0].figures;
+    assert!(
+        f.rms_position_error_last_half_m <= rms_m,
+        "{}: last-half RMS {} m",
+        s.scene,
+        f.rms_position_error_last_half_m
+    );
+    assert!(f.max_abs_voltage_v <= 24.0);
+    assert_rides_level(s);
+}
+
+/// The scene on the Rapier plant with roller wheels (its own Rapier settings, if any), at a step
+/// the rollers take.
+fn on_rollers(mut s: Scene) -> Scene {
+    let spec = match &s.plant {
+        PlantSpec::Rapier(r) => r.clone(),
+        PlantSpec::Analytic(a) => RapierSpec {
+            friction: a.friction,
+            ..RapierSpec::default()
+        },
+    };
+    s.plant = PlantSpec::Rapier(RapierSpec {
+        wheels: WheelSpec::Rollers,
+        ..spec
+    });
+    s.dt_s = s.dt_s.min(ROLLERS_DT_S);
+    s
+}
+
+fn run_on_rollers(name: &str) -> Summary {
+    let mut sim = Sim::new(&on_rollers(scene(name)), PlantChoice::Scene, None).unwrap();
+    sim.run(&mut |_| {}).unwrap();
+    sim.summary(0.0)
+}
+
+#[test]
+fn on_rapier_contact_wheels_paper_stabilize_reaches_every_goal_within_1_cm_and_1_degree() {
+    let s = run_on("paper-stabilize", PlantChoice::Rapier);
+    assert_eq!(s.plant, "rapier");
+    assert_every_goal_reached_within_1_cm_and_1_degree(&s);
+}
+
+#[test]
+fn on_rapier_contact_wheels_paper_line_and_ellipse_track_within_4_mm() {
+    for name in ["paper-line", "paper-ellipse"] {
+        assert_tracks_within(&run_on(name, PlantChoice::Rapier), 0.004);
+    }
+}
+
+#[test]
+fn on_rapier_roller_wheels_paper_stabilize_reaches_every_goal_within_1_cm_and_1_degree() {
+    assert_every_goal_reached_within_1_cm_and_1_degree(&run_on_rollers("paper-stabilize"));
 }
 
 #[test]
 fn on_rapier_roller_wheels_paper_line_and_ellipse_track_within_5_mm() {
     for name in ["paper-line", "paper-ellipse"] {
-        let s = run_on_rollers(name);
-        let f = &s.robots[0].figures;
-        assert!(
-            f.rms_position_error_last_half_m <= 0.005,
-            "{name}: last-half RMS {} m",
-            f.rms_position_error_last_half_m
-        );
-        assert!(f.max_abs_voltage_v <= 24.0);
-        assert_rides_level(&s);
+        assert_tracks_within(&run_on_rollers(name), 0.005);
     }
 }
 
@@ -248,19 +243,7 @@ fn every_shipped_scene_runs_on_both_plants() {
         }
         // And on roller wheels, zones, walls, payloads and several robots included.
         if !name.ends_with("-faithful") {
-            let mut s = scene(name);
-            let spec = match &s.plant {
-                PlantSpec::Rapier(r) => r.clone(),
-                PlantSpec::Analytic(a) => RapierSpec {
-                    friction: a.friction,
-                    ..RapierSpec::default()
-                },
-            };
-            s.plant = PlantSpec::Rapier(RapierSpec {
-                wheels: WheelSpec::Rollers,
-                ..spec
-            });
-            s.dt_s = s.dt_s.min(ROLLERS_DT_S);
+            let s = on_rollers(scene(name));
             let mut sim = Sim::new(&s, PlantChoice::Scene, Some(1.0)).unwrap();
             sim.run(&mut |_| {})
                 .unwrap_or_else(|e| panic!("{name} on roller wheels: {e}"));
@@ -407,13 +390,7 @@ fn same_scene_gives_the_same_telemetry_bit_for_bit() {
         same_telemetry_twice(scene("payload-change"), plant);
     }
     // The roller wheels' contact hook too.
-    let mut s = scene("payload-change");
-    s.plant = PlantSpec::Rapier(RapierSpec {
-        wheels: WheelSpec::Rollers,
-        friction: s.plant.friction(),
-        ..RapierSpec::default()
-    });
-    same_telemetry_twice(s, PlantChoice::Scene);
+    same_telemetry_twice(on_rollers(scene("payload-change")), PlantChoice::Scene);
 }
 
 fn same_telemetry_twice(s: Scene, plant: PlantChoice) {

@@ -1,30 +1,17 @@
 //! `omnibot sweep`: shards merged give the lines of one run, an interrupted sweep resumes without
 //! redoing finished runs, failing runs are recorded and the sweep goes on, bad input is refused.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn omnibot(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_omnibot"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("omnibot-sweep-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::{omnibot, scene_path, temp_dir};
+use std::path::Path;
+use std::process::Output;
 
 /// A short scene: 3 s of the ellipse.
 fn short_scene(dir: &Path) -> String {
-    let text = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/paper-ellipse.ron"),
-    )
-    .unwrap()
-    .replace("duration_s: 60.0", "duration_s: 3.0");
+    let text = std::fs::read_to_string(scene_path("paper-ellipse.ron"))
+        .unwrap()
+        .replace("duration_s: 60.0", "duration_s: 3.0");
     let path = dir.join("short.ron");
     std::fs::write(&path, text).unwrap();
     path.to_string_lossy().into_owned()
@@ -111,7 +98,7 @@ fn an_interrupted_sweep_keeps_its_lines_and_resumes() {
 #[test]
 fn failing_runs_are_recorded_with_their_reason_and_the_sweep_goes_on() {
     let dir = temp_dir("fail");
-    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/paper-line-faithful.ron");
+    let scene = scene_path("paper-line-faithful.ron");
     let out = dir.join("out");
     // Negative mass is refused by the scene; the printed law flings the Rapier robot off.
     let o = omnibot(&[
@@ -140,7 +127,7 @@ fn failing_runs_are_recorded_with_their_reason_and_the_sweep_goes_on() {
 
 #[test]
 fn bad_paths_ranges_shards_and_metrics_are_refused() {
-    let line = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes/paper-line.ron");
+    let line = scene_path("paper-line.ron");
     let line = line.to_str().unwrap();
     let dir = temp_dir("bad");
     let out = dir.join("out");
