@@ -79,6 +79,106 @@ fn draw_err(e: impl std::fmt::Display) -> PlotError {
 }
 
 /// (min, max) of `values`, widened when flat and padded by 5 %.
+/// A chart with f64 axes, as every plot here draws.
+type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// The frame of one chart: caption, spacing, axis labels and the grid.
+struct Frame<'a> {
+    caption: &'a str,
+    caption_px: u32,
+    margin: u32,
+    x_area: u32,
+    y_area: u32,
+    x_desc: &'a str,
+    y_desc: &'a str,
+    label_px: u32,
+    grid: bool,
+    /// Time ticks as plain numbers ("12.5", not plotters' default rounding).
+    plain_x_labels: bool,
+}
+
+impl Frame<'_> {
+    /// The chart on `area` over `x` × `y`, with its axes drawn.
+    fn chart<'b, DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, plotters::coord::Shift>,
+        x: std::ops::Range<f64>,
+        y: std::ops::Range<f64>,
+    ) -> Result<Chart<'b, DB>, PlotError> {
+        let mut chart = ChartBuilder::on(area)
+            .caption(self.caption, (FONT, self.caption_px))
+            .margin(self.margin)
+            .x_label_area_size(self.x_area)
+            .y_label_area_size(self.y_area)
+            .build_cartesian_2d(x, y)
+            .map_err(draw_err)?;
+        let mut mesh = chart.configure_mesh();
+        if !self.grid {
+            mesh.disable_mesh();
+        }
+        fn plain(v: &f64) -> String {
+            format!("{v}")
+        }
+        if self.plain_x_labels {
+            mesh.x_label_formatter(&plain);
+        }
+        mesh.x_desc(self.x_desc)
+            .y_desc(self.y_desc)
+            .label_style((FONT, self.label_px))
+            .draw()
+            .map_err(draw_err)?;
+        Ok(chart)
+    }
+}
+
+/// A panel of the four-panel run plot.
+const PANEL: Frame<'static> = Frame {
+    caption: "",
+    caption_px: 20,
+    margin: 12,
+    x_area: 36,
+    y_area: 56,
+    x_desc: "",
+    y_desc: "",
+    label_px: 14,
+    grid: true,
+    plain_x_labels: false,
+};
+
+/// A chart that fills a page of its own (reports, sweeps).
+const PAGE: Frame<'static> = Frame {
+    caption: "",
+    caption_px: 22,
+    margin: 16,
+    x_area: 48,
+    y_area: 64,
+    x_desc: "",
+    y_desc: "",
+    label_px: 15,
+    grid: true,
+    plain_x_labels: false,
+};
+
+/// The legend of the labelled series, in a white box.
+fn legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    position: SeriesLabelPosition,
+    font_px: u32,
+) -> Result<(), PlotError> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font((FONT, font_px))
+        .draw()
+        .map_err(draw_err)
+}
+
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in values.filter(|v| v.is_finite()) {
@@ -206,20 +306,13 @@ impl RunPlots {
             hw = hh * aspect;
         }
         (x0, x1, y0, y1) = (cx - hw, cx + hw, cy - hh, cy + hh);
-        let mut chart = ChartBuilder::on(area)
-            .caption("path: actual (solid) and reference (dashed)", (FONT, 20))
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(56)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(draw_err)?;
-        chart
-            .configure_mesh()
-            .x_desc("x (m)")
-            .y_desc("y (m)")
-            .label_style((FONT, 14))
-            .draw()
-            .map_err(draw_err)?;
+        let mut chart = Frame {
+            caption: "path: actual (solid) and reference (dashed)",
+            x_desc: "x (m)",
+            y_desc: "y (m)",
+            ..PANEL
+        }
+        .chart(area, x0..x1, y0..y1)?;
         for (i, s) in self.robots.iter().enumerate() {
             let c = COLORS[i % COLORS.len()];
             chart
@@ -245,13 +338,7 @@ impl RunPlots {
             }
         }
         if self.robots.len() > 1 {
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font((FONT, 13))
-                .draw()
-                .map_err(draw_err)?;
+            legend(&mut chart, SeriesLabelPosition::MiddleRight, 13)?;
         }
         Ok(())
     }
@@ -277,20 +364,13 @@ impl RunPlots {
                 .flat_map(|s| s.u_v.iter().flatten().copied())
                 .chain([-limit, limit]),
         );
-        let mut chart = ChartBuilder::on(area)
-            .caption("wheel voltages U₁ U₂ U₃ (V), limit dashed", (FONT, 20))
-            .margin(12)
-            .x_label_area_size(36)
-            .y_label_area_size(56)
-            .build_cartesian_2d(0.0..t1, lo..hi)
-            .map_err(draw_err)?;
-        chart
-            .configure_mesh()
-            .x_desc("t (s)")
-            .y_desc("U (V)")
-            .label_style((FONT, 14))
-            .draw()
-            .map_err(draw_err)?;
+        let mut chart = Frame {
+            caption: "wheel voltages U₁ U₂ U₃ (V), limit dashed",
+            x_desc: "t (s)",
+            y_desc: "U (V)",
+            ..PANEL
+        }
+        .chart(area, 0.0..t1, lo..hi)?;
         for l in [-limit, limit] {
             chart
                 .draw_series(DashedLineSeries::new(
@@ -329,13 +409,7 @@ impl RunPlots {
             }
         }
         if self.robots.len() == 1 {
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font((FONT, 13))
-                .draw()
-                .map_err(draw_err)?;
+            legend(&mut chart, SeriesLabelPosition::MiddleRight, 13)?;
         }
         Ok(())
     }
@@ -365,20 +439,17 @@ impl RunPlots {
             }
         }
         let (lo, hi) = range(all.iter().copied());
-        let mut chart = ChartBuilder::on(area)
-            .caption(caption, (FONT, 18))
-            .margin(8)
-            .x_label_area_size(40)
-            .y_label_area_size(56)
-            .build_cartesian_2d(0.0..t1, lo..hi)
-            .map_err(draw_err)?;
-        chart
-            .configure_mesh()
-            .x_desc("t (s)")
-            .label_style((FONT, 13))
-            .x_label_formatter(&|v| format!("{v}"))
-            .draw()
-            .map_err(draw_err)?;
+        let mut chart = Frame {
+            caption,
+            caption_px: 18,
+            margin: 8,
+            x_area: 40,
+            x_desc: "t (s)",
+            label_px: 13,
+            plain_x_labels: true,
+            ..PANEL
+        }
+        .chart(area, 0.0..t1, lo..hi)?;
         let mut any = false;
         for (i, s) in self.robots.iter().enumerate() {
             let c = COLORS[i % COLORS.len()];
@@ -444,20 +515,16 @@ pub fn line_chart(
         root.fill(&WHITE).map_err(draw_err)?;
         let (x0, x1) = range(lines.iter().flat_map(|l| l.points.iter().map(|p| p.0)));
         let (y0, y1) = range(lines.iter().flat_map(|l| l.points.iter().map(|p| p.1)));
-        let mut chart = ChartBuilder::on(&root)
-            .caption(title, (FONT, 24))
-            .margin(16)
-            .x_label_area_size(44)
-            .y_label_area_size(64)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(draw_err)?;
-        chart
-            .configure_mesh()
-            .x_desc(x_desc)
-            .y_desc(y_desc)
-            .label_style((FONT, 15))
-            .draw()
-            .map_err(draw_err)?;
+        let mut chart = Frame {
+            caption: title,
+            caption_px: 24,
+            x_area: 44,
+            y_area: 64,
+            x_desc,
+            y_desc,
+            ..PAGE
+        }
+        .chart(&root, x0..x1, y0..y1)?;
         for l in lines {
             let c = COLORS[l.color % COLORS.len()];
             let legend = move |(x, y): (i32, i32)| {
@@ -482,14 +549,7 @@ pub fn line_chart(
                     .legend(legend);
             }
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FONT, 15))
-            .draw()
-            .map_err(draw_err)?;
+        legend(&mut chart, SeriesLabelPosition::LowerRight, 15)?;
         root.present().map_err(draw_err)?;
     }
     let img = image::RgbImage::from_raw(width, height, buf)
@@ -585,21 +645,15 @@ pub fn sweep_chart(
                 .map(|c| c.0 / c.1 as f64)
                 .collect();
             let (lo, hi) = range(means.iter().copied());
-            let mut chart = ChartBuilder::on(&chart_area)
-                .caption(&title, (FONT, 22))
-                .margin(16)
-                .x_label_area_size(48)
-                .y_label_area_size(70)
-                .build_cartesian_2d(x0..x1, y0..y1)
-                .map_err(draw_err)?;
-            chart
-                .configure_mesh()
-                .disable_mesh()
-                .x_desc(param_names[0].as_str())
-                .y_desc(param_names[1].as_str())
-                .label_style((FONT, 15))
-                .draw()
-                .map_err(draw_err)?;
+            let mut chart = Frame {
+                caption: &title,
+                y_area: 70,
+                x_desc: param_names[0].as_str(),
+                y_desc: param_names[1].as_str(),
+                grid: false,
+                ..PAGE
+            }
+            .chart(&chart_area, x0..x1, y0..y1)?;
             for (&(bx, by), &(sum, ok, _bad)) in &cells {
                 let (x, y) = (f64::from_bits(bx), f64::from_bits(by));
                 let color = if ok > 0 {
@@ -669,20 +723,14 @@ pub fn sweep_chart(
                 .collect();
             let (x0, x1) = range(points.iter().map(|p| p.values[0]));
             let (y0, y1) = range(stats.iter().flat_map(|s| [s.2, s.3]));
-            let mut chart = ChartBuilder::on(&root)
-                .caption(&title, (FONT, 22))
-                .margin(16)
-                .x_label_area_size(48)
-                .y_label_area_size(80)
-                .build_cartesian_2d(x0..x1, y0..y1)
-                .map_err(draw_err)?;
-            chart
-                .configure_mesh()
-                .x_desc(param_names.first().map_or("value", String::as_str))
-                .y_desc(metric)
-                .label_style((FONT, 15))
-                .draw()
-                .map_err(draw_err)?;
+            let mut chart = Frame {
+                caption: &title,
+                y_area: 80,
+                x_desc: param_names.first().map_or("value", String::as_str),
+                y_desc: metric,
+                ..PAGE
+            }
+            .chart(&root, x0..x1, y0..y1)?;
             let c = COLORS[0];
             chart
                 .draw_series(stats.iter().map(|s| {
