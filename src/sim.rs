@@ -9,7 +9,9 @@
 
 use crate::control::{ControlInput, ControlOutput, Controller, Estimates};
 use crate::metrics::{Accumulator, RobotSummary, Summary, distance_to_segment};
-use crate::plant::{AnalyticPlant, Plant, PlantError, RapierPlant, RobotState};
+use crate::plant::{
+    AnalyticPlant, Plant, PlantError, ROLLERS_DT_S, RapierPlant, RobotState, WheelModel,
+};
 use crate::reference::{Path, PathError, RefSample, Reference};
 use crate::robot::{RobotParams, Vec3, wrap_angle};
 use crate::scene::{ActionSpec, PlantSpec, Scene, build_controller};
@@ -41,6 +43,10 @@ pub enum SimError {
         t_s: f64,
         detail: String,
     },
+    #[error(
+        "dt_s = {dt_s} s is too coarse for roller wheels: they bounce off the ground above {max_s} s"
+    )]
+    StepTooCoarseForRollers { dt_s: f64, max_s: f64 },
     #[error("no robot named \"{0}\" in the scene")]
     UnknownRobot(String),
     #[error("event at t = {t_s} s for robot \"{robot}\": {source}")]
@@ -227,13 +233,16 @@ impl Sim {
             PlantChoice::Rapier => true,
         };
         let plant: Box<dyn Plant> = if rapier {
-            Box::new(RapierPlant::new(
-                scene
-                    .plant
-                    .rapier_settings(scene.robots_collide, &scene.obstacles),
-                scene.dt_s,
-                starts,
-            ))
+            let settings = scene
+                .plant
+                .rapier_settings(scene.robots_collide, &scene.obstacles);
+            if settings.wheels == WheelModel::Rollers && scene.dt_s > ROLLERS_DT_S * (1.0 + 1e-9) {
+                return Err(SimError::StepTooCoarseForRollers {
+                    dt_s: scene.dt_s,
+                    max_s: ROLLERS_DT_S,
+                });
+            }
+            Box::new(RapierPlant::new(settings, scene.dt_s, starts))
         } else if !scene.obstacles.is_empty() {
             return Err(SimError::ObstaclesNeedRapier(scene.obstacles.len()));
         } else {

@@ -404,3 +404,18 @@ fn same_telemetry_twice(s: Scene, plant: PlantChoice) {
     assert!(a.len() > 100_000);
     assert!(a == b, "two runs of one scene differ");
 }
+
+#[test]
+fn roller_wheels_refuse_a_step_they_cannot_take() {
+    // A scene built in code skips the file checks; the simulation still says no.
+    let mut s = on_rollers(scene("paper-line"));
+    s.dt_s = 0.002;
+    s.control_rate_hz = 500.0;
+    let e = Sim::new(&s, PlantChoice::Scene, Some(1.0))
+        .err()
+        .expect("refused");
+    assert_eq!(
+        e.to_string(),
+        "dt_s = 0.002 s is too coarse for roller wheels: they bounce off the ground above 0.001 s"
+    );
+}
