@@ -133,14 +133,36 @@ fn a_wall_stops_a_robot_sent_through_it() {
     let text = r#"Scene(duration_s: 15.0, plant: Rapier(),
         obstacles: [Box(center_m: (0.6, 0.0), size_m: (0.1, 2.0, 0.3))],
         robots: [(reference: Goal(pose: (x: 1.2)))])"#;
+    // Both wheel models: the roller wheels' contact hook leaves obstacles alone. The first wheel
+    // (0.23 m ahead) meets the wall's face at x = 0.55 with its ball (58 mm) or with the side of
+    // its rollers (29 mm from the hub's plane).
+    for (wheels, text, stop_x) in [
+        ("contact", text.to_string(), 0.55 - 0.23 - 0.058),
+        (
+            "rollers",
+            text.replace("Rapier()", "Rapier(wheels: Rollers)"),
+            0.55 - 0.23 - 0.029,
+        ),
+    ] {
+        let scene = Scene::parse(&text, "wall.ron").unwrap();
+        let mut sim = Sim::new(&scene, PlantChoice::Scene, None).unwrap();
+        let mut last = None;
+        sim.run(&mut |r| last = Some(*r)).unwrap();
+        let s = last.unwrap().state;
+        eprintln!("{wheels}: stopped at {:?}", s.pose.as_slice());
+        assert!(
+            (s.pose.x - stop_x).abs() < 0.005,
+            "{wheels}: the robot stopped at x = {} m, not {stop_x} m",
+            s.pose.x
+        );
+        assert!(
+            s.pose.y.abs() < 0.05 && s.pose.z.abs() < 0.1,
+            "{wheels}: pressed against the wall it stays put: {:?}",
+            s.pose
+        );
+        assert_eq!(sim.snapshot().obstacles.len(), 1);
+    }
     let scene = Scene::parse(text, "wall.ron").unwrap();
-    let mut sim = Sim::new(&scene, PlantChoice::Scene, None).unwrap();
-    let mut last = None;
-    sim.run(&mut |r| last = Some(*r)).unwrap();
-    let x = last.unwrap().state.pose.x;
-    // The first wheel (0.23 m ahead, 58 mm radius) meets the wall's face at x = 0.55.
-    assert!((0.2..0.3).contains(&x), "the robot stopped at x = {x} m");
-    assert_eq!(sim.snapshot().obstacles.len(), 1);
     // The analytic plant has no obstacles, and says so.
     let e = Sim::new(&scene, PlantChoice::Analytic, None)
         .err()
