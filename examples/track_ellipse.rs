@@ -3,7 +3,7 @@
 //!
 //! `cargo run --release --example track_ellipse`
 
-use omnibot::scene::{PlantSpec, RapierSpec, Scene, WheelSpec};
+use omnibot::scene::Scene;
 use omnibot::sim::{PlantChoice, Sim};
 
 fn main() -> anyhow::Result<()> {
@@ -11,13 +11,7 @@ fn main() -> anyhow::Result<()> {
         include_str!("../assets/scenes/paper-ellipse.ron"),
         "paper-ellipse.ron",
     )?;
-    // The same scene on roller wheels: only the plant line differs.
-    let mut rollers = scene.clone();
-    rollers.plant = PlantSpec::Rapier(RapierSpec {
-        wheels: WheelSpec::Rollers,
-        friction: scene.plant.friction(),
-        ..RapierSpec::default()
-    });
+    let rollers = scene.on_roller_wheels();
     println!("plant            last-half rms  final error  max |U|  over limit  chassis height");
     for (label, scene, plant) in [
         ("analytic", &scene, PlantChoice::Analytic),

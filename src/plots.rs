@@ -236,11 +236,7 @@ impl RunPlots {
 
     /// Draws the four panels into an RGB image of `width`×`height`.
     pub fn draw(&self, title: &str, width: u32, height: u32) -> Result<image::RgbImage, PlotError> {
-        register_font()?;
-        let mut buf = vec![0u8; (width * height * 3) as usize];
-        {
-            let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
-            root.fill(&WHITE).map_err(draw_err)?;
+        bitmap(width, height, |root| {
             let root = root.titled(title, (FONT, 26)).map_err(draw_err)?;
             let panels = root.split_evenly((2, 2));
             self.draw_path(&panels[0])?;
@@ -271,11 +267,8 @@ impl RunPlots {
                 |s| vec![(s.j_hat.as_slice(), 0)],
                 Some(|s: &Series| s.j_true.as_slice()),
             )?;
-            self.draw_time(&est[2], "k̂ (N)", |s| vec![(s.k_hat.as_slice(), 0)], None)?;
-            root.present().map_err(draw_err)?;
-        }
-        image::RgbImage::from_raw(width, height, buf)
-            .ok_or_else(|| PlotError::Draw("plot buffer has the wrong size".into()))
+            self.draw_time(&est[2], "k̂ (N)", |s| vec![(s.k_hat.as_slice(), 0)], None)
+        })
     }
 
     /// Draws and writes a PNG at `path` (through `path.partial`, renamed into place).
@@ -507,12 +500,7 @@ pub fn line_chart(
     y_desc: &str,
     lines: &[ChartLine],
 ) -> Result<(), PlotError> {
-    register_font()?;
-    let (width, height) = (1200u32, 700u32);
-    let mut buf = vec![0u8; (width * height * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
-        root.fill(&WHITE).map_err(draw_err)?;
+    let img = bitmap(1200, 700, |root| {
         let (x0, x1) = range(lines.iter().flat_map(|l| l.points.iter().map(|p| p.0)));
         let (y0, y1) = range(lines.iter().flat_map(|l| l.points.iter().map(|p| p.1)));
         let mut chart = Frame {
@@ -524,7 +512,7 @@ pub fn line_chart(
             y_desc,
             ..PAGE
         }
-        .chart(&root, x0..x1, y0..y1)?;
+        .chart(root, x0..x1, y0..y1)?;
         for l in lines {
             let c = COLORS[l.color % COLORS.len()];
             let legend = move |(x, y): (i32, i32)| {
@@ -549,12 +537,27 @@ pub fn line_chart(
                     .legend(legend);
             }
         }
-        legend(&mut chart, SeriesLabelPosition::LowerRight, 15)?;
+        legend(&mut chart, SeriesLabelPosition::LowerRight, 15)
+    })?;
+    save_png(&img, path)
+}
+
+/// A white `width`×`height` RGB image with `draw` drawn on it (the font registered first).
+fn bitmap(
+    width: u32,
+    height: u32,
+    draw: impl FnOnce(&DrawingArea<BitMapBackend, plotters::coord::Shift>) -> Result<(), PlotError>,
+) -> Result<image::RgbImage, PlotError> {
+    register_font()?;
+    let mut buf = vec![0u8; (width * height * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err)?;
+        draw(&root)?;
         root.present().map_err(draw_err)?;
     }
-    let img = image::RgbImage::from_raw(width, height, buf)
-        .ok_or_else(|| PlotError::Draw("plot buffer has the wrong size".into()))?;
-    save_png(&img, path)
+    image::RgbImage::from_raw(width, height, buf)
+        .ok_or_else(|| PlotError::Draw("plot buffer has the wrong size".into()))
 }
 
 /// Writes `img` as a PNG at `path`, whole or not at all (see [`crate::files`]).
@@ -584,12 +587,8 @@ pub fn sweep_chart(
     points: &[SweepPoint],
 ) -> Result<(), PlotError> {
     use plotters::style::colors::colormaps::ViridisRGB;
-    register_font()?;
     let (width, height) = (1200u32, 900u32);
-    let mut buf = vec![0u8; (width * height * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, (width, height)).into_drawing_area();
-        root.fill(&WHITE).map_err(draw_err)?;
+    let img = bitmap(width, height, |root| {
         let failed = points.iter().filter(|p| p.metric.is_none()).count();
         let title = format!(
             "{metric} over {} run(s){}",
@@ -730,7 +729,7 @@ pub fn sweep_chart(
                 y_desc: metric,
                 ..PAGE
             }
-            .chart(&root, x0..x1, y0..y1)?;
+            .chart(root, x0..x1, y0..y1)?;
             let c = COLORS[0];
             chart
                 .draw_series(stats.iter().map(|s| {
@@ -754,9 +753,7 @@ pub fn sweep_chart(
                 )
                 .map_err(draw_err)?;
         }
-        root.present().map_err(draw_err)?;
-    }
-    let img = image::RgbImage::from_raw(width, height, buf)
-        .ok_or_else(|| PlotError::Draw("plot buffer has the wrong size".into()))?;
+        Ok(())
+    })?;
     save_png(&img, path)
 }

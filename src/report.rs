@@ -7,10 +7,9 @@
 //! and `render`. The scenes are compiled in, so the command works from any directory.
 
 use crate::metrics::{RobotSummary, Summary};
-use crate::plant::ROLLERS_DT_S;
 use crate::plots::{ChartLine, PlotError, RunPlots, line_chart};
 use crate::render::{CameraView, RenderError, RenderOptions, Renderer, write_png};
-use crate::scene::{PlantSpec, RapierSpec, Scene, SceneError, WheelSpec};
+use crate::scene::{Scene, SceneError};
 use crate::sim::{PlantChoice, Sim, SimError};
 use crate::snapshot::Snapshot;
 use rayon::prelude::*;
@@ -41,16 +40,7 @@ impl PlantKind {
         match self {
             PlantKind::Analytic => (scene.clone(), PlantChoice::Analytic),
             PlantKind::Contact => (scene.clone(), PlantChoice::Rapier),
-            PlantKind::Rollers => {
-                let mut s = scene.clone();
-                s.plant = PlantSpec::Rapier(RapierSpec {
-                    wheels: WheelSpec::Rollers,
-                    friction: scene.plant.friction(),
-                    ..RapierSpec::default()
-                });
-                s.dt_s = s.dt_s.min(ROLLERS_DT_S);
-                (s, PlantChoice::Scene)
-            }
+            PlantKind::Rollers => (scene.on_roller_wheels(), PlantChoice::Scene),
         }
     }
 }

@@ -9,9 +9,7 @@
 
 use crate::control::{ControlInput, ControlOutput, Controller, Estimates};
 use crate::metrics::{Accumulator, RobotSummary, Summary, distance_to_segment};
-use crate::plant::{
-    AnalyticPlant, Plant, PlantError, ROLLERS_DT_S, RapierPlant, RobotState, WheelModel,
-};
+use crate::plant::{AnalyticPlant, Plant, PlantError, RapierPlant, RobotState};
 use crate::reference::{Path, PathError, RefSample, Reference};
 use crate::robot::{RobotParams, Vec3, wrap_angle};
 use crate::scene::{ActionSpec, PlantSpec, Scene, build_controller};
@@ -236,10 +234,10 @@ impl Sim {
             let settings = scene
                 .plant
                 .rapier_settings(scene.robots_collide, &scene.obstacles);
-            if settings.wheels == WheelModel::Rollers && scene.dt_s > ROLLERS_DT_S * (1.0 + 1e-9) {
+            if let Some(max_s) = settings.wheels.max_step_exceeded(scene.dt_s) {
                 return Err(SimError::StepTooCoarseForRollers {
                     dt_s: scene.dt_s,
-                    max_s: ROLLERS_DT_S,
+                    max_s,
                 });
             }
             Box::new(RapierPlant::new(settings, scene.dt_s, starts))

@@ -2,8 +2,7 @@
 //! Rapier wheel models.
 
 use omnibot::metrics::{RobotSummary, Summary};
-use omnibot::plant::ROLLERS_DT_S;
-use omnibot::scene::{PlantSpec, RapierSpec, Scene, WheelSpec};
+use omnibot::scene::Scene;
 use omnibot::sim::{PlantChoice, Sim};
 use omnibot::telemetry::CsvWriter;
 
@@ -138,26 +137,8 @@ fn assert_tracks_within(s: &Summary, rms_m: f64) {
     assert_rides_level(s);
 }
 
-/// The scene on the Rapier plant with roller wheels (its own Rapier settings, if any), at a step
-/// the rollers take.
-fn on_rollers(mut s: Scene) -> Scene {
-    let spec = match &s.plant {
-        PlantSpec::Rapier(r) => r.clone(),
-        PlantSpec::Analytic(a) => RapierSpec {
-            friction: a.friction,
-            ..RapierSpec::default()
-        },
-    };
-    s.plant = PlantSpec::Rapier(RapierSpec {
-        wheels: WheelSpec::Rollers,
-        ..spec
-    });
-    s.dt_s = s.dt_s.min(ROLLERS_DT_S);
-    s
-}
-
 fn run_on_rollers(name: &str) -> Summary {
-    let mut sim = Sim::new(&on_rollers(scene(name)), PlantChoice::Scene, None).unwrap();
+    let mut sim = Sim::new(&scene(name).on_roller_wheels(), PlantChoice::Scene, None).unwrap();
     sim.run(&mut |_| {}).unwrap();
     sim.summary(0.0)
 }
@@ -243,7 +224,7 @@ fn every_shipped_scene_runs_on_both_plants() {
         }
         // And on roller wheels, zones, walls, payloads and several robots included.
         if !name.ends_with("-faithful") {
-            let s = on_rollers(scene(name));
+            let s = scene(name).on_roller_wheels();
             let mut sim = Sim::new(&s, PlantChoice::Scene, Some(1.0)).unwrap();
             sim.run(&mut |_| {})
                 .unwrap_or_else(|e| panic!("{name} on roller wheels: {e}"));
@@ -390,7 +371,10 @@ fn same_scene_gives_the_same_telemetry_bit_for_bit() {
         same_telemetry_twice(scene("payload-change"), plant);
     }
     // The roller wheels' contact hook too.
-    same_telemetry_twice(on_rollers(scene("payload-change")), PlantChoice::Scene);
+    same_telemetry_twice(
+        scene("payload-change").on_roller_wheels(),
+        PlantChoice::Scene,
+    );
 }
 
 fn same_telemetry_twice(s: Scene, plant: PlantChoice) {
@@ -408,7 +392,7 @@ fn same_telemetry_twice(s: Scene, plant: PlantChoice) {
 #[test]
 fn roller_wheels_refuse_a_step_they_cannot_take() {
     // A scene built in code skips the file checks; the simulation still says no.
-    let mut s = on_rollers(scene("paper-line"));
+    let mut s = scene("paper-line").on_roller_wheels();
     s.dt_s = 0.002;
     s.control_rate_hz = 500.0;
     let e = Sim::new(&s, PlantChoice::Scene, Some(1.0))

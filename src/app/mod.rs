@@ -432,14 +432,10 @@ impl Session {
             };
         }
         if let crate::scene::PlantSpec::Rapier(r) = &mut scene.plant {
-            let rollers = self.panel.settings.rollers;
-            r.wheels = if rollers {
-                crate::scene::WheelSpec::Rollers
+            if self.panel.settings.rollers {
+                scene = scene.on_roller_wheels();
             } else {
-                crate::scene::WheelSpec::Contact
-            };
-            if rollers {
-                scene.dt_s = scene.dt_s.min(crate::plant::ROLLERS_DT_S);
+                r.wheels = crate::scene::WheelSpec::Contact;
             }
         }
         self.load(scene)?;

@@ -35,6 +35,17 @@ pub enum WheelModel {
     Rollers,
 }
 
+impl WheelModel {
+    /// The coarsest plant step this wheel model takes (s), when `dt_s` is coarser than that.
+    pub fn max_step_exceeded(self, dt_s: f64) -> Option<f64> {
+        let max_s = match self {
+            WheelModel::Contact => return None,
+            WheelModel::Rollers => ROLLERS_DT_S,
+        };
+        (dt_s > max_s * (1.0 + 1e-9)).then_some(max_s)
+    }
+}
+
 /// A rectangle of ground with its own friction coefficient (ice, carpet).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Zone {
@@ -97,9 +108,10 @@ const ROLLER_MASS_KG: f64 = 0.01;
 /// Reflected inertia added to each roller's spin (kg·m²; Rapier's multibody `armature`, as the
 /// roller's axle and bearing would add). A bare 10 g roller spins with 4.2e-6 kg·m²; against the
 /// 35 kg chassis Rapier's solver then overshoots the roller's friction impulse and the spin
-/// oscillates with period two steps, doubling each step until the contact slides at μ·N (seen
-/// from 0.5 ms to 1 ms steps). 5e-6 still diverges, 1e-5 holds; 2e-5 leaves a margin. Spinning a
-/// roller up from rest to a 0.2 m/s strafe then takes about 0.6 mJ, which the motors hardly notice.
+/// oscillates with period two steps, doubling each step until the contact slides at μ·N (seen at
+/// 0.5 ms). With 5e-6 commanded twists were still off by up to 57 %; 1e-5 holds them within 0.3 %
+/// at 0.5 and 1 ms; 2e-5 leaves a margin. Spinning a roller up from rest to a 0.2 m/s strafe then
+/// takes ½·I·ω² ≈ 0.6 mJ, which the motors hardly notice.
 const ROLLER_ARMATURE_KG_M2: f64 = 2e-5;
 /// Distance of the roller axes from the hub axis, as a share of the wheel radius.
 const ROLLER_CENTRE_RADIUS: f64 = 0.5;
@@ -603,11 +615,8 @@ impl RapierPlant {
                 continue;
             };
             let hub = &self.world.bodies[w.body];
-            let axis = *hub.rotation() * Vector::X;
-            let down = (-Vector::Z + axis * axis.z).normalize_or_zero();
             for (&(b, _, _), &dof) in w.rollers.iter().zip(&w.roller_dofs) {
-                let c = self.world.bodies[b].translation() - hub.translation();
-                let cos_gamma = f64::from((c - axis * c.dot(axis)).normalize_or_zero().dot(down));
+                let cos_gamma = f64::from(cos_from_straight_down(hub, &self.world.bodies[b]));
                 let rho = (r * cos_gamma - rc).max(rho_end);
                 mb.frictions_mut()[dof] = (ft * rho) as f32;
             }
@@ -726,6 +735,16 @@ fn ground_mu_at(zones: &[Zone], ground_mu: f64, x: f64, y: f64) -> f64 {
         .map_or(ground_mu, |z| z.mu)
 }
 
+/// cos of the angle between a roller's centre and straight down, seen along its hub's axis (both
+/// directions taken in the wheel's plane).
+fn cos_from_straight_down(hub: &RigidBody, roller: &RigidBody) -> f32 {
+    let axis = *hub.rotation() * Vector::X;
+    let centre = roller.translation() - hub.translation();
+    let centre = (centre - axis * centre.dot(axis)).normalize_or_zero();
+    let down = (-Vector::Z + axis * axis.z).normalize_or_zero();
+    centre.dot(down)
+}
+
 /// A roller keeps its ground contact while its centre is within this angle of straight down: half
 /// the 45° pitch of the two staggered rows, and 0.5° more so that the two rollers share the
 /// hand-over instead of leaving the wheel unsupported for a step.
@@ -767,12 +786,7 @@ impl PhysicsHooks for RollerGroundContacts<'_> {
         let Some(hub) = ctx.bodies.get(hub) else {
             return;
         };
-        // The roller's centre and straight down, both in the wheel's plane.
-        let axis = *hub.rotation() * Vector::X;
-        let centre = roller.translation() - hub.translation();
-        let centre = (centre - axis * centre.dot(axis)).normalize_or_zero();
-        let down = (-Vector::Z + axis * axis.z).normalize_or_zero();
-        let keep = centre.dot(down) >= self.cos_keep;
+        let keep = cos_from_straight_down(hub, roller) >= self.cos_keep;
         let Some(rigid) = ctx.rigid_mut() else {
             return;
         };

@@ -950,6 +950,26 @@ impl Scene {
         Ok(scene)
     }
 
+    /// The same scene on the Rapier plant with roller wheels: its own Rapier settings if it has
+    /// them (zones, grip), else the defaults with its friction; the step made fine enough for
+    /// the rollers.
+    pub fn on_roller_wheels(&self) -> Scene {
+        let mut s = self.clone();
+        let spec = match &self.plant {
+            PlantSpec::Rapier(r) => r.clone(),
+            PlantSpec::Analytic(a) => RapierSpec {
+                friction: a.friction,
+                ..RapierSpec::default()
+            },
+        };
+        s.plant = PlantSpec::Rapier(RapierSpec {
+            wheels: WheelSpec::Rollers,
+            ..spec
+        });
+        s.dt_s = s.dt_s.min(crate::plant::ROLLERS_DT_S);
+        s
+    }
+
     /// The scene's name, for tables.
     pub fn display_name(&self) -> &str {
         self.name.as_deref().unwrap_or("scene")
@@ -1009,15 +1029,13 @@ impl Scene {
             ));
         }
         if let PlantSpec::Rapier(r) = &self.plant {
-            if r.wheels == WheelSpec::Rollers
-                && self.dt_s > crate::plant::ROLLERS_DT_S * (1.0 + 1e-9)
-            {
+            let wheels = r.to_settings(self.robots_collide).wheels;
+            if let Some(max_s) = wheels.max_step_exceeded(self.dt_s) {
                 return Err(invalid(
                     "dt_s".into(),
                     format!(
-                        "{} s is too coarse for `wheels: Rollers`: the rollers bounce off the ground above {} s (`wheels: Contact` runs at coarser steps)",
+                        "{} s is too coarse for `wheels: Rollers`: the rollers bounce off the ground above {max_s} s (`wheels: Contact` runs at coarser steps)",
                         self.dt_s,
-                        crate::plant::ROLLERS_DT_S
                     ),
                 ));
             }

@@ -30,7 +30,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use omnibot::metrics::Summary;
 use omnibot::plots::RunPlots;
 use omnibot::render::{RenderOptions, write_png};
-use omnibot::scene::{PlantSpec, RapierSpec, Scene, WheelSpec};
+use omnibot::scene::Scene;
 use omnibot::sim::{PlantChoice, Sim, SimError};
 use omnibot::telemetry::CsvWriter;
 use pictures::{CameraArg, FrameSeries, non_negative_seconds, parse_size, render_failure};
@@ -882,14 +882,7 @@ fn bench(json: bool, runs: usize) -> Result<(), Failure> {
         );
     }
     let mut stdout = std::io::stdout().lock();
-    // The roller wheels at their step (see the Rapier plant's docs).
-    let mut rollers = scene.clone();
-    rollers.plant = PlantSpec::Rapier(RapierSpec {
-        wheels: WheelSpec::Rollers,
-        friction: scene.plant.friction(),
-        ..RapierSpec::default()
-    });
-    rollers.dt_s = omnibot::plant::ROLLERS_DT_S;
+    let rollers = scene.on_roller_wheels();
     for (label, scene, plant) in [
         ("analytic", &scene, PlantChoice::Analytic),
         ("rapier/contact", &scene, PlantChoice::Rapier),
