@@ -109,9 +109,9 @@ const ROLLER_MASS_KG: f64 = 0.01;
 /// roller's axle and bearing would add). A bare 10 g roller spins with 4.2e-6 kg·m²; against the
 /// 35 kg chassis Rapier's solver then overshoots the roller's friction impulse and the spin
 /// oscillates with period two steps, doubling each step until the contact slides at μ·N (seen at
-/// 0.5 ms). With 5e-6 commanded twists were still off by up to 57 %; 1e-5 holds them within 0.3 %
-/// at 0.5 and 1 ms; 2e-5 leaves a margin. Spinning a roller up from rest to a 0.2 m/s strafe then
-/// takes ½·I·ω² ≈ 0.6 mJ, which the motors hardly notice.
+/// 0.5 ms). With 5e-6 commanded twists were still off by up to 57 %; 1e-5 held the translations
+/// within 0.2 % at 0.5 and 1 ms; 2e-5 leaves a margin. Spinning a roller up from rest to a 0.2 m/s
+/// strafe then takes ½·I·ω² ≈ 0.6 mJ, which the motors hardly notice.
 const ROLLER_ARMATURE_KG_M2: f64 = 2e-5;
 /// Distance of the roller axes from the hub axis, as a share of the wheel radius.
 const ROLLER_CENTRE_RADIUS: f64 = 0.5;
