@@ -15,7 +15,8 @@
 //! - `render` (feature `render`): the wgpu renderer drawing [`snapshot::Snapshot`]s offscreen;
 //! - `report` (feature `render`): `omnibot paper`, the paper's experiments written up;
 //! - [`sweep`]: parameter sweeps over scene fields, sharded and resumable;
-//! - [`plots`]: PNG plots of a run's telemetry (paths, errors, voltages, estimates).
+//! - [`plots`]: PNG plots of a run's telemetry (paths, errors, voltages, estimates);
+//! - [`thin`]: series kept within a memory bound on long runs (trails, plots).
 
 #[cfg(feature = "app")]
 pub mod app;
@@ -38,3 +39,4 @@ pub mod sim;
 pub mod snapshot;
 pub mod sweep;
 pub mod telemetry;
+pub mod thin;

@@ -33,6 +33,30 @@ struct Series {
     k_hat: Vec<f64>,
     m_true: Vec<f64>,
     j_true: Vec<f64>,
+    /// Which rows are kept: at most MAX_PLOT_ROWS, evenly spaced.
+    keep: Option<crate::thin::Keep>,
+}
+
+/// The most rows of one robot a plot keeps (a plot is a thousand pixels wide).
+const MAX_PLOT_ROWS: usize = 200_000;
+
+impl Series {
+    fn halve(&mut self) {
+        use crate::thin::halve;
+        halve(&mut self.t);
+        halve(&mut self.xy);
+        halve(&mut self.xy_ref);
+        halve(&mut self.err_pos_mm);
+        halve(&mut self.err_heading_deg);
+        for u in &mut self.u_v {
+            halve(u);
+        }
+        halve(&mut self.m_hat);
+        halve(&mut self.j_hat);
+        halve(&mut self.k_hat);
+        halve(&mut self.m_true);
+        halve(&mut self.j_true);
+    }
 }
 
 /// Collects telemetry rows of every robot and draws them.
@@ -217,6 +241,13 @@ impl RunPlots {
         let Some(s) = self.robots.get_mut(row.robot) else {
             return;
         };
+        if !s
+            .keep
+            .get_or_insert_with(|| crate::thin::Keep::new(MAX_PLOT_ROWS))
+            .take()
+        {
+            return;
+        }
         s.t.push(row.t_s);
         s.xy.push((row.state.pose.x, row.state.pose.y));
         s.xy_ref.push((row.reference.z.x, row.reference.z.y));
@@ -232,6 +263,9 @@ impl RunPlots {
         }
         s.m_true.push(row.mass_kg);
         s.j_true.push(row.inertia_kg_m2);
+        if s.keep.as_mut().is_some_and(|k| k.full(s.t.len())) {
+            s.halve();
+        }
     }
 
     /// Draws the four panels into an RGB image of `width`×`height`.

@@ -31,10 +31,6 @@ pub enum PlantChoice {
 pub enum SimError {
     #[error("duration must be a finite number > 0 s, got {0}")]
     BadDuration(f64),
-    #[error(
-        "the scene has {0} obstacle(s), which only the Rapier plant simulates; run it with --plant rapier"
-    )]
-    ObstaclesNeedRapier(usize),
     #[error("robot \"{robot}\": the plant diverged at t = {t_s:.4} s: {detail}")]
     Diverged {
         robot: String,
@@ -42,9 +38,19 @@ pub enum SimError {
         detail: String,
     },
     #[error(
-        "dt_s = {dt_s} s is too coarse for roller wheels: they bounce off the ground above {max_s} s"
+        "the run is {steps:.3e} plant steps for {robots} robot(s), about {estimate} on the {plant} plant here; runs over {max_steps:.0e} steps or an hour are refused: shorten duration_s (or --duration), coarsen dt_s, or pass --allow-long to run it anyway"
     )]
-    StepTooCoarseForRollers { dt_s: f64, max_s: f64 },
+    TooLong {
+        steps: f64,
+        robots: usize,
+        plant: &'static str,
+        estimate: String,
+        max_steps: f64,
+    },
+    /// A rule of the plant the scene is run on (`--plant rapier` on a scene written for the
+    /// analytic plant), located in the scene's file.
+    #[error(transparent)]
+    Scene(#[from] crate::scene::SceneError),
     #[error("no robot named \"{0}\" in the scene")]
     UnknownRobot(String),
     #[error("event at t = {t_s} s for robot \"{robot}\": {source}")]
@@ -123,7 +129,12 @@ struct Log {
     metrics: Accumulator,
     trail: Vec<[f64; 2]>,
     measured_trail: Vec<[f64; 2]>,
+    /// Which recorded ticks the trails keep (they stay under MAX_TRAIL_POINTS).
+    trail_keep: crate::thin::Keep,
 }
+
+/// The most points a robot's trail holds; longer runs keep evenly spaced ones.
+const MAX_TRAIL_POINTS: usize = 1 << 20;
 
 struct Event {
     at_s: f64,
@@ -202,16 +213,93 @@ impl Clock {
     }
 }
 
+/// The most plant steps a run may take without `--allow-long` (see [`Sim::new`]).
+pub const MAX_STEPS: f64 = 1e9;
+/// The longest estimated wall time a run may take without `--allow-long` (s).
+pub const MAX_ESTIMATED_S: f64 = 3600.0;
+
+/// Robot-steps per second of each plant on this project's 2-core reference machine (release
+/// build, `omnibot bench`), rounded up so that estimates err short.
+fn robot_steps_per_s(rapier: bool, rollers: bool) -> f64 {
+    match (rapier, rollers) {
+        (false, _) => 3e6,
+        (true, false) => 1.5e5,
+        (true, true) => 1.1e4,
+    }
+}
+
+fn human_duration(s: f64) -> String {
+    if s < 120.0 {
+        format!("{s:.0} s")
+    } else if s < 7200.0 {
+        format!("{:.0} min", s / 60.0)
+    } else if s < 172800.0 {
+        format!("{:.1} h", s / 3600.0)
+    } else {
+        format!("{:.0} days", s / 86400.0)
+    }
+}
+
 impl Sim {
-    /// Builds a run of `scene`; `duration_s` overrides the scene's duration.
+    /// Builds a run of `scene`; `duration_s` overrides the scene's duration. A run of more than
+    /// [`MAX_STEPS`] plant steps, or estimated to take over an hour, is refused with the estimate
+    /// ([`SimError::TooLong`]); [`Sim::new_unbounded`] builds it anyway.
     pub fn new(
         scene: &Scene,
         plant: PlantChoice,
         duration_s: Option<f64>,
     ) -> Result<Sim, SimError> {
+        Self::build(scene, plant, duration_s, true)
+    }
+
+    /// As [`Sim::new`], without the limit on the run's length.
+    pub fn new_unbounded(
+        scene: &Scene,
+        plant: PlantChoice,
+        duration_s: Option<f64>,
+    ) -> Result<Sim, SimError> {
+        Self::build(scene, plant, duration_s, false)
+    }
+
+    fn build(
+        scene: &Scene,
+        plant: PlantChoice,
+        duration_s: Option<f64>,
+        bounded: bool,
+    ) -> Result<Sim, SimError> {
         let duration_s = duration_s.unwrap_or(scene.duration_s);
         if !(duration_s.is_finite() && duration_s > 0.0) {
             return Err(SimError::BadDuration(duration_s));
+        }
+        let rapier = match plant {
+            PlantChoice::Scene => matches!(scene.plant, PlantSpec::Rapier(_)),
+            PlantChoice::Analytic => false,
+            PlantChoice::Rapier => true,
+        };
+        let settings = scene
+            .plant
+            .rapier_settings(scene.robots_collide, &scene.obstacles);
+        if rapier {
+            scene.check_rapier(&settings)?;
+        }
+        let steps = (duration_s / scene.dt_s).round().max(1.0);
+        if bounded {
+            let rollers = rapier && settings.wheels == crate::plant::WheelModel::Rollers;
+            let robots = scene.robots.len();
+            let estimate_s = steps * robots as f64 / robot_steps_per_s(rapier, rollers);
+            if steps > MAX_STEPS || estimate_s > MAX_ESTIMATED_S {
+                return Err(SimError::TooLong {
+                    steps,
+                    robots,
+                    plant: match (rapier, rollers) {
+                        (false, _) => "analytic",
+                        (true, false) => "Rapier (contact wheels)",
+                        (true, true) => "Rapier (roller wheels)",
+                    },
+                    estimate: human_duration(estimate_s),
+                    max_steps: MAX_STEPS,
+                });
+            }
         }
         let names = scene.robot_names();
         let friction = scene.plant.friction().to_friction();
@@ -225,30 +313,23 @@ impl Sim {
                 },
             )
         });
-        let rapier = match plant {
-            PlantChoice::Scene => matches!(scene.plant, PlantSpec::Rapier(_)),
-            PlantChoice::Analytic => false,
-            PlantChoice::Rapier => true,
-        };
         let plant: Box<dyn Plant> = if rapier {
-            let settings = scene
-                .plant
-                .rapier_settings(scene.robots_collide, &scene.obstacles);
-            if let Some(max_s) = settings.wheels.max_step_exceeded(scene.dt_s) {
-                return Err(SimError::StepTooCoarseForRollers {
-                    dt_s: scene.dt_s,
-                    max_s,
-                });
-            }
             Box::new(RapierPlant::new(settings, scene.dt_s, starts))
         } else if !scene.obstacles.is_empty() {
-            return Err(SimError::ObstaclesNeedRapier(scene.obstacles.len()));
+            return Err(SimError::Scene(scene.invalid(
+                "obstacles",
+                format!(
+                    "the scene has {} obstacle(s), which only the Rapier plant simulates; run it with --plant rapier",
+                    scene.obstacles.len()
+                ),
+            )));
         } else {
             Box::new(AnalyticPlant::new(starts))
         };
         let events: Vec<Event> = scene
-            .events
-            .iter()
+            .event_order()
+            .into_iter()
+            .map(|i| &scene.events[i])
             .map(|e| Event {
                 at_s: e.at_s,
                 robot: e
@@ -300,6 +381,7 @@ impl Sim {
                     metrics: Accumulator::new(duration_s, first_event_s),
                     trail: Vec::new(),
                     measured_trail: Vec::new(),
+                    trail_keep: crate::thin::Keep::new(MAX_TRAIL_POINTS),
                 },
             ));
         }
@@ -320,7 +402,7 @@ impl Sim {
                 until_control: 0,
                 until_record: 0,
                 step: 0,
-                total_steps: (duration_s / scene.dt_s).round().max(1.0) as u64,
+                total_steps: steps as u64,
             },
         })
     }
@@ -799,9 +881,15 @@ fn record_system(
     for (id, drive, tracking, sensed, log) in q.query_mut(world) {
         let error = observe(&mut log.metrics, tracking, t, sensed);
         if let Some(rec) = record.as_mut() {
-            log.trail.push([sensed.state.pose.x, sensed.state.pose.y]);
-            log.measured_trail
-                .push([sensed.measured.pose.x, sensed.measured.pose.y]);
+            if log.trail_keep.take() {
+                log.trail.push([sensed.state.pose.x, sensed.state.pose.y]);
+                log.measured_trail
+                    .push([sensed.measured.pose.x, sensed.measured.pose.y]);
+                if log.trail_keep.full(log.trail.len()) {
+                    crate::thin::halve(&mut log.trail);
+                    crate::thin::halve(&mut log.measured_trail);
+                }
+            }
             let (mass_kg, inertia_kg_m2) = plant.mass_properties(id.0);
             rec(&Row {
                 t_s: t,

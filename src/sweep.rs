@@ -48,7 +48,25 @@ pub enum SweepError {
     },
     #[error("run {run} appears twice with different results ({a} and {b})")]
     Conflict { run: u64, a: String, b: String },
+    #[error("{path}: {reason}")]
+    Mismatch { path: PathBuf, reason: String },
+    #[error("the sweep has {runs} run(s){scope}; {limit}: {advice}")]
+    TooMany {
+        runs: u64,
+        scope: String,
+        limit: String,
+        advice: String,
+    },
+    #[error("{}: no such shard file", path.display())]
+    Missing { path: PathBuf },
+    #[error("{0}")]
+    Incomplete(String),
 }
+
+/// The most runs one process (one shard) takes on; more are split with `--shard I/N`.
+pub const MAX_RUNS_PER_PROCESS: u64 = 1_000_000;
+/// The most runs a whole sweep may have, all shards together.
+pub const MAX_RUNS: u64 = 1_000_000_000;
 
 /// One swept parameter: `n` values from `lo` to `hi`.
 #[derive(Debug, Clone, PartialEq)]
@@ -73,6 +91,11 @@ impl ParamRange {
             spec: spec.to_string(),
             reason,
         };
+        if hi.starts_with('.') {
+            return Err(bad(format!(
+                "`{lohi}` has more than two dots between LO and HI: write LO..HI, e.g. 1..2 (or 1.0..0.2)"
+            )));
+        }
         let num = |s: &str| {
             s.trim()
                 .parse::<f64>()
@@ -83,8 +106,11 @@ impl ParamRange {
         let (lo, hi) = (num(lo)?, num(hi)?);
         let n: usize = n
             .trim()
-            .parse()
-            .map_err(|_| bad(format!("N = `{n}` is not a whole number")))?;
+            .parse::<u64>()
+            .ok()
+            .and_then(|n| usize::try_from(n).ok())
+            .filter(|n| (*n as u64) <= MAX_RUNS)
+            .ok_or_else(|| bad(format!("N = `{n}` is not a whole number from 1 to {MAX_RUNS}")))?;
         if n == 0 {
             return Err(bad("N = 0: a range needs at least one value".into()));
         }
@@ -121,10 +147,10 @@ impl ParamRange {
 #[derive(Debug, Clone)]
 pub struct SweepPlan {
     pub params: Vec<ParamRange>,
-    pub runs_per_point: usize,
+    pub runs_per_point: u64,
     pub seed: u64,
     /// Draw this many points uniformly from the ranges instead of the grid.
-    pub monte_carlo: Option<usize>,
+    pub monte_carlo: Option<u64>,
     /// (I, N), 1-based: run only runs whose index ≡ I − 1 (mod N).
     pub shard: (usize, usize),
     pub plant: PlantChoice,
@@ -155,65 +181,144 @@ pub struct RunSpec {
 }
 
 impl SweepPlan {
-    /// Every run of the sweep, all shards, in index order.
-    pub fn all_runs(&self) -> Vec<RunSpec> {
-        let points: Vec<Vec<f64>> = match self.monte_carlo {
-            Some(m) => {
-                let mut rng = fastrand::Rng::with_seed(self.seed);
-                (0..m)
-                    .map(|_| {
-                        self.params
-                            .iter()
-                            .map(|p| p.lo + (p.hi - p.lo) * rng.f64())
-                            .collect()
-                    })
-                    .collect()
-            }
-            None => {
-                let mut points = vec![Vec::new()];
-                for p in &self.params {
-                    points = points
-                        .into_iter()
-                        .flat_map(|pt| {
-                            (0..p.n).map(move |k| {
-                                let mut q = pt.clone();
-                                q.push(p.value(k));
-                                q
-                            })
-                        })
-                        .collect();
+    /// Points of the sweep (grid points or draws), or None past [`MAX_RUNS`].
+    fn points(&self) -> Option<u64> {
+        match self.monte_carlo {
+            Some(m) => Some(m),
+            None => self
+                .params
+                .iter()
+                .try_fold(1u64, |acc, p| acc.checked_mul(p.n as u64)),
+        }
+    }
+
+    /// Runs of the whole sweep, all shards.
+    pub fn total_runs(&self) -> Result<u64, SweepError> {
+        let total = self
+            .points()
+            .and_then(|p| p.checked_mul(self.runs_per_point.max(1)))
+            .filter(|t| *t <= MAX_RUNS);
+        total.ok_or_else(|| SweepError::TooMany {
+            runs: self.points().unwrap_or(u64::MAX).saturating_mul(self.runs_per_point.max(1)),
+            scope: String::new(),
+            limit: format!("at most {MAX_RUNS} in all"),
+            advice: "no sweep goes past a billion runs; use fewer points or runs per point".into(),
+        })
+    }
+
+    /// Checks that this shard's share fits one process.
+    pub fn check_size(&self) -> Result<(), SweepError> {
+        let total = self.total_runs()?;
+        let (i, n) = (self.shard.0 as u64, self.shard.1 as u64);
+        let mine = total.saturating_sub(i - 1).div_ceil(n);
+        if mine > MAX_RUNS_PER_PROCESS {
+            let shards = total.div_ceil(MAX_RUNS_PER_PROCESS);
+            return Err(SweepError::TooMany {
+                runs: mine,
+                scope: if n > 1 {
+                    format!(" in shard {i}/{n} of {total}")
+                } else {
+                    String::new()
+                },
+                limit: format!("at most {MAX_RUNS_PER_PROCESS} run in one process"),
+                advice: format!(
+                    "split it into at least {shards} shards with --shard I/{shards} (one process each, e.g. a job array) and join them with sweep-merge"
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// The values of point `j` (grid order: the last parameter varies fastest).
+    fn grid_point(&self, mut j: u64) -> Vec<f64> {
+        let mut values = vec![0.0; self.params.len()];
+        for (k, p) in self.params.iter().enumerate().rev() {
+            let n = p.n as u64;
+            values[k] = p.value((j % n) as usize);
+            j /= n;
+        }
+        values
+    }
+
+    /// This shard's runs, in index order; the others are not built (call `check_size` first).
+    pub fn my_runs(&self) -> Vec<RunSpec> {
+        let (i, n) = (self.shard.0 as u64, self.shard.1 as u64);
+        let k = self.runs_per_point.max(1);
+        let points = self.points().unwrap_or(0);
+        let mut rng = fastrand::Rng::with_seed(self.seed);
+        let mut out = Vec::new();
+        for j in 0..points {
+            let values = match self.monte_carlo {
+                // Draws are made for every point, so each shard sees the same points.
+                Some(_) => self
+                    .params
+                    .iter()
+                    .map(|p| p.lo + (p.hi - p.lo) * rng.f64())
+                    .collect(),
+                None => {
+                    // Skip points with no run in this shard without building them.
+                    if (0..k).all(|rep| (j * k + rep) % n != i - 1) {
+                        continue;
+                    }
+                    self.grid_point(j)
                 }
-                points
-            }
-        };
-        let k = self.runs_per_point.max(1) as u64;
-        points
-            .iter()
-            .enumerate()
-            .flat_map(|(j, pt)| {
-                (0..k).map(move |rep| RunSpec {
-                    run: j as u64 * k + rep,
-                    point: j as u64,
+            };
+            for rep in 0..k {
+                let run = j * k + rep;
+                if run % n != i - 1 {
+                    continue;
+                }
+                out.push(RunSpec {
+                    run,
+                    point: j,
                     rep,
                     seed: self.seed.wrapping_add(rep),
                     values: self
                         .params
                         .iter()
-                        .zip(pt)
+                        .zip(&values)
                         .map(|(p, &v)| (p.name.clone(), v))
                         .collect(),
-                })
-            })
-            .collect()
+                });
+            }
+        }
+        out
     }
 
-    /// This shard's runs.
-    pub fn my_runs(&self) -> Vec<RunSpec> {
-        let (i, n) = self.shard;
-        self.all_runs()
-            .into_iter()
-            .filter(|r| r.run % n as u64 == (i - 1) as u64)
-            .collect()
+    /// Every run of the sweep, all shards, in index order.
+    pub fn all_runs(&self) -> Vec<RunSpec> {
+        Self {
+            shard: (1, 1),
+            ..self.clone()
+        }
+        .my_runs()
+    }
+
+    /// What defines the sweep's runs, as a short hex digest stored in every line: the base scene,
+    /// the parameters and their ranges, the runs per point, the seed, Monte Carlo, the plant and
+    /// this program's version. A rerun into the same file must match it.
+    pub fn fingerprint(&self, base: &Value) -> String {
+        let params: Vec<Value> = self
+            .params
+            .iter()
+            .map(|p| serde_json::json!([p.name, p.path, p.lo, p.hi, p.n]))
+            .collect();
+        let key = serde_json::json!({
+            "version": env!("CARGO_PKG_VERSION"),
+            "scene": base,
+            "params": params,
+            "runs_per_point": self.runs_per_point,
+            "seed": self.seed,
+            "monte_carlo": self.monte_carlo,
+            "plant": format!("{:?}", self.plant),
+        });
+        // FNV-1a, 64 bits: stable across builds and platforms (std's hasher is not).
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in key.to_string().bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+        format!("{h:016x}")
     }
 }
 
@@ -221,6 +326,16 @@ impl SweepPlan {
 fn set_path(v: &mut Value, steps: &[&str], x: f64, done: &str) -> Result<usize, String> {
     let Some((step, rest)) = steps.split_first() else {
         return match v {
+            // Whole-number fields (the seed, substeps, encoder pulses) take whole values only.
+            Value::Number(n) if n.is_u64() || n.is_i64() => {
+                if x.fract() != 0.0 || x < 0.0 || x > 2f64.powi(53) {
+                    return Err(format!(
+                        "`{done}` takes whole numbers >= 0, and {x} is not one"
+                    ));
+                }
+                *v = serde_json::json!(x as u64);
+                Ok(1)
+            }
             Value::Number(_) | Value::Null => {
                 *v = serde_json::json!(x);
                 Ok(1)
@@ -296,12 +411,27 @@ pub fn scene_tree(scene: &Scene) -> Result<Value, SweepError> {
     serde_json::to_value(scene).map_err(|e| SweepError::Encode(e.to_string()))
 }
 
-/// Checks that every parameter path names at least one number in the scene.
-pub fn check_paths(base: &Value, params: &[ParamRange]) -> Result<(), SweepError> {
-    for p in params {
-        let mut v = base.clone();
+/// Checks that every parameter path names at least one number in the scene, and that the values
+/// it will take fit it (whole numbers where the field is one).
+pub fn check_paths(base: &Value, plan: &SweepPlan) -> Result<(), SweepError> {
+    for p in &plan.params {
         let steps: Vec<&str> = p.path.split('.').collect();
-        match set_path(&mut v, &steps, p.lo, "") {
+        // The ends of the range, and the grid's step where it has one.
+        let mut tries = vec![p.lo, p.hi];
+        if plan.monte_carlo.is_some() {
+            tries.push(p.lo + 0.5 * (p.hi - p.lo) + 1e-3 * (p.hi - p.lo).abs());
+        } else if p.n > 1 {
+            tries.push(p.value(1));
+        }
+        let mut first = Ok(0);
+        for x in tries {
+            let mut v = base.clone();
+            first = set_path(&mut v, &steps, x, "");
+            if first.is_err() {
+                break;
+            }
+        }
+        match first {
             Ok(0) => {
                 return Err(SweepError::UnknownPath {
                     path: p.name.clone(),
@@ -320,20 +450,36 @@ pub fn check_paths(base: &Value, params: &[ParamRange]) -> Result<(), SweepError
     Ok(())
 }
 
-/// Runs one point: the scene with its values set, on the plan's plant.
-pub fn run_point(base: &Value, plan: &SweepPlan, spec: &RunSpec) -> Value {
+/// Runs one point: the scene with its values set, on the plan's plant. `sweep` is the plan's
+/// fingerprint and `total` its number of runs, both kept in the line.
+pub fn run_point(
+    base: &Value,
+    plan: &SweepPlan,
+    spec: &RunSpec,
+    sweep: &str,
+    total: u64,
+    allow_long: bool,
+) -> Value {
     let result = (|| -> Result<Summary, String> {
         let mut tree = base.clone();
         for ((_, x), p) in spec.values.iter().zip(&plan.params) {
             let steps: Vec<&str> = p.path.split('.').collect();
             set_path(&mut tree, &steps, *x, "")?;
         }
-        if let Some(seed) = tree.get_mut("seed") {
+        // The run's seed, unless the sweep sets the scene's seed itself.
+        if !plan.params.iter().any(|p| p.path == "seed")
+            && let Some(seed) = tree.get_mut("seed")
+        {
             *seed = serde_json::json!(spec.seed);
         }
         let scene: Scene = serde_json::from_value(tree)
             .map_err(|e| format!("the scene refuses these values: {e}"))?;
-        let mut sim = Sim::new(&scene, plan.plant, None).map_err(|e| e.to_string())?;
+        let sim = if allow_long {
+            Sim::new_unbounded(&scene, plan.plant, None)
+        } else {
+            Sim::new(&scene, plan.plant, None)
+        };
+        let mut sim = sim.map_err(|e| e.to_string())?;
         sim.run(&mut |_| {}).map_err(|e| e.to_string())?;
         Ok(sim.summary(0.0))
     })();
@@ -343,6 +489,8 @@ pub fn run_point(base: &Value, plan: &SweepPlan, spec: &RunSpec) -> Value {
         .map(|(n, x)| serde_json::json!([n, x]))
         .collect();
     let mut line = serde_json::json!({
+        "sweep": sweep,
+        "runs": total,
         "run": spec.run,
         "point": spec.point,
         "rep": spec.rep,
@@ -370,9 +518,46 @@ pub fn run_point(base: &Value, plan: &SweepPlan, spec: &RunSpec) -> Value {
 /// Reads the complete lines of a runs file, by run index; a torn last line (an interrupted write)
 /// is dropped. Missing file: none.
 pub fn read_lines(path: &Path) -> Result<BTreeMap<u64, String>, SweepError> {
+    read_lines_of(path, true)
+}
+
+/// Checks that every line of `lines` (read from `path`) belongs to the sweep `fingerprint`.
+pub fn check_fingerprint(
+    path: &Path,
+    lines: &BTreeMap<u64, String>,
+    fingerprint: &str,
+) -> Result<(), SweepError> {
+    for l in lines.values() {
+        let v: Value = serde_json::from_str(l).unwrap_or(Value::Null);
+        let theirs = v.get("sweep").and_then(Value::as_str);
+        if theirs != Some(fingerprint) {
+            return Err(SweepError::Mismatch {
+                path: path.to_path_buf(),
+                reason: format!(
+                    "holds runs of a different sweep ({}; this one is {fingerprint}): another scene, parameter range, seed, runs per point, plant or program version. Use another --out, or delete the file to start over",
+                    match theirs {
+                        Some(t) => format!("sweep {t}"),
+                        None => "lines without a sweep fingerprint, from an older omnibot or another tool".into(),
+                    }
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+fn read_lines_of(path: &Path, missing_is_empty: bool) -> Result<BTreeMap<u64, String>, SweepError> {
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(BTreeMap::new()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return if missing_is_empty {
+                Ok(BTreeMap::new())
+            } else {
+                Err(SweepError::Missing {
+                    path: path.to_path_buf(),
+                })
+            };
+        }
         Err(e) => {
             return Err(SweepError::Io {
                 path: path.to_path_buf(),
@@ -439,11 +624,53 @@ pub fn write_sorted(path: &Path, lines: &BTreeMap<u64, String>) -> Result<(), Sw
     std::fs::rename(&tmp, path).map_err(io)
 }
 
-/// Merges the runs files of several shards (or interrupted runs) into one, sorted by run.
-pub fn merge(files: &[PathBuf]) -> Result<BTreeMap<u64, String>, SweepError> {
+/// What a merge found: the lines, sorted by run, and the runs of the sweep that none of the files
+/// holds.
+pub struct Merged {
+    pub lines: BTreeMap<u64, String>,
+    pub total: u64,
+    pub missing: u64,
+}
+
+/// Merges the runs files of several shards (or interrupted runs) into one, sorted by run. Every file
+/// must exist and every line belong to one sweep; runs missing from all of them are an error
+/// unless `partial`.
+pub fn merge(files: &[PathBuf], partial: bool) -> Result<Merged, SweepError> {
     let mut all: BTreeMap<u64, String> = BTreeMap::new();
+    let mut sweep: Option<(String, u64, PathBuf)> = None;
     for f in files {
-        for (run, line) in read_lines(f)? {
+        let lines = read_lines_of(f, false)?;
+        if lines.is_empty() {
+            return Err(SweepError::Mismatch {
+                path: f.clone(),
+                reason: "holds no runs".into(),
+            });
+        }
+        for l in lines.values() {
+            let v: Value = serde_json::from_str(l).unwrap_or(Value::Null);
+            let id = v.get("sweep").and_then(Value::as_str);
+            let total = v.get("runs").and_then(Value::as_u64);
+            let (Some(id), Some(total)) = (id, total) else {
+                return Err(SweepError::Mismatch {
+                    path: f.clone(),
+                    reason: "has lines without a sweep fingerprint (from an older omnibot or another tool); rerun the shard".into(),
+                });
+            };
+            match &sweep {
+                None => sweep = Some((id.to_string(), total, f.clone())),
+                Some((first, first_total, first_file)) if first != id || *first_total != total => {
+                    return Err(SweepError::Mismatch {
+                        path: f.clone(),
+                        reason: format!(
+                            "belongs to sweep {id} ({total} runs), but {} belongs to sweep {first} ({first_total} runs): shards of different sweeps (scene, ranges, seed, plant or version) cannot be merged",
+                            first_file.display()
+                        ),
+                    });
+                }
+                Some(_) => {}
+            }
+        }
+        for (run, line) in lines {
             match all.get(&run) {
                 Some(prev) if prev != &line => {
                     return Err(SweepError::Conflict {
@@ -458,7 +685,33 @@ pub fn merge(files: &[PathBuf]) -> Result<BTreeMap<u64, String>, SweepError> {
             }
         }
     }
-    Ok(all)
+    let total = sweep.map_or(0, |s| s.1);
+    if let Some((&last, _)) = all.last_key_value()
+        && last >= total
+    {
+        return Err(SweepError::Incomplete(format!(
+            "run {last} is past the sweep's {total} runs"
+        )));
+    }
+    let missing = total - all.len() as u64;
+    if missing > 0 && !partial {
+        let first: Vec<String> = (0..total)
+            .filter(|r| !all.contains_key(r))
+            .take(5)
+            .map(|r| r.to_string())
+            .collect();
+        return Err(SweepError::Incomplete(format!(
+            "the files hold {} of the sweep's {total} runs: {missing} missing (runs {}{}); a shard file is missing or unfinished (rerun it: a rerun resumes), or pass --partial to merge what there is",
+            all.len(),
+            first.join(", "),
+            if missing > 5 { ", …" } else { "" }
+        )));
+    }
+    Ok(Merged {
+        lines: all,
+        total,
+        missing,
+    })
 }
 
 /// A metric of a line: the largest value of robot figure `metric` over the robots; None for a

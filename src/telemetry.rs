@@ -9,9 +9,20 @@ use std::io::{self, Write};
 pub const HEADER: &str = "t_s,robot,x_m,y_m,theta_rad,vx_mps,vy_mps,omega_rad_s,x_ref_m,y_ref_m,theta_ref_rad,\
 x_meas_m,y_meas_m,theta_meas_rad,e_x_m,e_y_m,e_theta_rad,u1_v,u2_v,u3_v,u1_req_v,u2_req_v,u3_req_v,over_limit,m_hat_kg,j_hat_kg_m2,k_hat_n,mass_kg,inertia_kg_m2";
 
+/// `text` as one CSV field (RFC 4180): quoted, with quotes doubled, when it holds a comma, a quote
+/// or a line break; as it is otherwise.
+pub fn csv_field(text: &str) -> String {
+    if text.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text.to_string()
+    }
+}
+
 /// Writes telemetry rows to any writer.
 pub struct CsvWriter<W: Write> {
     out: W,
+    /// The robots' names as CSV fields.
     names: Vec<String>,
 }
 
@@ -19,6 +30,7 @@ impl<W: Write> CsvWriter<W> {
     /// Writes the header; `names` are the robots' names by index.
     pub fn new(mut out: W, names: Vec<String>) -> io::Result<Self> {
         writeln!(out, "{HEADER}")?;
+        let names = names.iter().map(|n| csv_field(n)).collect();
         Ok(Self { out, names })
     }
 
@@ -65,5 +77,18 @@ impl<W: Write> CsvWriter<W> {
     pub fn finish(mut self) -> io::Result<W> {
         self.out.flush()?;
         Ok(self.out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::csv_field;
+
+    #[test]
+    fn names_with_commas_quotes_or_newlines_are_quoted() {
+        assert_eq!(csv_field("robot-1"), "robot-1");
+        assert_eq!(csv_field("a,b"), "\"a,b\"");
+        assert_eq!(csv_field("say \"hi\""), "\"say \"\"hi\"\"\"");
+        assert_eq!(csv_field("two\nlines"), "\"two\nlines\"");
     }
 }

@@ -149,7 +149,7 @@ fn bad_scenes_report_file_line_column_and_reason_with_exit_2() {
             "duration_s: 2.0,",
             "duration_s: 2.0, control_rate_hz: 300,",
             &[
-                "bad-rate.ron: control_rate_hz:",
+                "bad-rate.ron:2:22: control_rate_hz:",
                 "whole number of plant steps",
             ],
         ),
@@ -164,7 +164,7 @@ fn bad_scenes_report_file_line_column_and_reason_with_exit_2() {
             "duration_s: 2.0,",
             "duration_s: 2.0, dt_s: 0.002, control_rate_hz: 500, plant: Rapier(wheels: Rollers),",
             &[
-                "coarse-rollers.ron: dt_s:",
+                "coarse-rollers.ron:2:22: dt_s:",
                 "0.002 s is too coarse for `wheels: Rollers`",
                 "above 0.001 s",
             ],
@@ -187,7 +187,7 @@ fn events_must_name_a_robot_and_keep_the_mass_positive() {
         "],\n    events: [(at_s: 1.0, robot: \"ghost\", action: SetMass(40.0))],\n)",
     );
     assert_eq!(code, 2);
-    assert_one_line_error(&err, &["ghost.ron: events[0].robot:", "\"ghost\""]);
+    assert_one_line_error(&err, &["ghost.ron:11:26: events[0].robot:", "\"ghost\""]);
     let (code, err) = check_variant(
         &dir,
         "drop",
@@ -195,7 +195,7 @@ fn events_must_name_a_robot_and_keep_the_mass_positive() {
         "],\n    events: [(at_s: 1.0, action: AddPayload(mass_kg: -40.0))],\n)",
     );
     assert_eq!(code, 2);
-    assert_one_line_error(&err, &["drop.ron: events[0].action:", "must stay > 0"]);
+    assert_one_line_error(&err, &["drop.ron:11:26: events[0].action:", "must stay > 0"]);
 }
 
 #[test]
@@ -326,7 +326,8 @@ fn unwritable_out_is_a_clear_error() {
         "--out",
         blocker.join("sub").to_str().unwrap(),
     ]);
-    assert_eq!(out.status.code(), Some(2));
+    // Output that cannot be written is a failure (1), as a full disk is; bad input is 2.
+    assert_eq!(out.status.code(), Some(1));
     assert_one_line_error(
         &String::from_utf8_lossy(&out.stderr),
         &["cannot create the output directory"],
@@ -348,4 +349,137 @@ fn a_closed_stdout_ends_the_run_quietly_instead_of_panicking() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert_eq!(out.status.code(), Some(141), "{stderr}");
+}
+
+#[test]
+fn robot_names_with_commas_and_quotes_are_quoted_in_the_telemetry() {
+    let dir = temp_dir("csv-names");
+    let file = dir.join("s.ron");
+    std::fs::write(&file, GOOD.replace("name: \"r\"", "name: \"left, \\\"fast\\\"\"")).unwrap();
+    let out_dir = dir.join("out");
+    let out = omnibot(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--no-render",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(out_dir.join("telemetry.csv")).unwrap();
+    let row = csv.lines().nth(1).unwrap();
+    assert!(row.contains(",\"left, \"\"fast\"\"\","), "{row}");
+    // Every row has the header's number of fields once quotes are honoured.
+    let fields = |l: &str| {
+        let (mut n, mut q) = (1, false);
+        for c in l.chars() {
+            match c {
+                '"' => q = !q,
+                ',' if !q => n += 1,
+                _ => {}
+            }
+        }
+        n
+    };
+    let width = fields(csv.lines().next().unwrap());
+    assert!(csv.lines().all(|l| fields(l) == width));
+}
+
+#[test]
+fn a_failed_rerun_leaves_no_earlier_results_beside_its_partial_telemetry() {
+    let dir = temp_dir("stale");
+    let out_dir = dir.join("out");
+    let good = dir.join("good.ron");
+    std::fs::write(&good, GOOD).unwrap();
+    let o = omnibot(&["run", good.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--no-render"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out_dir.join("summary.json").exists() && out_dir.join("plots.png").exists());
+    let faithful = scene_path("paper-line-faithful.ron");
+    let o = omnibot(&[
+        "run",
+        faithful.to_str().unwrap(),
+        "--plant",
+        "rapier",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--no-render",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(out_dir.join("telemetry.csv.partial").exists());
+    for f in ["telemetry.csv", "summary.json", "plots.png"] {
+        assert!(!out_dir.join(f).exists(), "{f} of the earlier run is still there");
+    }
+}
+
+#[test]
+fn negative_numbers_reach_the_range_checks() {
+    let dir = temp_dir("negative");
+    let file = dir.join("s.ron");
+    std::fs::write(&file, GOOD).unwrap();
+    let f = file.to_str().unwrap();
+    for (args, want) in [
+        (vec!["run", f, "--duration", "-1"], "must be a finite number of seconds > 0, got -1"),
+        (vec!["run", f, "--out", "/tmp/x", "--frames", "-3"], "-3"),
+        (vec!["bench", "--runs", "-2"], "-2"),
+    ] {
+        let out = omnibot(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(!stderr.contains("unexpected argument"), "{args:?}: {stderr}");
+        assert!(stderr.contains(want), "{args:?}: {stderr}");
+    }
+}
+
+#[test]
+fn frames_and_long_runs_are_bounded_with_the_way_beyond() {
+    let dir = temp_dir("bounds");
+    let file = dir.join("s.ron");
+    std::fs::write(&file, GOOD).unwrap();
+    let f = file.to_str().unwrap();
+    let out = omnibot(&["run", f, "--out", dir.join("o").to_str().unwrap(), "--frames", "1000000000"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("1000000000 is not in 1..=10000"));
+    let long = dir.join("long.ron");
+    std::fs::write(&long, GOOD.replace("duration_s: 2.0", "duration_s: 2.0e6")).unwrap();
+    let out = omnibot(&["check", long.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("2.000e9 plant steps") && stderr.contains("--allow-long"), "{stderr}");
+    let out = omnibot(&["check", long.to_str().unwrap(), "--allow-long"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}
+
+#[test]
+fn exit_codes_follow_one_rule_bad_input_2_failed_output_1() {
+    let dir = temp_dir("codes");
+    let file = dir.join("s.ron");
+    std::fs::write(&file, GOOD).unwrap();
+    let f = file.to_str().unwrap();
+    let ro = dir.join("ro");
+    std::fs::create_dir_all(&ro).unwrap();
+    let blocker = dir.join("a-file");
+    std::fs::write(&blocker, "x").unwrap();
+    let under_file = blocker.join("sub");
+    let u = under_file.to_str().unwrap();
+    let line = scene_path("paper-line.ron");
+    // Output that cannot be written: 1, whichever command writes it.
+    for args in [
+        vec!["run", f, "--out", u, "--no-render"],
+        vec!["sweep", f, "--param", "mass=30..31:2", "--out", u],
+        vec!["paper", "--plant", "analytic", "--out", u],
+    ] {
+        let out = omnibot(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {stderr}");
+        assert!(!stderr.contains("panicked"), "{stderr}");
+    }
+    // Bad input: 2.
+    for args in [
+        vec!["run", "/nonexistent.ron"],
+        vec!["check", line.to_str().unwrap(), "--plant"],
+        vec!["sweep", f, "--param", "mass=1..2", "--out", u],
+        vec!["render", f, "--out", "x.png", "--size", "0x10"],
+    ] {
+        let out = omnibot(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    }
 }

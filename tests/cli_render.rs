@@ -74,10 +74,11 @@ fn bad_sizes_times_paths_and_adapters_are_refused() {
         &omnibot(&["render", &line, "--out", png, "--at", "-1"]),
         &["must be a finite number of seconds ≥ 0, got -1"],
     );
-    assert_bad_input(
-        &omnibot(&["render", &line, "--out", "/nonexistent/dir/shot.png"]),
-        &["/nonexistent/dir/shot.png: cannot write"],
-    );
+    // A file that cannot be written is a failure of the output (1), not bad input (2).
+    let out = omnibot(&["render", &line, "--out", "/nonexistent/dir/shot.png"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("/nonexistent/dir/shot.png: cannot write"), "{stderr}");
     assert_bad_input(
         &omnibot(&["render", &line, "--out", png, "--adapter", "no-such-gpu"]),
         &["no graphics adapter: wanted an adapter matching `no-such-gpu`; found llvmpipe"],
@@ -230,4 +231,22 @@ fn paper_writes_a_report_whose_figures_all_exist() {
     }
     assert!(links >= 6, "only {links} figures linked");
     assert!(!out_dir.join("report.md.partial").exists());
+}
+
+#[test]
+fn a_frame_too_large_for_the_adapter_is_refused_before_the_run() {
+    let dir = temp_dir("huge");
+    let png = dir.join("x.png");
+    let out = omnibot(&[
+        "render",
+        &scene("paper-line.ron"),
+        "--at",
+        "0.1",
+        "--out",
+        png.to_str().unwrap(),
+        "--size",
+        "16384x16384",
+    ]);
+    assert_bad_input(&out, &["image size 16384x16384 is too large", "largest buffer"]);
+    assert!(!png.exists());
 }

@@ -398,8 +398,10 @@ fn roller_wheels_refuse_a_step_they_cannot_take() {
     let e = Sim::new(&s, PlantChoice::Scene, Some(1.0))
         .err()
         .expect("refused");
-    assert_eq!(
-        e.to_string(),
-        "dt_s = 0.002 s is too coarse for roller wheels: they bounce off the ground above 0.001 s"
+    let e = e.to_string();
+    assert!(
+        e.contains("paper-line.ron")
+            && e.contains(": dt_s: 0.002 s is too coarse for `wheels: Rollers`: the rollers bounce off the ground above 0.001 s"),
+        "{e}"
     );
 }

@@ -166,3 +166,166 @@ fn bad_paths_ranges_shards_and_metrics_are_refused() {
     }
     assert!(!Path::new(out).join("runs.jsonl").exists());
 }
+
+/// Runs `omnibot` with `args`; returns (exit code, stdout, stderr).
+fn run_args(args: &[&str]) -> (i32, String, String) {
+    let o = omnibot(args);
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn a_different_sweep_into_the_same_out_is_refused_not_taken_for_done() {
+    let dir = temp_dir("mismatch");
+    let out = dir.join("d");
+    let out = out.to_str().unwrap();
+    let line = scene_path("paper-line.ron");
+    let ellipse = scene_path("paper-ellipse.ron");
+    let (code, _, err) = run_args(&[
+        "sweep", line.to_str().unwrap(), "--param", "mass=30..40:3", "--out", out,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    // Another scene and parameter: refused, and the first sweep's lines are left alone.
+    let before = std::fs::read_to_string(dir.join("d/runs.jsonl")).unwrap();
+    let (code, _, err) = run_args(&[
+        "sweep", ellipse.to_str().unwrap(), "--param", "inertia=5..15:3", "--out", out,
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("runs.jsonl: holds runs of a different sweep"), "{err}");
+    assert_eq!(std::fs::read_to_string(dir.join("d/runs.jsonl")).unwrap(), before);
+    // The same scene with another range, another seed or another plant: refused too.
+    for extra in [
+        vec!["--param", "mass=30..50:3"],
+        vec!["--param", "mass=30..40:3", "--seed", "7"],
+        vec!["--param", "mass=30..40:3", "--plant", "rapier"],
+    ] {
+        let mut args = vec!["sweep", line.to_str().unwrap()];
+        args.extend(extra.iter());
+        args.extend(["--out", out]);
+        let (code, _, err) = run_args(&args);
+        assert_eq!(code, 2, "{extra:?}: {err}");
+        assert!(err.contains("holds runs of a different sweep"), "{extra:?}: {err}");
+    }
+    // The same sweep again resumes: nothing new to run.
+    let (code, stdout, err) = run_args(&[
+        "sweep", line.to_str().unwrap(), "--param", "mass=30..40:3", "--out", out,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("(0 new, 3 already there, 0 failed)"), "{stdout}");
+}
+
+#[test]
+fn sweep_merge_refuses_missing_foreign_and_incomplete_shards() {
+    let dir = temp_dir("merge-refusals");
+    let scene = short_scene(&dir);
+    let mut shards = Vec::new();
+    for i in 1..=2 {
+        let shard = format!("{i}/2");
+        sweep(&scene, &dir.join(format!("s{i}")), &["--shard", &shard]);
+        shards.push(dir.join(format!("s{i}/runs-shard-{i}-of-2.jsonl")).to_string_lossy().into_owned());
+    }
+    // Shard 2 of the same grid on the other plant: another sweep.
+    sweep(&scene, &dir.join("r2"), &["--shard", "2/2", "--plant", "rapier"]);
+    let foreign = dir.join("r2/runs-shard-2-of-2.jsonl").to_string_lossy().into_owned();
+    let out = dir.join("m");
+    let out = out.to_str().unwrap();
+    let merge = |files: &[&str], extra: &[&str]| {
+        let mut args = vec!["sweep-merge", "--out", out];
+        args.extend(extra);
+        args.extend(files);
+        run_args(&args)
+    };
+    let missing = dir.join("nowhere.jsonl").to_string_lossy().into_owned();
+    let (code, _, err) = merge(&[&shards[0], &missing], &[]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("nowhere.jsonl: no such shard file"), "{err}");
+    let (code, _, err) = merge(&[&shards[0], &foreign], &[]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("shards of different sweeps"), "{err}");
+    let (code, _, err) = merge(&[&shards[0]], &[]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("the files hold 4 of the sweep's 8 runs: 4 missing (runs 1, 3, 5, 7)"), "{err}");
+    assert!(!dir.join("m/runs.jsonl").exists());
+    // Asked for, a partial merge goes ahead and says so.
+    let (code, stdout, err) = merge(&[&shards[0]], &["--partial"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("partial: 4 of the sweep's 8 runs are missing"), "{stdout}");
+    let (code, _, err) = merge(&[&shards[0], &shards[1]], &[]);
+    assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn a_write_error_mid_sweep_cuts_the_file_back_to_whole_lines() {
+    // A file size limit stands in for a full disk: writes past it fail with EFBIG.
+    let dir = temp_dir("full");
+    let scene = short_scene(&dir);
+    let out = dir.join("d");
+    let cmd = format!(
+        "trap '' XFSZ; ulimit -f 4; exec '{}' sweep '{}' --param mass=30..45:16 --jobs 1 --out '{}'",
+        env!("CARGO_BIN_EXE_omnibot"),
+        scene,
+        out.display()
+    );
+    let o = std::process::Command::new("bash").args(["-c", &cmd]).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("cannot write") && err.contains("cut back to its last whole line"), "{err}");
+    let text = std::fs::read_to_string(out.join("runs.jsonl")).unwrap();
+    assert!(!text.is_empty() && text.ends_with('\n'), "torn: {text:?}");
+    for l in text.lines() {
+        serde_json::from_str::<serde_json::Value>(l).unwrap_or_else(|e| panic!("{e}: {l}"));
+    }
+    // Room again: the rerun resumes and completes.
+    let o = omnibot(&["sweep", &scene, "--param", "mass=30..45:16", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read_to_string(out.join("runs.jsonl")).unwrap().lines().count(), 16);
+}
+
+#[test]
+fn three_dots_a_swept_seed_and_unbounded_sizes_are_handled_as_asked() {
+    let dir = temp_dir("asked");
+    let scene = short_scene(&dir);
+    let out = dir.join("d");
+    let out = out.to_str().unwrap();
+    let (code, _, err) = run_args(&["sweep", &scene, "--param", "mass=1...2:3", "--out", out]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("more than two dots"), "{err}");
+    // A swept seed is the scene's seed in each run, not overwritten by the run's.
+    let (code, _, err) = run_args(&["sweep", &scene, "--param", "seed=5..7:3", "--out", out]);
+    assert_eq!(code, 0, "{err}");
+    let seeds: Vec<u64> = std::fs::read_to_string(dir.join("d/runs.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            v["summary"]["seed"].as_u64().unwrap()
+        })
+        .collect();
+    assert_eq!(seeds, [5, 6, 7]);
+    let (code, _, err) = run_args(&["sweep", &scene, "--param", "seed=1..2:3", "--out", out]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("takes whole numbers"), "{err}");
+    // Sizes that would allocate without bound.
+    for (args, want) in [
+        (vec!["--param", "mass=1..2:1000000000"], "at most 1000000 run in one process: split it into at least 1000 shards with --shard I/1000"),
+        (vec!["--param", "mass=1..2:100000", "--param", "inertia=1..2:100000"], "no sweep goes past a billion runs"),
+        (vec!["--param", "mass=1..2:2", "--runs-per-point", "4294967295"], "no sweep goes past a billion runs"),
+        (vec!["--param", "mass=1..2:2", "--runs-per-point", "2000000"], "at most 1000000 run in one process"),
+        (vec!["--param", "mass=1..2:2", "--monte-carlo", "4294967295"], "no sweep goes past a billion runs"),
+        (vec!["--param", "mass=1..2:2", "--monte-carlo", "3000000", "--shard", "2/2"], "the sweep has 1500000 run(s) in shard 2/2 of 3000000; at most 1000000 run in one process: split it into at least 3 shards"),
+        (vec!["--param", "mass=1..2:2", "--jobs", "4294967295"], "4294967295 is not in 1..=256"),
+        (vec!["--param", "mass=1..2:2", "--jobs", "5000"], "5000 is not in 1..=256"),
+    ] {
+        let mut a = vec!["sweep", scene.as_str()];
+        a.extend(args.iter());
+        a.extend(["--out", out]);
+        let t = std::time::Instant::now();
+        let (code, _, err) = run_args(&a);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+        assert!(t.elapsed().as_secs() < 10, "{args:?} took {:?}", t.elapsed());
+    }
+}

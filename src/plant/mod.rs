@@ -9,7 +9,7 @@ mod barrel;
 mod rapier;
 
 pub use analytic::AnalyticPlant;
-pub use rapier::{Obstacle, ROLLERS_DT_S, RapierPlant, RapierSettings, WheelModel, Zone};
+pub use rapier::{chassis_share, Obstacle, ROLLERS_DT_S, RapierPlant, RapierSettings, WheelModel, Zone};
 
 use crate::robot::Vec3;
 

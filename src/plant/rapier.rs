@@ -36,6 +36,15 @@ pub enum WheelModel {
 }
 
 impl WheelModel {
+    /// The lightest wheel this model can build (kg): a roller wheel's hub carries what its
+    /// rollers leave.
+    pub fn min_wheel_mass_kg(self) -> f64 {
+        match self {
+            WheelModel::Contact => 0.0,
+            WheelModel::Rollers => (2 * ROLLERS_PER_ROW) as f64 * ROLLER_MASS_KG,
+        }
+    }
+
     /// The coarsest plant step this wheel model takes (s), when `dt_s` is coarser than that.
     pub fn max_step_exceeded(self, dt_s: f64) -> Option<f64> {
         let max_s = match self {
@@ -44,6 +53,22 @@ impl WheelModel {
         };
         (dt_s > max_s * (1.0 + 1e-9)).then_some(max_s)
     }
+}
+
+/// The chassis's mass (kg) and inertia about the vertical (kg·m²) of a robot whose wheels weigh
+/// `wheel_mass_kg` each and whose payloads weigh `payload_kg` with `payload_kg_m2`: what is left of
+/// its total mass and inertia. Both must be positive for Rapier to build it truthfully.
+pub fn chassis_share(
+    params: &RobotParams,
+    wheel_mass_kg: f64,
+    payload_kg: f64,
+    payload_kg_m2: f64,
+) -> (f64, f64) {
+    let (m_w, r, l) = (wheel_mass_kg, params.wheel_radius_m, params.base_radius_m);
+    (
+        params.mass_kg - 3.0 * m_w - payload_kg,
+        params.inertia_kg_m2 - 3.0 * (m_w * l * l + 0.25 * m_w * r * r) - payload_kg_m2,
+    )
 }
 
 /// A rectangle of ground with its own friction coefficient (ice, carpet).
@@ -284,22 +309,18 @@ impl RapierPlant {
     }
 
     /// The chassis's share of the robot's mass properties: all but the wheels and the payloads.
+    /// Scene checks refuse a robot whose share is not positive; this only keeps Rapier sane.
     fn chassis_mass_properties(
         &self,
         params: &RobotParams,
         payloads: &[Payload],
     ) -> MassProperties {
-        let (m_w, r, l) = (
-            self.settings.wheel_mass_kg,
-            params.wheel_radius_m,
-            params.base_radius_m,
-        );
+        let l = params.base_radius_m;
         // The wheels carry m_w each and ½·m_w·r² about the hub, ¼·m_w·r² about the vertical.
         let (pm, pj) = payloads
             .iter()
             .fold((0.0, 0.0), |(m, j), p| (m + p.mass_kg, j + p.inertia_kg_m2));
-        let m_c = params.mass_kg - 3.0 * m_w - pm;
-        let j_c = params.inertia_kg_m2 - 3.0 * (m_w * l * l + 0.25 * m_w * r * r) - pj;
+        let (m_c, j_c) = chassis_share(params, self.settings.wheel_mass_kg, pm, pj);
         let i_xy = 0.25 * m_c * l * l; // a disc of radius L for roll and pitch
         MassProperties::new(
             Vector::ZERO,

@@ -32,8 +32,11 @@ impl Bounds {
             min: [f32::INFINITY; 2],
             max: [f32::NEG_INFINITY; 2],
         };
+        // Far-off points (a diverged robot) count as if at FAR_M: the frame stays finite.
+        const FAR_M: f64 = 1e7;
         let mut add = |x: f64, y: f64, pad: f64| {
             if x.is_finite() && y.is_finite() {
+                let (x, y) = (x.clamp(-FAR_M, FAR_M), y.clamp(-FAR_M, FAR_M));
                 b.min[0] = b.min[0].min((x - pad) as f32);
                 b.min[1] = b.min[1].min((y - pad) as f32);
                 b.max[0] = b.max[0].max((x + pad) as f32);

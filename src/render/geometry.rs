@@ -108,7 +108,23 @@ const GRID_MINOR_PX: f32 = 1.0;
 const GRID_MAJOR_PX: f32 = 1.5;
 const AXIS_PX: f32 = 2.5;
 
+/// Coordinates are kept within this (m) before they become f32, so that a robot that flew off
+/// to 1e300 m gives a point far off screen rather than an infinity that poisons the frame.
+const FAR_M: f64 = 1e7;
+
+/// The most points of one polyline that become segments; longer ones are thinned evenly (a
+/// 4-hour trail at 100 Hz has 1.4 M points, far more than a frame has pixels along it).
+const MAX_POLYLINE_POINTS: usize = 50_000;
+
+/// The most dashes of one dashed path.
+const MAX_DASHES: f32 = 20_000.0;
+
+/// The most grid lines along each axis.
+const MAX_GRID_LINES: f32 = 200.0;
+
 fn v3(x: f64, y: f64, z: f64) -> Vec3 {
+    let far = |v: f64| if v.is_nan() { 0.0 } else { v.clamp(-FAR_M, FAR_M) };
+    let (x, y) = (far(x), far(y));
     Vec3::new(x as f32, y as f32, z as f32)
 }
 
@@ -142,7 +158,14 @@ impl SceneGeometry {
                     ((z.mu - 0.5) / 1.0).min(1.0) as f32,
                 )
             };
-            let (a, b) = (z.min_m, z.max_m);
+            // Clipped to the ground drawn: a zone may cover the whole plane.
+            let (lo, hi) = bounds.ground_rect();
+            let clip = |v: f64, k: usize| v.clamp(f64::from(lo[k]), f64::from(hi[k]));
+            let a = [clip(z.min_m[0], 0), clip(z.min_m[1], 1)];
+            let b = [clip(z.max_m[0], 0), clip(z.max_m[1], 1)];
+            if a[0] >= b[0] || a[1] >= b[1] {
+                continue;
+            }
             g.flat_quad(
                 [
                     v3(a[0], a[1], 0.0),
@@ -194,9 +217,15 @@ impl SceneGeometry {
     /// 4× MSAA); only its grid and axes are drawn.
     fn grid(&mut self, b: &Bounds) {
         let (lo, hi) = b.ground_rect();
-        // Decimetre lines only where there are few metres to show.
+        // Decimetre lines only where there are few metres to show; metres up to 200 lines across,
+        // then the next power of ten that keeps the count under that.
         let minor = b.extent_m() < 12.0;
-        let step = if minor { 0.1 } else { 1.0 };
+        let span = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+        let step = if minor {
+            0.1
+        } else {
+            10f32.powf((span / MAX_GRID_LINES).log10().ceil().max(0.0))
+        };
         // Lines of constant x (the y axis among them), then of constant y (the x axis).
         for (k, axis) in [(0, AXIS_Y), (1, AXIS_X)] {
             let (i0, i1) = ((lo[k] / step).ceil() as i64, (hi[k] / step).floor() as i64);
@@ -508,7 +537,8 @@ impl SceneGeometry {
 
     /// A solid polyline on the ground at height `z`.
     pub fn polyline(&mut self, pts: &[[f64; 2]], z: f32, color: Color, width_px: f32) {
-        for w in pts.windows(2) {
+        let thinned = thin(pts);
+        for w in thinned.windows(2) {
             self.line(
                 v3(w[0][0], w[0][1], z.into()),
                 v3(w[1][0], w[1][1], z.into()),
@@ -520,6 +550,16 @@ impl SceneGeometry {
 
     /// A dashed polyline: dashes and gaps of `dash_m` along the arc length.
     pub fn dashed(&mut self, pts: &[[f64; 2]], z: f32, color: Color, width_px: f32, dash_m: f32) {
+        let pts = thin(pts);
+        // Longer dashes on a path too long for MAX_DASHES of them.
+        let length: f32 = pts
+            .windows(2)
+            .map(|w| v3(w[0][0], w[0][1], 0.0).distance(v3(w[1][0], w[1][1], 0.0)))
+            .sum();
+        let dash_m = dash_m.max(length / MAX_DASHES);
+        if !(dash_m.is_finite() && dash_m > 0.0) {
+            return;
+        }
         let (mut on, mut left) = (true, dash_m);
         for w in pts.windows(2) {
             let (a, b) = (
@@ -549,9 +589,49 @@ impl SceneGeometry {
     }
 }
 
+/// `pts`, or every k-th of them (and the last) when there are more than MAX_POLYLINE_POINTS.
+fn thin(pts: &[[f64; 2]]) -> std::borrow::Cow<'_, [[f64; 2]]> {
+    if pts.len() <= MAX_POLYLINE_POINTS {
+        return std::borrow::Cow::Borrowed(pts);
+    }
+    let k = pts.len().div_ceil(MAX_POLYLINE_POINTS);
+    let mut out: Vec<[f64; 2]> = pts.iter().step_by(k).copied().collect();
+    if let Some(last) = pts.last()
+        && out.last() != Some(last)
+    {
+        out.push(*last);
+    }
+    std::borrow::Cow::Owned(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_grid_stays_bounded_whatever_the_extent() {
+        for half in [1.0f32, 30.0, 1e3, 1e6, 1e7] {
+            let mut g = SceneGeometry::default();
+            g.grid(&Bounds {
+                min: [-half, -half],
+                max: [half, half],
+            });
+            let lines = g.lines.len() / 6;
+            assert!(lines <= 2 * 210, "{lines} grid lines for ±{half} m");
+            assert!(lines >= 8, "{lines} grid lines for ±{half} m");
+        }
+    }
+
+    #[test]
+    fn a_long_trail_is_thinned_and_a_far_path_gets_few_dashes() {
+        let pts: Vec<[f64; 2]> = (0..1_000_000).map(|i| [i as f64 * 1e-3, 0.0]).collect();
+        let mut g = SceneGeometry::default();
+        g.polyline(&pts, 0.0, REFERENCE, 1.0);
+        assert!(g.lines.len() / 6 <= MAX_POLYLINE_POINTS);
+        let mut g = SceneGeometry::default();
+        g.dashed(&[[0.0, 0.0], [1e30, 0.0]], 0.0, REFERENCE, 1.0, 0.01);
+        assert!(g.lines.len() / 6 <= MAX_DASHES as usize + 1);
+    }
 
     #[test]
     fn dashes_cover_half_of_a_straight_path() {

@@ -121,12 +121,17 @@ struct Target {
     padded_row_bytes: u32,
 }
 
+/// The first error the device reported outside any call's result (wgpu's default is to panic).
+type ErrorSlot = std::sync::Arc<std::sync::Mutex<Option<String>>>;
+
 /// A device with the pipelines to draw scene geometry offscreen.
 pub struct Gpu {
     device: wgpu::Device,
     queue: wgpu::Queue,
     adapter: AdapterSummary,
+    errors: ErrorSlot,
     max_dimension: u32,
+    max_buffer_bytes: u64,
     sample_count: u32,
     color_format: wgpu::TextureFormat,
     globals: wgpu::Buffer,
@@ -178,6 +183,17 @@ impl Gpu {
             trace: wgpu::Trace::Off,
         }))
         .map_err(|e| RenderError::Device(format!("{info}: {e}")))?;
+        // Errors become results of the call that caused them (see `take_error`), never a panic.
+        let errors: ErrorSlot = Default::default();
+        let slot = errors.clone();
+        device.on_uncaptured_error(std::sync::Arc::new(move |e: wgpu::Error| {
+            if let Ok(mut s) = slot.lock() {
+                s.get_or_insert_with(|| match &e {
+                    wgpu::Error::OutOfMemory { .. } => "out of memory".to_string(),
+                    other => other.to_string(),
+                });
+            }
+        }));
         let msaa_ok = |f: wgpu::TextureFormat| {
             adapter
                 .get_texture_format_features(f)
@@ -279,7 +295,9 @@ impl Gpu {
             device,
             queue,
             adapter: info,
+            errors,
             max_dimension: limits.max_texture_dimension_2d,
+            max_buffer_bytes: limits.max_buffer_size,
             sample_count,
             color_format,
             globals,
@@ -371,6 +389,20 @@ impl Gpu {
         self.target.as_ref().expect("target was just made")
     }
 
+    /// The target of `width`×`height`, or the device's reason for not making it (the target is
+    /// then dropped, so that the next frame tries afresh).
+    fn target_checked(&mut self, width: u32, height: u32) -> Result<(), RenderError> {
+        self.target(width, height);
+        if let Err(e) = self.take_error(&format!(
+            "making a {width}x{height} frame ({}x MSAA); try a smaller --size",
+            self.sample_count
+        )) {
+            self.target = None;
+            return Err(e);
+        }
+        Ok(())
+    }
+
     /// The device, for callers that own a window surface.
     pub fn device(&self) -> &wgpu::Device {
         &self.device
@@ -380,7 +412,8 @@ impl Gpu {
         &self.queue
     }
 
-    fn check_size(&self, width: u32, height: u32) -> Result<(), RenderError> {
+    /// Whether a frame of `width`×`height` can be drawn and read back on this device.
+    pub fn check_size(&self, width: u32, height: u32) -> Result<(), RenderError> {
         if width == 0 || height == 0 || width > self.max_dimension || height > self.max_dimension {
             return Err(RenderError::Size {
                 width,
@@ -388,7 +421,32 @@ impl Gpu {
                 max: self.max_dimension,
             });
         }
+        // The frame is read back through one buffer, which the device bounds.
+        let row = u64::from(width * 4).div_ceil(u64::from(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT))
+            * u64::from(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+        if row * u64::from(height) > self.max_buffer_bytes {
+            return Err(RenderError::TooLarge {
+                width,
+                height,
+                reason: format!(
+                    "its {} MiB of pixels exceed this adapter's largest buffer ({} MiB); at most about {} megapixels",
+                    row * u64::from(height) >> 20,
+                    self.max_buffer_bytes >> 20,
+                    self.max_buffer_bytes / 4 / 1_000_000
+                ),
+            });
+        }
         Ok(())
+    }
+
+    /// The error the device reported since the last call, as a result (`what` says what was
+    /// being done).
+    fn take_error(&self, what: &str) -> Result<(), RenderError> {
+        let e = self.errors.lock().ok().and_then(|mut s| s.take());
+        match e {
+            None => Ok(()),
+            Some(e) => Err(RenderError::Device(format!("{what}: {e}"))),
+        }
     }
 
     /// Uploads the globals and the vertices of one frame.
@@ -401,22 +459,39 @@ impl Gpu {
         };
         self.queue
             .write_buffer(&self.globals, 0, bytemuck::bytes_of(&globals));
-        let buffer = |label, data: &[u8]| {
-            (!data.is_empty()).then(|| {
-                self.device
-                    .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                        label: Some(label),
-                        contents: data,
-                        usage: wgpu::BufferUsages::VERTEX,
-                    })
-            })
+        // Vertices go in buffers no larger than the device allows, each a whole number of
+        // primitives (3 vertices a triangle; 6 a wide line segment).
+        let max = self.max_buffer_bytes.min(64 << 20);
+        let chunks = |label, data: &[u8], stride: usize, per: usize| -> Vec<(wgpu::Buffer, u32)> {
+            let unit = stride * per;
+            let per_chunk = ((max as usize / unit).max(1)) * unit;
+            data.chunks(per_chunk)
+                .map(|c| {
+                    let b = self
+                        .device
+                        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                            label: Some(label),
+                            contents: c,
+                            usage: wgpu::BufferUsages::VERTEX,
+                        });
+                    (b, (c.len() / stride) as u32)
+                })
+                .collect()
         };
         Frame {
             viewport: None,
-            mesh: buffer("mesh", bytemuck::cast_slice(&geometry.triangles)),
-            lines: buffer("lines", bytemuck::cast_slice(&geometry.lines)),
-            mesh_count: geometry.triangles.len() as u32,
-            line_count: geometry.lines.len() as u32,
+            mesh: chunks(
+                "mesh",
+                bytemuck::cast_slice(&geometry.triangles),
+                std::mem::size_of::<MeshVertex>(),
+                3,
+            ),
+            lines: chunks(
+                "lines",
+                bytemuck::cast_slice(&geometry.lines),
+                std::mem::size_of::<LineVertex>(),
+                6,
+            ),
         }
     }
 
@@ -467,15 +542,15 @@ impl Gpu {
             pass.set_viewport(0.0, 0.0, w, h, 0.0, 1.0);
         }
         pass.set_bind_group(0, &self.bind_group, &[]);
-        if let Some(b) = &frame.mesh {
-            pass.set_pipeline(&self.mesh_pipeline);
+        pass.set_pipeline(&self.mesh_pipeline);
+        for (b, count) in &frame.mesh {
             pass.set_vertex_buffer(0, b.slice(..));
-            pass.draw(0..frame.mesh_count, 0..1);
+            pass.draw(0..*count, 0..1);
         }
-        if let Some(b) = &frame.lines {
-            pass.set_pipeline(&self.line_pipeline);
+        pass.set_pipeline(&self.line_pipeline);
+        for (b, count) in &frame.lines {
             pass.set_vertex_buffer(0, b.slice(..));
-            pass.draw(0..frame.line_count, 0..1);
+            pass.draw(0..*count, 0..1);
         }
     }
 
@@ -491,9 +566,11 @@ impl Gpu {
     ) -> Result<(), RenderError> {
         self.check_size(width, height)?;
         let scene_width = scene_width.clamp(1, width);
+        self.take_error("an earlier frame")?;
         let mut frame = self.prepare(geometry, view_proj, scene_width, height);
         frame.viewport = Some([scene_width as f32, height as f32]);
-        self.target(width, height);
+        self.take_error("uploading the frame's geometry")?;
+        self.target_checked(width, height)?;
         let t = self.target.as_ref().expect("target exists");
         let mut encoder = self.device.create_command_encoder(&Default::default());
         match &t.msaa_view {
@@ -501,7 +578,7 @@ impl Gpu {
             None => self.encode(&mut encoder, &frame, view, None, &t.depth_view),
         }
         self.queue.submit([encoder.finish()]);
-        Ok(())
+        self.take_error("drawing the frame")
     }
 
     /// Draws `geometry` through `view_proj` offscreen and reads the frame back as tightly packed
@@ -519,8 +596,10 @@ impl Gpu {
                 "this renderer draws into windows only".into(),
             ));
         }
+        self.take_error("an earlier frame")?;
         let frame = self.prepare(geometry, view_proj, width, height);
-        self.target(width, height);
+        self.take_error("uploading the frame's geometry")?;
+        self.target_checked(width, height)?;
         let t = self.target.as_ref().expect("target exists");
         let mut encoder = self.device.create_command_encoder(&Default::default());
         match &t.msaa_view {
@@ -555,6 +634,7 @@ impl Gpu {
             },
         );
         let index = self.queue.submit([encoder.finish()]);
+        self.take_error("drawing the frame")?;
         let slice = t.readback.slice(..);
         let (tx, rx) = std::sync::mpsc::channel();
         slice.map_async(wgpu::MapMode::Read, move |r| {
@@ -583,11 +663,10 @@ impl Gpu {
     }
 }
 
-/// The vertex buffers of one frame, and the part of the target it covers (px; all if None).
+/// The vertex buffers of one frame with their vertex counts, and the part of the target it covers
+/// (px; all if None).
 struct Frame {
     viewport: Option<[f32; 2]>,
-    mesh: Option<wgpu::Buffer>,
-    lines: Option<wgpu::Buffer>,
-    mesh_count: u32,
-    line_count: u32,
+    mesh: Vec<(wgpu::Buffer, u32)>,
+    lines: Vec<(wgpu::Buffer, u32)>,
 }

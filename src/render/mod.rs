@@ -34,6 +34,12 @@ pub enum RenderError {
         "image size {width}x{height} is not allowed: each side must be 1 to {max} pixels on this adapter"
     )]
     Size { width: u32, height: u32, max: u32 },
+    #[error("image size {width}x{height} is too large: {reason}")]
+    TooLarge {
+        width: u32,
+        height: u32,
+        reason: String,
+    },
     #[error("graphics device: {0}")]
     Device(String),
     #[error("{path}: cannot write: {reason}")]
@@ -78,6 +84,11 @@ impl Renderer {
     /// The largest width or height a frame may have (px).
     pub fn max_dimension(&self) -> u32 {
         self.gpu.max_dimension()
+    }
+
+    /// Whether a frame of `width`×`height` can be drawn and read back here (a clear error if not).
+    pub fn check_size(&self, width: u32, height: u32) -> Result<(), RenderError> {
+        self.gpu.check_size(width, height)
     }
 
     /// MSAA samples per pixel.

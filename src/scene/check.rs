@@ -140,8 +140,8 @@ pub fn at_least_two<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
     }
 }
 
-/// A list with at least one entry.
-pub fn at_least_one<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+/// The robots of a scene: at least one.
+pub fn at_least_one_robot<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
     d: D,
 ) -> Result<Vec<T>, D::Error> {
     let v = Vec::<T>::deserialize(d)?;
@@ -150,4 +150,54 @@ pub fn at_least_one<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
     } else {
         Ok(v)
     }
+}
+
+/// The poses of a new path: at least one.
+pub fn at_least_one_pose<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+    d: D,
+) -> Result<Vec<T>, D::Error> {
+    let v = Vec::<T>::deserialize(d)?;
+    if v.is_empty() {
+        Err(D::Error::custom("a new path needs at least one pose"))
+    } else {
+        Ok(v)
+    }
+}
+
+/// A whole number ≥ 0 that fits `T`, read from any number so that `1.5` or `-1` is reported as
+/// such rather than as RON's confusion at the `.` or the `-`.
+pub fn whole<'de, D: Deserializer<'de>, T: TryFrom<u64>>(d: D) -> Result<T, D::Error> {
+    struct Whole;
+    impl serde::de::Visitor<'_> for Whole {
+        type Value = Result<u64, String>;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a whole number >= 0")
+        }
+        fn visit_u64<E: Error>(self, v: u64) -> Result<Self::Value, E> {
+            Ok(Ok(v))
+        }
+        fn visit_i64<E: Error>(self, v: i64) -> Result<Self::Value, E> {
+            Ok(u64::try_from(v).map_err(|_| format!("expected a whole number >= 0, got {v}")))
+        }
+        fn visit_f64<E: Error>(self, v: f64) -> Result<Self::Value, E> {
+            Ok(Err(format!("expected a whole number >= 0, got {v}")))
+        }
+        fn visit_u128<E: Error>(self, v: u128) -> Result<Self::Value, E> {
+            Ok(u64::try_from(v).map_err(|_| format!("{v} is too large")))
+        }
+        fn visit_i128<E: Error>(self, v: i128) -> Result<Self::Value, E> {
+            Ok(u64::try_from(v).map_err(|_| format!("expected a whole number >= 0, got {v}")))
+        }
+    }
+    let v = d.deserialize_any(Whole)?.map_err(D::Error::custom)?;
+    T::try_from(v).map_err(|_| {
+        D::Error::custom(format!(
+            "{v} is too large here (at most {})",
+            (0..=64u32)
+                .rev()
+                .map(|b| if b == 64 { u64::MAX } else { (1u64 << b) - 1 })
+                .find(|m| T::try_from(*m).is_ok())
+                .unwrap_or(0)
+        ))
+    })
 }

@@ -59,11 +59,14 @@ pub fn non_negative_seconds(s: &str) -> Result<f64, String> {
     }
 }
 
-/// Exit code for a render error: bad input (2) unless the device itself failed.
+/// Exit code for a render error: bad input (2) for a size or an adapter the flags ask for that
+/// this machine cannot give; a failure (1) when the device fails or a file cannot be written.
 pub fn render_failure(e: RenderError) -> Failure {
     match e {
-        RenderError::Device(_) => failed(e),
-        _ => bad_input(e),
+        RenderError::Size { .. } | RenderError::TooLarge { .. } | RenderError::NoAdapter { .. } => {
+            bad_input(e)
+        }
+        RenderError::Device(_) | RenderError::Write { .. } => failed(e),
     }
 }
 
@@ -83,13 +86,8 @@ pub fn renderer(adapter: Option<&str>, opts: &RenderOptions) -> Result<Renderer,
         r.adapter(),
         r.sample_count()
     );
-    if opts.width > r.max_dimension() || opts.height > r.max_dimension() {
-        return Err(render_failure(RenderError::Size {
-            width: opts.width,
-            height: opts.height,
-            max: r.max_dimension(),
-        }));
-    }
+    r.check_size(opts.width, opts.height)
+        .map_err(render_failure)?;
     Ok(r)
 }
 
@@ -98,7 +96,7 @@ pub fn check_writable(path: &Path) -> Result<(), Failure> {
     let probe = omnibot::render::partial_path(path);
     std::fs::File::create(&probe)
         .with_context(|| format!("{}: cannot write", path.display()))
-        .map_err(bad_input)?;
+        .map_err(failed)?;
     let _ = std::fs::remove_file(probe);
     Ok(())
 }
@@ -123,7 +121,7 @@ impl FrameSeries {
         if let Some(d) = &png_dir {
             std::fs::create_dir_all(d)
                 .with_context(|| format!("{}: cannot create the frames directory", d.display()))
-                .map_err(bad_input)?;
+                .map_err(failed)?;
         }
         let gif = match gif {
             // 10 frames a second of animation, whatever the run's length.

@@ -8,8 +8,8 @@ use omnibot::plots::{SweepPoint, sweep_chart};
 use omnibot::scene::Scene;
 use omnibot::sim::PlantChoice;
 use omnibot::sweep::{
-    ParamRange, SweepError, SweepPlan, check_paths, metric_names, metric_of, read_lines, run_point,
-    scene_tree, write_sorted,
+    ParamRange, SweepError, SweepPlan, check_fingerprint, check_paths, metric_names, metric_of,
+    read_lines, run_point, scene_tree, write_sorted,
 };
 use serde_json::Value;
 use std::collections::BTreeMap;
@@ -18,9 +18,10 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 pub struct Options {
-    pub runs_per_point: usize,
+    pub runs_per_point: u64,
     pub seed: u64,
-    pub monte_carlo: Option<usize>,
+    pub monte_carlo: Option<u64>,
+    pub allow_long: bool,
     pub shard: (usize, usize),
     pub metric: String,
     pub plant: PlantChoice,
@@ -31,6 +32,14 @@ fn sweep_failure(e: SweepError) -> Failure {
     match e {
         SweepError::Io { .. } => failed(e),
         _ => bad_input(e),
+    }
+}
+
+/// Cuts `file` back to `len` bytes, its last whole line, after a failed append.
+fn cut_back(file: &std::fs::File, len: u64) -> String {
+    match file.set_len(len) {
+        Ok(()) => format!("the file is cut back to its last whole line ({len} bytes)"),
+        Err(e) => format!("cutting it back to its last whole line failed too: {e}"),
     }
 }
 
@@ -79,7 +88,6 @@ pub fn sweep(scene_path: &Path, specs: &[String], o: Options, out: &Path) -> Res
         .collect::<Result<_, _>>()
         .map_err(sweep_failure)?;
     let base = scene_tree(&scene).map_err(sweep_failure)?;
-    check_paths(&base, &params).map_err(sweep_failure)?;
     let plan = SweepPlan {
         params,
         runs_per_point: o.runs_per_point,
@@ -88,9 +96,13 @@ pub fn sweep(scene_path: &Path, specs: &[String], o: Options, out: &Path) -> Res
         shard: o.shard,
         plant: o.plant,
     };
+    check_paths(&base, &plan).map_err(sweep_failure)?;
+    plan.check_size().map_err(sweep_failure)?;
+    let sweep_total = plan.total_runs().map_err(sweep_failure)?;
+    let fingerprint = plan.fingerprint(&base);
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output directory", out.display()))
-        .map_err(bad_input)?;
+        .map_err(failed)?;
     let file = if plan.shard.1 == 1 {
         out.join("runs.jsonl")
     } else {
@@ -101,6 +113,7 @@ pub fn sweep(scene_path: &Path, specs: &[String], o: Options, out: &Path) -> Res
     };
     // Resume: keep the complete lines (a torn last one is dropped), skip their runs.
     let done = read_lines(&file).map_err(sweep_failure)?;
+    check_fingerprint(&file, &done, &fingerprint).map_err(sweep_failure)?;
     write_sorted(&file, &done).map_err(sweep_failure)?;
     let mine = plan.my_runs();
     let total = mine.len();
@@ -136,6 +149,12 @@ pub fn sweep(scene_path: &Path, specs: &[String], o: Options, out: &Path) -> Res
         .open(&file)
         .with_context(|| format!("{}: cannot append", file.display()))
         .map_err(failed)?;
+    // The length after the last whole line written, to cut a torn line off after a write error.
+    let mut whole_len = writer
+        .metadata()
+        .with_context(|| format!("{}: cannot read", file.display()))
+        .map_err(failed)?
+        .len();
     let start = Instant::now();
     let (tx, rx) = std::sync::mpsc::channel::<Value>();
     let mut failed_runs = 0usize;
@@ -144,11 +163,13 @@ pub fn sweep(scene_path: &Path, specs: &[String], o: Options, out: &Path) -> Res
         let plan = &plan;
         let base = &base;
         let pending = &pending;
+        let fingerprint = fingerprint.as_str();
+        let allow_long = o.allow_long;
         s.spawn(move || {
             pool.install(|| {
                 use rayon::prelude::*;
                 pending.par_iter().for_each_with(tx, |tx, spec| {
-                    let _ = tx.send(run_point(base, plan, spec));
+                    let _ = tx.send(run_point(base, plan, spec, fingerprint, sweep_total, allow_long));
                 });
             });
         });
@@ -157,10 +178,12 @@ pub fn sweep(scene_path: &Path, specs: &[String], o: Options, out: &Path) -> Res
             if line.get("ok") != Some(&Value::Bool(true)) {
                 failed_runs += 1;
             }
-            if write_error.is_none()
-                && let Err(e) = writeln!(writer, "{line}").and_then(|_| writer.flush())
-            {
-                write_error = Some(e);
+            if write_error.is_none() {
+                let text = format!("{line}\n");
+                match writer.write_all(text.as_bytes()).and_then(|_| writer.flush()) {
+                    Ok(()) => whole_len += text.len() as u64,
+                    Err(e) => write_error = Some((e, cut_back(&writer, whole_len))),
+                }
             }
             bar.inc(1);
             bar.set_message(if failed_runs > 0 {
@@ -171,10 +194,11 @@ pub fn sweep(scene_path: &Path, specs: &[String], o: Options, out: &Path) -> Res
         }
     });
     bar.finish_and_clear();
-    if let Some(e) = write_error {
-        return Err(failed(
-            anyhow::Error::new(e).context(format!("{}: cannot write", file.display())),
-        ));
+    if let Some((e, cut)) = write_error {
+        return Err(failed(anyhow::Error::new(e).context(format!(
+            "{}: cannot write ({cut}; a rerun resumes from there)",
+            file.display()
+        ))));
     }
     let wall = start.elapsed().as_secs_f64();
     let lines = read_lines(&file).map_err(sweep_failure)?;
@@ -198,12 +222,13 @@ pub fn sweep(scene_path: &Path, specs: &[String], o: Options, out: &Path) -> Res
     Ok(())
 }
 
-pub fn merge(files: &[PathBuf], metric: &str, out: &Path) -> Result<(), Failure> {
+pub fn merge(files: &[PathBuf], metric: &str, partial: bool, out: &Path) -> Result<(), Failure> {
     check_metric(metric)?;
-    let lines = omnibot::sweep::merge(files).map_err(sweep_failure)?;
+    let merged = omnibot::sweep::merge(files, partial).map_err(sweep_failure)?;
+    let lines = merged.lines;
     std::fs::create_dir_all(out)
         .with_context(|| format!("{}: cannot create the output directory", out.display()))
-        .map_err(bad_input)?;
+        .map_err(failed)?;
     let file = out.join("runs.jsonl");
     write_sorted(&file, &lines).map_err(sweep_failure)?;
     let png = out.join("sweep.png");
@@ -215,5 +240,12 @@ pub fn merge(files: &[PathBuf], metric: &str, out: &Path) -> Result<(), Failure>
         file.display(),
         png.display()
     );
+    if merged.missing > 0 {
+        outln!(
+            "partial: {} of the sweep's {} runs are missing (--partial)",
+            merged.missing,
+            merged.total
+        );
+    }
     Ok(())
 }

@@ -1,0 +1,84 @@
+//! `omnibot bench`: steps per second of each plant, or frame time of the renderer.
+
+use crate::pictures::{self, CameraArg};
+use crate::{Failure, failed, sim_failure};
+use omnibot::render::RenderOptions;
+use omnibot::scene::Scene;
+use omnibot::sim::PlantChoice;
+use std::io::Write;
+
+pub fn bench_render(json: bool, runs: usize, adapter: Option<&str>) -> Result<(), Failure> {
+    let scene = Scene::parse(omnibot::bench::BENCH_SCENE, "paper-ellipse.ron (built in)")
+        .map_err(failed)?;
+    if cfg!(debug_assertions) && !json {
+        eprintln!(
+            "note: this is a debug build; run `cargo run --release -- bench --render` for figures worth reporting"
+        );
+    }
+    let opts = RenderOptions::default();
+    let mut renderer = pictures::renderer(Some(adapter.unwrap_or("software")), &opts)?;
+    // At least 20 timed frames: one frame is quick, and its time varies more than a run's.
+    let frames = (runs * 4).max(20);
+    for camera in [CameraArg::Top, CameraArg::Orbit] {
+        let r = omnibot::render::bench::bench_render(
+            &mut renderer,
+            &scene,
+            camera.into(),
+            opts.width,
+            opts.height,
+            frames,
+        )
+        .map_err(failed)?;
+        if json {
+            outln!("{}", serde_json::to_string(&r).map_err(failed)?);
+        } else {
+            outln!(
+                "render {:<5} {}x{}, {} triangles, {} line segments, {}x MSAA: {:.2} ms/frame median of {} (min {:.2}, max {:.2}; geometry {:.2} ms), PNG encode {:.1} ms; adapter {}",
+                r.camera,
+                r.width,
+                r.height,
+                r.triangles,
+                r.line_segments,
+                r.msaa_samples,
+                r.frame_ms,
+                r.frames,
+                r.min_frame_ms,
+                r.max_frame_ms,
+                r.geometry_ms,
+                r.png_ms,
+                r.adapter
+            );
+        }
+    }
+    Ok(())
+}
+
+pub fn bench(json: bool, runs: usize) -> Result<(), Failure> {
+    let scene = Scene::parse(omnibot::bench::BENCH_SCENE, "paper-ellipse.ron (built in)")
+        .map_err(failed)?;
+    if cfg!(debug_assertions) && !json {
+        eprintln!(
+            "note: this is a debug build; run `cargo run --release -- bench` for figures worth reporting"
+        );
+    }
+    let mut stdout = std::io::stdout().lock();
+    let rollers = scene.on_roller_wheels();
+    for (label, scene, plant) in [
+        ("analytic", &scene, PlantChoice::Analytic),
+        ("rapier/contact", &scene, PlantChoice::Rapier),
+        ("rapier/rollers", &rollers, PlantChoice::Scene),
+    ] {
+        let r = omnibot::bench::bench(scene, plant, label, runs).map_err(sim_failure)?;
+        if json {
+            writeln!(stdout, "{}", serde_json::to_string(&r).map_err(failed)?).map_err(failed)?;
+        } else {
+            writeln!(
+                stdout,
+                "{:<15} {:>4} s sim, dt {} s, control {} Hz: {:>10.0} steps/s median of {} (min {:.0}, max {:.0}), {:.0}× real time",
+                r.plant, r.sim_time_s, r.dt_s, r.control_rate_hz, r.steps_per_s, r.runs, r.min_steps_per_s, r.max_steps_per_s, r.real_time_factor
+            )
+            .map_err(failed)?;
+        }
+    }
+    Ok(())
+}

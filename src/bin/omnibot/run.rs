@@ -1,0 +1,370 @@
+//! `omnibot run`: simulate a scene, print each robot's figures, and write its files and pictures.
+
+use crate::{Failure, PlantArg, bad_input, failed, new_sim, sim_failure};
+use crate::PictureArgs;
+use crate::pictures::{self, FrameSeries, render_failure};
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use omnibot::metrics::Summary;
+use omnibot::plots::RunPlots;
+use omnibot::render::{RenderOptions, write_png};
+use omnibot::scene::Scene;
+use omnibot::telemetry::CsvWriter;
+use std::io::{BufWriter, IsTerminal};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Files of `--out DIR`, written beside their final names and renamed into place when complete,
+/// so that an interrupted or failed run never leaves a half-written file under a final name.
+struct OutDir {
+    dir: PathBuf,
+    telemetry: CsvWriter<BufWriter<std::fs::File>>,
+}
+
+/// The files a run writes under their final names: a new run removes them first, so that a run
+/// that fails leaves no earlier run's results beside its own partial telemetry.
+const FINALS: [&str; 5] = [
+    "telemetry.csv",
+    "summary.json",
+    "plots.png",
+    "final.png",
+    "run.gif",
+];
+
+/// Removes an earlier run's results from `dir` (its frames too).
+fn remove_stale(dir: &Path) -> anyhow::Result<()> {
+    let gone = |p: &Path| match std::fs::remove_file(p) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(anyhow::Error::new(e).context(format!("{}: cannot remove the earlier run's file", p.display())))
+        }
+        _ => Ok(()),
+    };
+    for name in FINALS {
+        gone(&dir.join(name))?;
+        gone(&omnibot::files::partial_path(&dir.join(name)))?;
+    }
+    if let Ok(frames) = std::fs::read_dir(dir.join("frames")) {
+        for f in frames.flatten() {
+            let name = f.file_name().to_string_lossy().into_owned();
+            if name.starts_with("frame-") && (name.ends_with(".png") || name.ends_with(".png.partial")) {
+                gone(&f.path())?;
+            }
+        }
+    }
+    Ok(())
+}
+
+impl OutDir {
+    fn create(dir: &Path, names: Vec<String>) -> Result<Self, Failure> {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create the output directory", dir.display()))
+            .map_err(failed)?;
+        remove_stale(dir).map_err(failed)?;
+        let tmp = dir.join("telemetry.csv.partial");
+        let file = std::fs::File::create(&tmp)
+            .with_context(|| format!("{}: cannot write", tmp.display()))
+            .map_err(failed)?;
+        let telemetry = CsvWriter::new(BufWriter::new(file), names)
+            .with_context(|| format!("{}: cannot write", tmp.display()))
+            .map_err(failed)?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            telemetry,
+        })
+    }
+
+    fn finish(self, summary: &Summary) -> anyhow::Result<()> {
+        let tmp = self.dir.join("telemetry.csv.partial");
+        self.telemetry
+            .finish()
+            .with_context(|| format!("{}: cannot write", tmp.display()))?;
+        std::fs::rename(&tmp, self.dir.join("telemetry.csv"))
+            .with_context(|| format!("{}: cannot rename", tmp.display()))?;
+        let json_tmp = self.dir.join("summary.json.partial");
+        let mut text = serde_json::to_string_pretty(summary)?;
+        text.push('\n');
+        std::fs::write(&json_tmp, text)
+            .with_context(|| format!("{}: cannot write", json_tmp.display()))?;
+        std::fs::rename(&json_tmp, self.dir.join("summary.json"))
+            .with_context(|| format!("{}: cannot rename", json_tmp.display()))?;
+        Ok(())
+    }
+}
+
+
+/// The renderer, options and frame series of `run --out DIR`.
+struct RunPictures {
+    renderer: omnibot::render::Renderer,
+    opts: RenderOptions,
+    frames: Option<FrameSeries>,
+}
+
+pub fn run(
+    path: &Path,
+    out: Option<&Path>,
+    json: bool,
+    duration: Option<f64>,
+    plant: Option<PlantArg>,
+    allow_long: bool,
+    pics_args: &PictureArgs,
+) -> Result<(), Failure> {
+    let pics = pics_args;
+    let scene = Scene::load(path).map_err(bad_input)?;
+    let mut sim = new_sim(&scene, plant, duration, allow_long)?;
+    let names: Vec<String> = sim.robot_names().into_iter().map(String::from).collect();
+    let mut out_dir = match out {
+        Some(dir) => Some(OutDir::create(dir, names.clone())?),
+        None => None,
+    };
+    let limits: Vec<f64> = sim
+        .robot_params()
+        .iter()
+        .map(|p| p.voltage_limit_v)
+        .collect();
+    let mut plots = out.map(|_| RunPlots::new(&names, &limits));
+    // The renderer comes up before the run, so that a missing adapter fails at once.
+    let mut pictures = match out {
+        Some(dir) if !pics.no_render => {
+            let opts = RenderOptions {
+                width: pics.size.0,
+                height: pics.size.1,
+                camera: pics.camera.into(),
+            };
+            let renderer =
+                pictures::renderer(pics.adapter.as_deref(), &opts).map_err(|f| Failure {
+                    code: f.code,
+                    error: anyhow::anyhow!(
+                        "{:#}; pass --no-render to run without final.png",
+                        f.error
+                    ),
+                })?;
+            let frames = if pics.frames.is_some() || pics.gif {
+                Some(FrameSeries::new(
+                    pics.frames.unwrap_or(60),
+                    sim.duration_s(),
+                    pics.frames.map(|_| dir.join("frames")),
+                    pics.gif.then(|| dir.join("run.gif")).as_deref(),
+                )?)
+            } else {
+                None
+            };
+            Some(RunPictures {
+                renderer,
+                opts,
+                frames,
+            })
+        }
+        _ => None,
+    };
+
+    let bar = ProgressBar::with_draw_target(Some(sim.progress().1), ProgressDrawTarget::hidden());
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} sim {msg} [{bar:30}] {percent}% eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let show_bar = !json && std::io::stderr().is_terminal();
+    let start = Instant::now();
+    // Time spent drawing frames, kept out of the simulation's wall time.
+    let mut picture_time = Duration::ZERO;
+    let dt_s = scene.dt_s;
+    let mut write_error: Option<std::io::Error> = None;
+    loop {
+        if let Some(RunPictures {
+            renderer,
+            opts,
+            frames: Some(f),
+        }) = pictures.as_mut()
+            && f.due(sim.time_s(), dt_s)
+        {
+            let t0 = Instant::now();
+            f.take(renderer, opts, &sim.snapshot(), dt_s)?;
+            picture_time += t0.elapsed();
+        }
+        if sim.is_done() {
+            break;
+        }
+        let mut record = |row: &omnibot::sim::Row| {
+            if let Some(p) = plots.as_mut() {
+                p.record(row);
+            }
+            if let Some(o) = out_dir.as_mut()
+                && write_error.is_none()
+                && let Err(e) = o.telemetry.write(row)
+            {
+                write_error = Some(e);
+            }
+        };
+        if let Err(e) = sim.advance(&mut record) {
+            bar.finish_and_clear();
+            let mut failure = sim_failure(e);
+            if let Some(o) = out_dir {
+                // Keep what was recorded: it shows how the run went wrong.
+                let kept = o.dir.join("telemetry.csv.partial");
+                failure.error = match o.telemetry.finish() {
+                    Ok(_) => anyhow::anyhow!(
+                        "{:#} (telemetry up to the failure is kept in {})",
+                        failure.error,
+                        kept.display()
+                    ),
+                    Err(w) => anyhow::anyhow!(
+                        "{:#} (writing {} failed too: {w})",
+                        failure.error,
+                        kept.display()
+                    ),
+                };
+            }
+            return Err(failure);
+        }
+        let (done, _) = sim.progress();
+        if done % 8192 == 0 {
+            // Only runs that last longer than a second get a bar.
+            if show_bar && bar.is_hidden() && start.elapsed() > Duration::from_secs(1) {
+                bar.set_draw_target(ProgressDrawTarget::stderr());
+            }
+            bar.set_position(done);
+            bar.set_message(format!("t = {:.1} s", sim.time_s()));
+        }
+    }
+    bar.finish_and_clear();
+    if let Some(e) = write_error {
+        return Err(failed(
+            anyhow::Error::new(e).context("cannot write telemetry"),
+        ));
+    }
+    let summary = sim.summary(start.elapsed().saturating_sub(picture_time).as_secs_f64());
+    let mut wrote: Vec<String> = vec!["telemetry.csv".into(), "summary.json".into()];
+    if let Some(o) = out_dir {
+        let dir = o.dir.clone();
+        o.finish(&summary).map_err(failed)?;
+        if let Some(p) = &plots {
+            let title = format!("{} on the {} plant", summary.scene, summary.plant);
+            p.write_png(&title, &dir.join("plots.png"))
+                .map_err(failed)?;
+            wrote.push("plots.png".into());
+        }
+        if let Some(mut pics) = pictures {
+            let img = pics
+                .renderer
+                .render(&sim.snapshot(), &pics.opts)
+                .map_err(render_failure)?;
+            write_png(&img, &dir.join("final.png")).map_err(render_failure)?;
+            wrote.push("final.png".into());
+            if let Some(f) = pics.frames {
+                let n = f.finish()?;
+                if pics_args.frames.is_some() {
+                    wrote.push(format!("frames/ ({n} PNGs)"));
+                }
+                if pics_args.gif {
+                    wrote.push(format!("run.gif ({n} frames)"));
+                }
+            }
+        }
+    }
+    if json {
+        let text = serde_json::to_string_pretty(&summary).map_err(failed)?;
+        outln!("{text}");
+    } else {
+        print_table(&summary);
+        if let Some(dir) = out {
+            let list: Vec<String> = wrote
+                .iter()
+                .map(|w| format!("{}/{w}", dir.display()))
+                .collect();
+            outln!("wrote {}", list.join(", "));
+        }
+    }
+    Ok(())
+}
+
+fn opt(v: Option<f64>, scale: f64, prec: usize) -> String {
+    v.map_or("—".into(), |x| format!("{:.*}", prec, x * scale))
+}
+
+fn print_table(s: &Summary) {
+    outln!(
+        "scene {} on the {} plant: {:.1} s simulated in {} steps ({:.3} s wall, {:.1}× real time)",
+        s.scene,
+        s.plant,
+        s.sim_time_s,
+        s.steps,
+        s.wall_time_s,
+        s.sim_time_s / s.wall_time_s.max(1e-9)
+    );
+    let header = [
+        "robot",
+        "ctrl",
+        "rms mm",
+        "rms½ mm",
+        "final mm",
+        "final °",
+        "settle s",
+        "max|U| V",
+        "req V",
+        "sat %",
+        "dev mm",
+        "m̂ kg",
+        "Ĵ kg·m²",
+        "k̂ N",
+    ];
+    let rows: Vec<Vec<String>> = s
+        .robots
+        .iter()
+        .map(|r| {
+            let f = &r.figures;
+            vec![
+                r.name.clone(),
+                r.controller.clone(),
+                format!("{:.3}", f.rms_position_error_m * 1e3),
+                format!("{:.3}", f.rms_position_error_last_half_m * 1e3),
+                format!("{:.3}", f.final_position_error_m * 1e3),
+                format!("{:.3}", f.final_heading_error_rad.to_degrees()),
+                opt(f.settling_time_s, 1.0, 2),
+                format!("{:.2}", f.max_abs_voltage_v),
+                format!("{:.1}", f.max_requested_voltage_v),
+                format!("{:.1}", f.saturated_fraction * 100.0),
+                opt(f.max_path_deviation_m, 1e3, 2),
+                opt(r.m_hat, 1.0, 2),
+                opt(r.j_hat, 1.0, 2),
+                opt(r.k_hat, 1.0, 2),
+            ]
+        })
+        .collect();
+    let mut widths: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
+    for row in &rows {
+        for (w, c) in widths.iter_mut().zip(row) {
+            *w = (*w).max(c.chars().count());
+        }
+    }
+    let line = |cells: Vec<String>| {
+        let parts: Vec<String> = cells
+            .iter()
+            .zip(&widths)
+            .enumerate()
+            .map(|(i, (c, w))| {
+                if i < 2 {
+                    format!("{c:<w$}")
+                } else {
+                    format!("{c:>w$}")
+                }
+            })
+            .collect();
+        outln!("{}", parts.join("  "));
+    };
+    line(header.iter().map(|h| h.to_string()).collect());
+    for row in rows {
+        line(row);
+    }
+    if s.robots
+        .iter()
+        .any(|r| r.figures.rms_position_error_after_event_m.is_some())
+    {
+        for r in &s.robots {
+            outln!(
+                "  {}: rms error after its first event {} mm",
+                r.name,
+                opt(r.figures.rms_position_error_after_event_m, 1e3, 3)
+            );
+        }
+    }
+}
