@@ -276,6 +276,8 @@ impl Sim {
             PlantChoice::Analytic => false,
             PlantChoice::Rapier => true,
         };
+        // Scenes built or edited in code have not been through `Scene::parse`.
+        scene.check()?;
         let settings = scene
             .plant
             .rapier_settings(scene.robots_collide, &scene.obstacles);

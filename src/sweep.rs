@@ -110,7 +110,11 @@ impl ParamRange {
             .ok()
             .and_then(|n| usize::try_from(n).ok())
             .filter(|n| (*n as u64) <= MAX_RUNS)
-            .ok_or_else(|| bad(format!("N = `{n}` is not a whole number from 1 to {MAX_RUNS}")))?;
+            .ok_or_else(|| {
+                bad(format!(
+                    "N = `{n}` is not a whole number from 1 to {MAX_RUNS}"
+                ))
+            })?;
         if n == 0 {
             return Err(bad("N = 0: a range needs at least one value".into()));
         }
@@ -199,7 +203,10 @@ impl SweepPlan {
             .and_then(|p| p.checked_mul(self.runs_per_point.max(1)))
             .filter(|t| *t <= MAX_RUNS);
         total.ok_or_else(|| SweepError::TooMany {
-            runs: self.points().unwrap_or(u64::MAX).saturating_mul(self.runs_per_point.max(1)),
+            runs: self
+                .points()
+                .unwrap_or(u64::MAX)
+                .saturating_mul(self.runs_per_point.max(1)),
             scope: String::new(),
             limit: format!("at most {MAX_RUNS} in all"),
             advice: "no sweep goes past a billion runs; use fewer points or runs per point".into(),

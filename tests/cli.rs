@@ -195,7 +195,10 @@ fn events_must_name_a_robot_and_keep_the_mass_positive() {
         "],\n    events: [(at_s: 1.0, action: AddPayload(mass_kg: -40.0))],\n)",
     );
     assert_eq!(code, 2);
-    assert_one_line_error(&err, &["drop.ron:11:26: events[0].action:", "must stay > 0"]);
+    assert_one_line_error(
+        &err,
+        &["drop.ron:11:26: events[0].action:", "must stay > 0"],
+    );
 }
 
 #[test]
@@ -355,7 +358,11 @@ fn a_closed_stdout_ends_the_run_quietly_instead_of_panicking() {
 fn robot_names_with_commas_and_quotes_are_quoted_in_the_telemetry() {
     let dir = temp_dir("csv-names");
     let file = dir.join("s.ron");
-    std::fs::write(&file, GOOD.replace("name: \"r\"", "name: \"left, \\\"fast\\\"\"")).unwrap();
+    std::fs::write(
+        &file,
+        GOOD.replace("name: \"r\"", "name: \"left, \\\"fast\\\"\""),
+    )
+    .unwrap();
     let out_dir = dir.join("out");
     let out = omnibot(&[
         "run",
@@ -364,7 +371,11 @@ fn robot_names_with_commas_and_quotes_are_quoted_in_the_telemetry() {
         out_dir.to_str().unwrap(),
         "--no-render",
     ]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let csv = std::fs::read_to_string(out_dir.join("telemetry.csv")).unwrap();
     let row = csv.lines().nth(1).unwrap();
     assert!(row.contains(",\"left, \"\"fast\"\"\","), "{row}");
@@ -390,7 +401,13 @@ fn a_failed_rerun_leaves_no_earlier_results_beside_its_partial_telemetry() {
     let out_dir = dir.join("out");
     let good = dir.join("good.ron");
     std::fs::write(&good, GOOD).unwrap();
-    let o = omnibot(&["run", good.to_str().unwrap(), "--out", out_dir.to_str().unwrap(), "--no-render"]);
+    let o = omnibot(&[
+        "run",
+        good.to_str().unwrap(),
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--no-render",
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(out_dir.join("summary.json").exists() && out_dir.join("plots.png").exists());
     let faithful = scene_path("paper-line-faithful.ron");
@@ -406,7 +423,10 @@ fn a_failed_rerun_leaves_no_earlier_results_beside_its_partial_telemetry() {
     assert_eq!(o.status.code(), Some(1));
     assert!(out_dir.join("telemetry.csv.partial").exists());
     for f in ["telemetry.csv", "summary.json", "plots.png"] {
-        assert!(!out_dir.join(f).exists(), "{f} of the earlier run is still there");
+        assert!(
+            !out_dir.join(f).exists(),
+            "{f} of the earlier run is still there"
+        );
     }
 }
 
@@ -417,14 +437,20 @@ fn negative_numbers_reach_the_range_checks() {
     std::fs::write(&file, GOOD).unwrap();
     let f = file.to_str().unwrap();
     for (args, want) in [
-        (vec!["run", f, "--duration", "-1"], "must be a finite number of seconds > 0, got -1"),
+        (
+            vec!["run", f, "--duration", "-1"],
+            "must be a finite number of seconds > 0, got -1",
+        ),
         (vec!["run", f, "--out", "/tmp/x", "--frames", "-3"], "-3"),
         (vec!["bench", "--runs", "-2"], "-2"),
     ] {
         let out = omnibot(&args);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
-        assert!(!stderr.contains("unexpected argument"), "{args:?}: {stderr}");
+        assert!(
+            !stderr.contains("unexpected argument"),
+            "{args:?}: {stderr}"
+        );
         assert!(stderr.contains(want), "{args:?}: {stderr}");
     }
 }
@@ -435,7 +461,14 @@ fn frames_and_long_runs_are_bounded_with_the_way_beyond() {
     let file = dir.join("s.ron");
     std::fs::write(&file, GOOD).unwrap();
     let f = file.to_str().unwrap();
-    let out = omnibot(&["run", f, "--out", dir.join("o").to_str().unwrap(), "--frames", "1000000000"]);
+    let out = omnibot(&[
+        "run",
+        f,
+        "--out",
+        dir.join("o").to_str().unwrap(),
+        "--frames",
+        "1000000000",
+    ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("1000000000 is not in 1..=10000"));
     let long = dir.join("long.ron");
@@ -443,9 +476,16 @@ fn frames_and_long_runs_are_bounded_with_the_way_beyond() {
     let out = omnibot(&["check", long.to_str().unwrap()]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(stderr.contains("2.000e9 plant steps") && stderr.contains("--allow-long"), "{stderr}");
+    assert!(
+        stderr.contains("2.000e9 plant steps") && stderr.contains("--allow-long"),
+        "{stderr}"
+    );
     let out = omnibot(&["check", long.to_str().unwrap(), "--allow-long"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 #[test]
@@ -480,6 +520,11 @@ fn exit_codes_follow_one_rule_bad_input_2_failed_output_1() {
         vec!["render", f, "--out", "x.png", "--size", "0x10"],
     ] {
         let out = omnibot(&args);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     }
 }

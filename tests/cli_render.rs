@@ -78,7 +78,10 @@ fn bad_sizes_times_paths_and_adapters_are_refused() {
     let out = omnibot(&["render", &line, "--out", "/nonexistent/dir/shot.png"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{stderr}");
-    assert!(stderr.contains("/nonexistent/dir/shot.png: cannot write"), "{stderr}");
+    assert!(
+        stderr.contains("/nonexistent/dir/shot.png: cannot write"),
+        "{stderr}"
+    );
     assert_bad_input(
         &omnibot(&["render", &line, "--out", png, "--adapter", "no-such-gpu"]),
         &["no graphics adapter: wanted an adapter matching `no-such-gpu`; found llvmpipe"],
@@ -247,6 +250,58 @@ fn a_frame_too_large_for_the_adapter_is_refused_before_the_run() {
         "--size",
         "16384x16384",
     ]);
-    assert_bad_input(&out, &["image size 16384x16384 is too large", "largest buffer"]);
+    assert_bad_input(
+        &out,
+        &["image size 16384x16384 is too large", "largest buffer"],
+    );
     assert!(!png.exists());
+}
+
+#[test]
+fn hundreds_of_robots_fit_in_one_picture() {
+    // Once one vertex buffer past ~400 robots: "Buffer size .. is greater than the maximum".
+    let dir = temp_dir("crowd");
+    let robots: Vec<String> = (0..450)
+        .map(|i| {
+            format!(
+                "(start: (x: {}, y: {}))",
+                f64::from(i % 25) * 0.8,
+                f64::from(i / 25) * 0.8
+            )
+        })
+        .collect();
+    let file = dir.join("crowd.ron");
+    std::fs::write(
+        &file,
+        format!("Scene(duration_s: 0.05, robots: [{}])", robots.join(", ")),
+    )
+    .unwrap();
+    let png = dir.join("crowd.png");
+    let out = omnibot(&[
+        "render",
+        file.to_str().unwrap(),
+        "--out",
+        png.to_str().unwrap(),
+        "--size",
+        "320x180",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let img = image::open(&png).unwrap().to_rgba8();
+    // Robots all over the frame: most columns have a pixel far from the ground's grey.
+    let coloured = (0..img.width())
+        .filter(|&x| {
+            (0..img.height()).any(|y| {
+                let p = img.get_pixel(x, y).0;
+                p[0].abs_diff(p[1]) > 60 || p[1].abs_diff(p[2]) > 60
+            })
+        })
+        .count();
+    assert!(
+        coloured > img.width() as usize / 2,
+        "{coloured} coloured columns"
+    );
 }

@@ -21,17 +21,43 @@ const SEED: u64 = 0x0bad_5eed;
 const MUTANTS: usize = 560;
 
 fn mutants() -> usize {
-    std::env::var("OMNIBOT_MUTANTS").ok().and_then(|v| v.parse().ok()).unwrap_or(MUTANTS)
+    std::env::var("OMNIBOT_MUTANTS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(MUTANTS)
 }
 
 fn seed() -> u64 {
-    std::env::var("OMNIBOT_SEED").ok().and_then(|v| v.parse().ok()).unwrap_or(SEED)
+    std::env::var("OMNIBOT_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(SEED)
 }
 
 /// Numbers a mutation puts in place of a number.
 const NUMBERS: [&str; 22] = [
-    "0", "0.0", "-0.0", "-1", "1", "-1.0", "1e-9", "1e-300", "1e9", "1e30", "-1e30", "1e300",
-    "NaN", "inf", "-inf", "0.5", "3", "4294967295", "18446744073709551616", "1.5", "1e6", "0.3",
+    "0",
+    "0.0",
+    "-0.0",
+    "-1",
+    "1",
+    "-1.0",
+    "1e-9",
+    "1e-300",
+    "1e9",
+    "1e30",
+    "-1e30",
+    "1e300",
+    "NaN",
+    "inf",
+    "-inf",
+    "0.5",
+    "3",
+    "4294967295",
+    "18446744073709551616",
+    "1.5",
+    "1e6",
+    "0.3",
 ];
 
 /// Tokens a mutation inserts.
@@ -56,16 +82,17 @@ fn shipped() -> Vec<(String, String)> {
     out
 }
 
+/// Byte ranges in a text.
+type Spans = Vec<(usize, usize)>;
+
 /// Byte ranges of the number tokens and of the identifiers of `text`.
-fn spans(text: &str) -> (Vec<(usize, usize)>, Vec<(usize, usize)>) {
+fn spans(text: &str) -> (Spans, Spans) {
     let b = text.as_bytes();
     let (mut nums, mut idents) = (Vec::new(), Vec::new());
     let mut i = 0;
     while i < b.len() {
         let c = b[i];
-        if c.is_ascii_digit()
-            || (c == b'-' && b.get(i + 1).is_some_and(u8::is_ascii_digit))
-        {
+        if c.is_ascii_digit() || (c == b'-' && b.get(i + 1).is_some_and(u8::is_ascii_digit)) {
             let s = i;
             i += 1;
             while i < b.len() && (b[i].is_ascii_alphanumeric() || b[i] == b'.' || b[i] == b'_')
@@ -184,6 +211,7 @@ fn hand_made() -> Vec<(String, String)> {
         ("substeps-max", r("plant: Rapier(substeps: 255), duration_s: 1.0, robots: [()]")),
         ("rollers-light-wheels", r("plant: Rapier(wheels: Rollers, wheel_mass_kg: 0.01), duration_s: 1.0, robots: [()]")),
         ("payload-negative-rapier", r("plant: Rapier(), duration_s: 2.0, robots: [()], events: [(at_s: 0.5, action: AddPayload(mass_kg: -34.0))]")),
+        ("obstacle-analytic", r("duration_s: 1.0, robots: [()],\n obstacles: [Box(center_m: (1.0, 0.0), size_m: (0.1, 0.1, 0.1))]")),
         ("deep", format!("Scene(duration_s: 1.0, robots: [()], description: {}1{})", "(".repeat(5000), ")".repeat(5000))),
     ]
     .into_iter()
@@ -250,7 +278,11 @@ fn exercise(name: &str, text: &str, plots: bool) -> Outcome {
             Ok(s) => s,
         };
         let names: Vec<String> = sim.robot_names().into_iter().map(String::from).collect();
-        let limits: Vec<f64> = sim.robot_params().iter().map(|p| p.voltage_limit_v).collect();
+        let limits: Vec<f64> = sim
+            .robot_params()
+            .iter()
+            .map(|p| p.voltage_limit_v)
+            .collect();
         let mut rp = RunPlots::new(&names, &limits);
         let outcome = match sim.run(&mut |row| rp.record(row)) {
             Ok(()) => Outcome::Ran,
@@ -308,28 +340,58 @@ fn the_hand_made_cases_are_refused_or_handled_as_asked() {
     let cases = hand_made();
     let text = |n: &str| cases.iter().find(|c| c.0 == n).unwrap().1.clone();
     let refuse = |n: &str, want: &str| {
-        let e = Scene::parse(&text(n), "x.ron").err().unwrap_or_else(|| panic!("{n} accepted"));
+        let e = Scene::parse(&text(n), "x.ron")
+            .err()
+            .unwrap_or_else(|| panic!("{n} accepted"));
         let msg = e.to_string();
         assert!(msg.contains(want), "{n}: {msg}");
         assert!(located(&msg, "x.ron"), "{n}: {msg}");
     };
-    refuse("wheel-too-big", "robots[0].params.wheel_radius_m: a wheel of radius 0.3 m does not fit a base of radius 0.23 m");
+    refuse(
+        "wheel-too-big",
+        "robots[0].params.wheel_radius_m: a wheel of radius 0.3 m does not fit a base of radius 0.23 m",
+    );
     refuse("tiny-base", "wheel_radius_m");
-    refuse("huge-ellipse", "robots[0].reference.radii_m: 200000000000 m is beyond the world's ±10000 m");
-    refuse("far-goal", "robots[0].reference.pose.x: 1000000 m is beyond the world's");
+    refuse(
+        "huge-ellipse",
+        "robots[0].reference.radii_m: 200000000000 m is beyond the world's ±10000 m",
+    );
+    refuse(
+        "far-goal",
+        "robots[0].reference.pose.x: 1000000 m is beyond the world's",
+    );
     refuse("far-obstacle", "obstacles[0].center_m:");
-    refuse("seed-fraction", "`seed`: expected a whole number >= 0, got 1.5");
+    refuse(
+        "seed-fraction",
+        "`seed`: expected a whole number >= 0, got 1.5",
+    );
     refuse("seed-negative", "expected a whole number >= 0, got -3");
     refuse("empty-new-path", "a new path needs at least one pose");
-    refuse("light-chassis", "robots[0].params.mass_kg: robot \"robot\" of mass 0.1 kg");
+    refuse(
+        "light-chassis",
+        "robots[0].params.mass_kg: robot \"robot\" of mass 0.1 kg",
+    );
     refuse("name-newline", "control characters");
-    refuse("event-at-end", "events[0].at_s: 1 s is at or after the end of the scene (1 s)");
+    refuse(
+        "event-at-end",
+        "events[0].at_s: 1 s is at or after the end of the scene (1 s)",
+    );
     refuse("many-pulses", "pulses_per_rev");
     refuse("record-fast", "record_rate_hz");
     refuse("substeps-max", "plant.substeps: 255");
     refuse("rollers-light-wheels", "plant.wheel_mass_kg");
     refuse("payload-negative-rapier", "events[0].action:");
-    refuse("tiny-dt", "dt_s: 0.000000001 s is finer than the finest step");
+    refuse(
+        "tiny-dt",
+        "dt_s: 0.000000001 s is finer than the finest step",
+    );
+    // Obstacles are the Rapier plant's: the analytic run refuses them, pointing at them.
+    let s = Scene::parse(&text("obstacle-analytic"), "x.ron").unwrap();
+    let e = Sim::new(&s, PlantChoice::Scene, None)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(e.starts_with("x.ron:2:2: obstacles: the scene has 1 obstacle(s), which only the Rapier plant simulates"), "{e}");
     // Accepted: a BOM, a name with a comma (quoted in CSV), a zone over the whole plane.
     for n in ["bom", "name-comma", "zone-everywhere"] {
         Scene::parse(&text(n), "x.ron").unwrap_or_else(|e| panic!("{n}: {e}"));
@@ -338,9 +400,19 @@ fn the_hand_made_cases_are_refused_or_handled_as_asked() {
 
 #[test]
 fn a_run_past_a_billion_steps_is_refused_with_its_estimate_and_the_way_to_insist() {
-    let s = Scene::parse("Scene(duration_s: 3000.0, dt_s: 1e-6, robots: [()])", "x.ron").unwrap();
-    let e = Sim::new(&s, PlantChoice::Scene, None).err().expect("refused").to_string();
-    assert!(e.contains("3.000e9 plant steps for 1 robot(s), about 17 min on the analytic plant"), "{e}");
+    let s = Scene::parse(
+        "Scene(duration_s: 3000.0, dt_s: 1e-6, robots: [()])",
+        "x.ron",
+    )
+    .unwrap();
+    let e = Sim::new(&s, PlantChoice::Scene, None)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        e.contains("3.000e9 plant steps for 1 robot(s), about 17 min on the analytic plant"),
+        "{e}"
+    );
     assert!(e.contains("--allow-long"), "{e}");
     // On rollers an hour comes sooner than a billion steps.
     let s = Scene::parse(
@@ -348,8 +420,14 @@ fn a_run_past_a_billion_steps_is_refused_with_its_estimate_and_the_way_to_insist
         "x.ron",
     )
     .unwrap();
-    let e = Sim::new(&s, PlantChoice::Scene, None).err().expect("refused").to_string();
-    assert!(e.contains("about 5.1 h on the Rapier (roller wheels) plant"), "{e}");
+    let e = Sim::new(&s, PlantChoice::Scene, None)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        e.contains("about 5.1 h on the Rapier (roller wheels) plant"),
+        "{e}"
+    );
     assert!(Sim::new_unbounded(&s, PlantChoice::Scene, Some(0.01)).is_ok());
 }
 
@@ -372,7 +450,7 @@ fn csv_records(text: &str) -> Vec<String> {
     let mut cur = String::new();
     for line in text.split_inclusive('\n') {
         cur.push_str(line);
-        if cur.matches('"').count() % 2 == 0 {
+        if cur.matches('"').count().is_multiple_of(2) {
             out.push(cur.trim_end_matches('\n').to_string());
             cur.clear();
         }
@@ -386,7 +464,10 @@ fn check_outputs(name: &str, dir: &Path, code: i32, pictures: bool) {
     let finals = ["telemetry.csv", "summary.json", "plots.png", "final.png"];
     if code != 0 {
         for f in finals {
-            assert!(!dir.join(f).exists(), "{name}: failed (exit {code}) but left {f}");
+            assert!(
+                !dir.join(f).exists(),
+                "{name}: failed (exit {code}) but left {f}"
+            );
         }
         return;
     }
@@ -420,6 +501,16 @@ fn the_binary_checks_and_runs_a_sample_of_the_corpus_with_and_without_pictures()
     for _ in 0..40 {
         picked.push(mutants[rng.usize(..mutants.len())]);
     }
+    // Not a scene at all: an endless device and a directory.
+    for path in ["/dev/zero", "/tmp"] {
+        let out = omnibot(&["check", path]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{path}: {stderr}");
+        assert!(
+            stderr.starts_with(&format!("error: {path}: cannot read the scene: ")),
+            "{stderr}"
+        );
+    }
     let start = Instant::now();
     let (mut ran, mut drew, mut failed) = (0, 0, 0);
     for (k, (name, text)) in picked.iter().enumerate() {
@@ -429,10 +520,19 @@ fn the_binary_checks_and_runs_a_sample_of_the_corpus_with_and_without_pictures()
         let check = omnibot(&["check", f]);
         let stderr = String::from_utf8_lossy(&check.stderr).into_owned();
         let code = check.status.code().unwrap_or(-1);
-        assert!((0..=2).contains(&code) && !stderr.contains("panicked"), "{name}: check exit {code}: {stderr}");
+        assert!(
+            (0..=2).contains(&code) && !stderr.contains("panicked"),
+            "{name}: check exit {code}: {stderr}"
+        );
         if code == 2 {
-            let line = stderr.lines().find(|l| l.starts_with("error: ")).unwrap_or("");
-            assert!(located(line.trim_start_matches("error: "), f), "{name}: {stderr}");
+            let line = stderr
+                .lines()
+                .find(|l| l.starts_with("error: "))
+                .unwrap_or("");
+            assert!(
+                located(line.trim_start_matches("error: "), f),
+                "{name}: {stderr}"
+            );
             continue;
         }
         let out_dir = tmp.join(format!("out-{k}"));
@@ -440,7 +540,14 @@ fn the_binary_checks_and_runs_a_sample_of_the_corpus_with_and_without_pictures()
         std::fs::create_dir_all(&out_dir).unwrap();
         std::fs::write(out_dir.join("summary.json"), "{\"stale\": true}").unwrap();
         let pictures = k % 5 == 0;
-        let mut args = vec!["run", f, "--duration", "1", "--out", out_dir.to_str().unwrap()];
+        let mut args = vec![
+            "run",
+            f,
+            "--duration",
+            "1",
+            "--out",
+            out_dir.to_str().unwrap(),
+        ];
         if pictures {
             args.extend(["--frames", "2", "--size", "320x200"]);
         } else {
@@ -451,8 +558,14 @@ fn the_binary_checks_and_runs_a_sample_of_the_corpus_with_and_without_pictures()
         let took = t0.elapsed();
         let stderr = String::from_utf8_lossy(&run.stderr).into_owned();
         let code = run.status.code().unwrap_or(-1);
-        assert!((0..=2).contains(&code) && !stderr.contains("panicked"), "{name}: run exit {code}: {stderr}");
-        assert!(took < Duration::from_secs(30), "{name}: `run --duration 1` took {took:?}");
+        assert!(
+            (0..=2).contains(&code) && !stderr.contains("panicked"),
+            "{name}: run exit {code}: {stderr}"
+        );
+        assert!(
+            took < Duration::from_secs(30),
+            "{name}: `run --duration 1` took {took:?}"
+        );
         check_outputs(name, &out_dir, code, pictures);
         ran += 1;
         drew += usize::from(pictures && code == 0);
@@ -463,5 +576,8 @@ fn the_binary_checks_and_runs_a_sample_of_the_corpus_with_and_without_pictures()
         picked.len(),
         start.elapsed().as_secs_f64()
     );
-    assert!(ran >= 15 && drew >= 3, "the sample exercises too little: {ran} run, {drew} drawn");
+    assert!(
+        ran >= 15 && drew >= 3,
+        "the sample exercises too little: {ran} run, {drew} drawn"
+    );
 }

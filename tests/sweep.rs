@@ -185,17 +185,33 @@ fn a_different_sweep_into_the_same_out_is_refused_not_taken_for_done() {
     let line = scene_path("paper-line.ron");
     let ellipse = scene_path("paper-ellipse.ron");
     let (code, _, err) = run_args(&[
-        "sweep", line.to_str().unwrap(), "--param", "mass=30..40:3", "--out", out,
+        "sweep",
+        line.to_str().unwrap(),
+        "--param",
+        "mass=30..40:3",
+        "--out",
+        out,
     ]);
     assert_eq!(code, 0, "{err}");
     // Another scene and parameter: refused, and the first sweep's lines are left alone.
     let before = std::fs::read_to_string(dir.join("d/runs.jsonl")).unwrap();
     let (code, _, err) = run_args(&[
-        "sweep", ellipse.to_str().unwrap(), "--param", "inertia=5..15:3", "--out", out,
+        "sweep",
+        ellipse.to_str().unwrap(),
+        "--param",
+        "inertia=5..15:3",
+        "--out",
+        out,
     ]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("runs.jsonl: holds runs of a different sweep"), "{err}");
-    assert_eq!(std::fs::read_to_string(dir.join("d/runs.jsonl")).unwrap(), before);
+    assert!(
+        err.contains("runs.jsonl: holds runs of a different sweep"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("d/runs.jsonl")).unwrap(),
+        before
+    );
     // The same scene with another range, another seed or another plant: refused too.
     for extra in [
         vec!["--param", "mass=30..50:3"],
@@ -207,14 +223,25 @@ fn a_different_sweep_into_the_same_out_is_refused_not_taken_for_done() {
         args.extend(["--out", out]);
         let (code, _, err) = run_args(&args);
         assert_eq!(code, 2, "{extra:?}: {err}");
-        assert!(err.contains("holds runs of a different sweep"), "{extra:?}: {err}");
+        assert!(
+            err.contains("holds runs of a different sweep"),
+            "{extra:?}: {err}"
+        );
     }
     // The same sweep again resumes: nothing new to run.
     let (code, stdout, err) = run_args(&[
-        "sweep", line.to_str().unwrap(), "--param", "mass=30..40:3", "--out", out,
+        "sweep",
+        line.to_str().unwrap(),
+        "--param",
+        "mass=30..40:3",
+        "--out",
+        out,
     ]);
     assert_eq!(code, 0, "{err}");
-    assert!(stdout.contains("(0 new, 3 already there, 0 failed)"), "{stdout}");
+    assert!(
+        stdout.contains("(0 new, 3 already there, 0 failed)"),
+        "{stdout}"
+    );
 }
 
 #[test]
@@ -225,11 +252,22 @@ fn sweep_merge_refuses_missing_foreign_and_incomplete_shards() {
     for i in 1..=2 {
         let shard = format!("{i}/2");
         sweep(&scene, &dir.join(format!("s{i}")), &["--shard", &shard]);
-        shards.push(dir.join(format!("s{i}/runs-shard-{i}-of-2.jsonl")).to_string_lossy().into_owned());
+        shards.push(
+            dir.join(format!("s{i}/runs-shard-{i}-of-2.jsonl"))
+                .to_string_lossy()
+                .into_owned(),
+        );
     }
     // Shard 2 of the same grid on the other plant: another sweep.
-    sweep(&scene, &dir.join("r2"), &["--shard", "2/2", "--plant", "rapier"]);
-    let foreign = dir.join("r2/runs-shard-2-of-2.jsonl").to_string_lossy().into_owned();
+    sweep(
+        &scene,
+        &dir.join("r2"),
+        &["--shard", "2/2", "--plant", "rapier"],
+    );
+    let foreign = dir
+        .join("r2/runs-shard-2-of-2.jsonl")
+        .to_string_lossy()
+        .into_owned();
     let out = dir.join("m");
     let out = out.to_str().unwrap();
     let merge = |files: &[&str], extra: &[&str]| {
@@ -247,12 +285,18 @@ fn sweep_merge_refuses_missing_foreign_and_incomplete_shards() {
     assert!(err.contains("shards of different sweeps"), "{err}");
     let (code, _, err) = merge(&[&shards[0]], &[]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("the files hold 4 of the sweep's 8 runs: 4 missing (runs 1, 3, 5, 7)"), "{err}");
+    assert!(
+        err.contains("the files hold 4 of the sweep's 8 runs: 4 missing (runs 1, 3, 5, 7)"),
+        "{err}"
+    );
     assert!(!dir.join("m/runs.jsonl").exists());
     // Asked for, a partial merge goes ahead and says so.
     let (code, stdout, err) = merge(&[&shards[0]], &["--partial"]);
     assert_eq!(code, 0, "{err}");
-    assert!(stdout.contains("partial: 4 of the sweep's 8 runs are missing"), "{stdout}");
+    assert!(
+        stdout.contains("partial: 4 of the sweep's 8 runs are missing"),
+        "{stdout}"
+    );
     let (code, _, err) = merge(&[&shards[0], &shards[1]], &[]);
     assert_eq!(code, 0, "{err}");
 }
@@ -269,19 +313,38 @@ fn a_write_error_mid_sweep_cuts_the_file_back_to_whole_lines() {
         scene,
         out.display()
     );
-    let o = std::process::Command::new("bash").args(["-c", &cmd]).output().unwrap();
+    let o = std::process::Command::new("bash")
+        .args(["-c", &cmd])
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("cannot write") && err.contains("cut back to its last whole line"), "{err}");
+    assert!(
+        err.contains("cannot write") && err.contains("cut back to its last whole line"),
+        "{err}"
+    );
     let text = std::fs::read_to_string(out.join("runs.jsonl")).unwrap();
     assert!(!text.is_empty() && text.ends_with('\n'), "torn: {text:?}");
     for l in text.lines() {
         serde_json::from_str::<serde_json::Value>(l).unwrap_or_else(|e| panic!("{e}: {l}"));
     }
     // Room again: the rerun resumes and completes.
-    let o = omnibot(&["sweep", &scene, "--param", "mass=30..45:16", "--out", out.to_str().unwrap()]);
+    let o = omnibot(&[
+        "sweep",
+        &scene,
+        "--param",
+        "mass=30..45:16",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(std::fs::read_to_string(out.join("runs.jsonl")).unwrap().lines().count(), 16);
+    assert_eq!(
+        std::fs::read_to_string(out.join("runs.jsonl"))
+            .unwrap()
+            .lines()
+            .count(),
+        16
+    );
 }
 
 #[test]
@@ -310,14 +373,50 @@ fn three_dots_a_swept_seed_and_unbounded_sizes_are_handled_as_asked() {
     assert!(err.contains("takes whole numbers"), "{err}");
     // Sizes that would allocate without bound.
     for (args, want) in [
-        (vec!["--param", "mass=1..2:1000000000"], "at most 1000000 run in one process: split it into at least 1000 shards with --shard I/1000"),
-        (vec!["--param", "mass=1..2:100000", "--param", "inertia=1..2:100000"], "no sweep goes past a billion runs"),
-        (vec!["--param", "mass=1..2:2", "--runs-per-point", "4294967295"], "no sweep goes past a billion runs"),
-        (vec!["--param", "mass=1..2:2", "--runs-per-point", "2000000"], "at most 1000000 run in one process"),
-        (vec!["--param", "mass=1..2:2", "--monte-carlo", "4294967295"], "no sweep goes past a billion runs"),
-        (vec!["--param", "mass=1..2:2", "--monte-carlo", "3000000", "--shard", "2/2"], "the sweep has 1500000 run(s) in shard 2/2 of 3000000; at most 1000000 run in one process: split it into at least 3 shards"),
-        (vec!["--param", "mass=1..2:2", "--jobs", "4294967295"], "4294967295 is not in 1..=256"),
-        (vec!["--param", "mass=1..2:2", "--jobs", "5000"], "5000 is not in 1..=256"),
+        (
+            vec!["--param", "mass=1..2:1000000000"],
+            "at most 1000000 run in one process: split it into at least 1000 shards with --shard I/1000",
+        ),
+        (
+            vec![
+                "--param",
+                "mass=1..2:100000",
+                "--param",
+                "inertia=1..2:100000",
+            ],
+            "no sweep goes past a billion runs",
+        ),
+        (
+            vec!["--param", "mass=1..2:2", "--runs-per-point", "4294967295"],
+            "no sweep goes past a billion runs",
+        ),
+        (
+            vec!["--param", "mass=1..2:2", "--runs-per-point", "2000000"],
+            "at most 1000000 run in one process",
+        ),
+        (
+            vec!["--param", "mass=1..2:2", "--monte-carlo", "4294967295"],
+            "no sweep goes past a billion runs",
+        ),
+        (
+            vec![
+                "--param",
+                "mass=1..2:2",
+                "--monte-carlo",
+                "3000000",
+                "--shard",
+                "2/2",
+            ],
+            "the sweep has 1500000 run(s) in shard 2/2 of 3000000; at most 1000000 run in one process: split it into at least 3 shards",
+        ),
+        (
+            vec!["--param", "mass=1..2:2", "--jobs", "4294967295"],
+            "4294967295 is not in 1..=256",
+        ),
+        (
+            vec!["--param", "mass=1..2:2", "--jobs", "5000"],
+            "5000 is not in 1..=256",
+        ),
     ] {
         let mut a = vec!["sweep", scene.as_str()];
         a.extend(args.iter());
@@ -326,6 +425,42 @@ fn three_dots_a_swept_seed_and_unbounded_sizes_are_handled_as_asked() {
         let (code, _, err) = run_args(&a);
         assert_eq!(code, 2, "{args:?}: {err}");
         assert!(err.contains(want), "{args:?}: {err}");
-        assert!(t.elapsed().as_secs() < 10, "{args:?} took {:?}", t.elapsed());
+        assert!(
+            t.elapsed().as_secs() < 10,
+            "{args:?} took {:?}",
+            t.elapsed()
+        );
     }
+}
+
+#[test]
+fn swept_values_that_break_a_rule_fail_their_run_with_the_reason_not_the_sweep() {
+    // A wheel larger than the base once panicked inside the physics in a worker thread.
+    let dir = temp_dir("rules");
+    let scene = short_scene(&dir);
+    let out = dir.join("d");
+    let (code, _, err) = run_args(&[
+        "sweep",
+        &scene,
+        "--plant",
+        "rapier",
+        "--param",
+        "robots.0.params.wheel_radius_m=0.1..0.3:3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(out.join("runs.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let ok: Vec<bool> = lines.iter().map(|l| l["ok"].as_bool().unwrap()).collect();
+    assert_eq!(ok, [true, true, false]);
+    let reason = lines[2]["error"].as_str().unwrap();
+    assert!(
+        reason.contains("robots[0].params.wheel_radius_m: a wheel of radius 0.3 m does not fit"),
+        "{reason}"
+    );
 }

@@ -9,7 +9,9 @@ mod barrel;
 mod rapier;
 
 pub use analytic::AnalyticPlant;
-pub use rapier::{chassis_share, Obstacle, ROLLERS_DT_S, RapierPlant, RapierSettings, WheelModel, Zone};
+pub use rapier::{
+    Obstacle, ROLLERS_DT_S, RapierPlant, RapierSettings, WheelModel, Zone, chassis_share,
+};
 
 use crate::robot::Vec3;
 

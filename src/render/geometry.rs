@@ -123,7 +123,13 @@ const MAX_DASHES: f32 = 20_000.0;
 const MAX_GRID_LINES: f32 = 200.0;
 
 fn v3(x: f64, y: f64, z: f64) -> Vec3 {
-    let far = |v: f64| if v.is_nan() { 0.0 } else { v.clamp(-FAR_M, FAR_M) };
+    let far = |v: f64| {
+        if v.is_nan() {
+            0.0
+        } else {
+            v.clamp(-FAR_M, FAR_M)
+        }
+    };
     let (x, y) = (far(x), far(y));
     Vec3::new(x as f32, y as f32, z as f32)
 }

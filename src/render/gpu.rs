@@ -430,7 +430,7 @@ impl Gpu {
                 height,
                 reason: format!(
                     "its {} MiB of pixels exceed this adapter's largest buffer ({} MiB); at most about {} megapixels",
-                    row * u64::from(height) >> 20,
+                    (row * u64::from(height)) >> 20,
                     self.max_buffer_bytes >> 20,
                     self.max_buffer_bytes / 4 / 1_000_000
                 ),

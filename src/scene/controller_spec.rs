@@ -1,12 +1,12 @@
 //! Controllers of a scene: the adaptive law, fixed gains, open-loop scripts, and building them.
 
 use super::{check, defaults};
-use serde::{Deserialize, Serialize};
 use crate::control::{
     AdaptOptions, AntiWindup, Backstepping, Controller, Estimates, Gains, Saturation, SignMode,
     Sine, VoltageScript,
 };
 use crate::robot::{RobotParams, Vec3};
+use serde::{Deserialize, Serialize};
 
 /// Which controller drives a robot.
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -167,7 +167,6 @@ pub struct SineSpec {
     pub offset_v: f64,
 }
 
-
 impl Default for FixedSpec {
     /// As `Fixed()` in a scene.
     fn default() -> Self {
@@ -246,4 +245,3 @@ pub fn build_controller(spec: &ControllerSpec, params: &RobotParams) -> Box<dyn 
         }),
     }
 }
-

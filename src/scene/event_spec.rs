@@ -1,8 +1,8 @@
 //! Timed events of a scene: payloads, mass changes, friction, pushes, new goals and paths.
 
 use super::check;
-use serde::{Deserialize, Serialize};
 use super::{FrictionSpec, LimitsSpec, PoseSpec};
+use serde::{Deserialize, Serialize};
 
 /// A timed event.
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -53,4 +53,3 @@ pub enum ActionSpec {
         limits: LimitsSpec,
     },
 }
-

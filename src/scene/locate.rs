@@ -154,7 +154,10 @@ fn tokens(text: &str) -> Vec<(Tok<'_>, usize, usize)> {
                 // Numbers and anything else: one token up to the next delimiter.
                 while i < chars.len()
                     && !chars[i].1.is_whitespace()
-                    && !matches!(chars[i].1, '(' | ')' | '[' | ']' | '{' | '}' | ',' | ':' | '"')
+                    && !matches!(
+                        chars[i].1,
+                        '(' | ')' | '[' | ']' | '{' | '}' | ',' | ':' | '"'
+                    )
                 {
                     advance(&mut i, &mut line, &mut col);
                 }

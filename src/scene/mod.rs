@@ -26,11 +26,14 @@ pub use event_spec::*;
 pub use plant_spec::*;
 pub use reference_spec::*;
 pub use robot_spec::*;
-pub use validate::{MAX_ROBOTS, WORLD_HALF_SIZE_M};
+pub use validate::{MAX_ROBOTS, MAX_SUBSTEPS, MIN_DT_S, WORLD_HALF_SIZE_M};
 
 use serde::{Deserialize, Serialize};
 use std::path::Path as FsPath;
 use std::sync::Arc;
+
+/// The largest scene file read (bytes).
+pub const MAX_SCENE_BYTES: u64 = 10_000_000;
 
 /// Why a scene could not be loaded.
 #[derive(Debug, thiserror::Error)]
@@ -115,7 +118,6 @@ pub struct Scene {
     pub source: Option<Arc<Source>>,
 }
 
-
 /// The RON dialect of scene files: `Some(..)` may be left out, and enum variants wrapping a struct
 /// may be written `Adaptive(k_p: ..)` instead of `Adaptive((k_p: ..))`.
 fn ron_options() -> ron::Options {
@@ -128,11 +130,24 @@ fn ron_options() -> ron::Options {
 impl Scene {
     /// Reads and validates a scene file.
     pub fn load(path: &FsPath) -> Result<Scene, SceneError> {
+        use std::io::Read;
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
+        let io = |reason: String| SceneError::Io {
             file: file.clone(),
-            reason: e.to_string(),
-        })?;
+            reason,
+        };
+        // Read at most one byte past the limit: /dev/zero or a runaway file is refused, not slurped.
+        let mut bytes = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|f| f.take(MAX_SCENE_BYTES + 1).read_to_end(&mut bytes))
+            .map_err(|e| io(e.to_string()))?;
+        if bytes.len() as u64 > MAX_SCENE_BYTES {
+            return Err(io(format!(
+                "the file is larger than {} MB; a scene is at most that",
+                MAX_SCENE_BYTES / 1_000_000
+            )));
+        }
+        let text = String::from_utf8(bytes).map_err(|e| io(format!("not UTF-8 text ({e})")))?;
         let mut scene = Scene::parse(&text, &file)?;
         if scene.name.is_none() {
             scene.name = path.file_stem().map(|s| s.to_string_lossy().into_owned());
@@ -171,7 +186,7 @@ impl Scene {
             file: file.to_string(),
             locations: locate::Locations::of(text),
         }));
-        scene.validate()?;
+        scene.check()?;
         Ok(scene)
     }
 

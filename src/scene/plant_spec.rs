@@ -1,8 +1,8 @@
 //! The plant part of a scene: analytic or Rapier, wheel model, friction, zones and obstacles.
 
 use super::{check, defaults};
-use serde::{Deserialize, Serialize};
 use crate::plant::{Friction, Obstacle, RapierSettings, WheelModel, Zone};
+use serde::{Deserialize, Serialize};
 
 /// The plant a scene runs on.
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -228,4 +228,3 @@ impl FrictionSpec {
         }
     }
 }
-

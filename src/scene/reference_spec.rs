@@ -1,11 +1,11 @@
 //! References of a scene: poses, smooth goals, paths, lines, ellipses and figure-eights.
 
-use super::{check, defaults};
-use serde::{Deserialize, Serialize};
 use super::PoseSpec;
+use super::{check, defaults};
 use crate::reference::{Heading, Limits, Path, PathError, Reference};
 use crate::robot::Vec3;
 use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
 
 /// Limits of a path or smooth goal.
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq)]
@@ -195,4 +195,3 @@ impl ReferenceSpec {
         })
     }
 }
-

@@ -1,10 +1,10 @@
 //! One robot of a scene: its parameters, start pose, sensor, controller and reference.
 
-use super::{check, defaults};
-use serde::{Deserialize, Serialize};
 use super::{ControllerSpec, ReferenceSpec};
+use super::{check, defaults};
 use crate::robot::{RobotParams, Vec3};
 use crate::sensor::{Odometry, Sensor};
+use serde::{Deserialize, Serialize};
 
 /// One robot of a scene.
 #[derive(Debug, Clone, Deserialize, Serialize)]
@@ -37,7 +37,10 @@ pub enum SensorSpec {
     /// Wheel encoders dead-reckoned through P⁻¹ (§4.1).
     Encoders {
         /// Pulses per hub revolution (the paper's: 300).
-        #[serde(default = "defaults::pulses_per_rev", deserialize_with = "check::whole")]
+        #[serde(
+            default = "defaults::pulses_per_rev",
+            deserialize_with = "check::whole"
+        )]
         pulses_per_rev: u32,
         /// Count both edges of both channels (×4), as the paper's HCTL-2020 counters do.
         #[serde(default = "defaults::yes")]
@@ -123,4 +126,3 @@ impl PoseSpec {
         Vec3::new(self.x, self.y, self.theta)
     }
 }
-

@@ -38,7 +38,9 @@ impl Scene {
         }
     }
 
-    pub(super) fn validate(&mut self) -> Result<(), SceneError> {
+    /// Checks the rules across fields (what parsing alone cannot see). `Scene::parse` runs it, and
+    /// so does `Sim::new`, for scenes built or edited in code (sweeps, the sandbox, the library).
+    pub fn check(&self) -> Result<(), SceneError> {
         let ratio = 1.0 / (self.control_rate_hz * self.dt_s);
         if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-6 * ratio {
             return Err(self.invalid(
@@ -102,7 +104,9 @@ impl Scene {
                     ));
                 }
             }
-            let settings = self.plant.rapier_settings(self.robots_collide, &self.obstacles);
+            let settings = self
+                .plant
+                .rapier_settings(self.robots_collide, &self.obstacles);
             self.check_rapier(&settings)?;
         }
         Ok(())
@@ -154,7 +158,10 @@ impl Scene {
             if p.base_radius_m > 100.0 {
                 return Err(self.invalid(
                     format!("robots[{i}].params.base_radius_m"),
-                    format!("{} m: a robot's base radius is at most 100 m", p.base_radius_m),
+                    format!(
+                        "{} m: a robot's base radius is at most 100 m",
+                        p.base_radius_m
+                    ),
                 ));
             }
             if let super::SensorSpec::Encoders { pulses_per_rev, .. } = r.sensor
@@ -336,7 +343,10 @@ impl Scene {
         {
             return Err(self.invalid(
                 "plant.substeps",
-                format!("{}: from 1 to {MAX_SUBSTEPS} solver iterations a step", r.substeps),
+                format!(
+                    "{}: from 1 to {MAX_SUBSTEPS} solver iterations a step",
+                    r.substeps
+                ),
             ));
         }
         let m_w = settings.wheel_mass_kg;

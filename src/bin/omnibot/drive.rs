@@ -1,7 +1,7 @@
 //! `omnibot drive`: the interactive sandbox window.
 
-use crate::{Failure, PlantArg, bad_input, failed, plant_choice, sim_failure};
 use crate::pictures::{self, render_failure};
+use crate::{Failure, PlantArg, bad_input, failed, plant_choice, sim_failure};
 use omnibot::scene::Scene;
 use std::path::{Path, PathBuf};
 

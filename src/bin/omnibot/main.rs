@@ -209,8 +209,8 @@ enum Command {
         /// Print the results as JSON lines.
         #[arg(long)]
         json: bool,
-        /// Timed runs per plant (after one warm-up).
-        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..))]
+        /// Timed runs per plant (after one warm-up; at most 1000).
+        #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
         runs: u32,
         /// Measure the renderer instead: frame time at 1280x720 with the ellipse's full 60 s trail.
         #[arg(long)]
@@ -436,7 +436,6 @@ fn main() -> ExitCode {
     }
 }
 
-
 fn plant_choice(plant: Option<PlantArg>) -> PlantChoice {
     match plant {
         None => PlantChoice::Scene,
@@ -444,4 +443,3 @@ fn plant_choice(plant: Option<PlantArg>) -> PlantChoice {
         Some(PlantArg::Rapier) => PlantChoice::Rapier,
     }
 }
-

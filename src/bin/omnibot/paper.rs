@@ -1,8 +1,8 @@
 //! `omnibot paper`: the paper's three experiments (§4), written up in DIR/report.md.
 
-use crate::{Failure, failed};
 use crate::PaperPlant;
 use crate::pictures::{self, render_failure};
+use crate::{Failure, failed};
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use omnibot::render::RenderOptions;

@@ -1,7 +1,7 @@
 //! `omnibot render`: simulate a scene to a time and draw that instant into a PNG.
 
-use crate::{Failure, PlantArg, bad_input, new_sim, sim_failure};
 use crate::pictures::{self, CameraArg, render_failure};
+use crate::{Failure, PlantArg, bad_input, new_sim, sim_failure};
 use omnibot::render::{RenderOptions, write_png};
 use omnibot::scene::Scene;
 use std::path::Path;

@@ -1,8 +1,8 @@
 //! `omnibot run`: simulate a scene, print each robot's figures, and write its files and pictures.
 
-use crate::{Failure, PlantArg, bad_input, failed, new_sim, sim_failure};
 use crate::PictureArgs;
 use crate::pictures::{self, FrameSeries, render_failure};
+use crate::{Failure, PlantArg, bad_input, failed, new_sim, sim_failure};
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use omnibot::metrics::Summary;
@@ -34,9 +34,9 @@ const FINALS: [&str; 5] = [
 /// Removes an earlier run's results from `dir` (its frames too).
 fn remove_stale(dir: &Path) -> anyhow::Result<()> {
     let gone = |p: &Path| match std::fs::remove_file(p) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-            Err(anyhow::Error::new(e).context(format!("{}: cannot remove the earlier run's file", p.display())))
-        }
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(anyhow::Error::new(e).context(
+            format!("{}: cannot remove the earlier run's file", p.display()),
+        )),
         _ => Ok(()),
     };
     for name in FINALS {
@@ -46,7 +46,9 @@ fn remove_stale(dir: &Path) -> anyhow::Result<()> {
     if let Ok(frames) = std::fs::read_dir(dir.join("frames")) {
         for f in frames.flatten() {
             let name = f.file_name().to_string_lossy().into_owned();
-            if name.starts_with("frame-") && (name.ends_with(".png") || name.ends_with(".png.partial")) {
+            if name.starts_with("frame-")
+                && (name.ends_with(".png") || name.ends_with(".png.partial"))
+            {
                 gone(&f.path())?;
             }
         }
@@ -90,7 +92,6 @@ impl OutDir {
         Ok(())
     }
 }
-
 
 /// The renderer, options and frame series of `run --out DIR`.
 struct RunPictures {

@@ -169,7 +169,14 @@ pub fn sweep(scene_path: &Path, specs: &[String], o: Options, out: &Path) -> Res
             pool.install(|| {
                 use rayon::prelude::*;
                 pending.par_iter().for_each_with(tx, |tx, spec| {
-                    let _ = tx.send(run_point(base, plan, spec, fingerprint, sweep_total, allow_long));
+                    let _ = tx.send(run_point(
+                        base,
+                        plan,
+                        spec,
+                        fingerprint,
+                        sweep_total,
+                        allow_long,
+                    ));
                 });
             });
         });
@@ -180,7 +187,10 @@ pub fn sweep(scene_path: &Path, specs: &[String], o: Options, out: &Path) -> Res
             }
             if write_error.is_none() {
                 let text = format!("{line}\n");
-                match writer.write_all(text.as_bytes()).and_then(|_| writer.flush()) {
+                match writer
+                    .write_all(text.as_bytes())
+                    .and_then(|_| writer.flush())
+                {
                     Ok(()) => whole_len += text.len() as u64,
                     Err(e) => write_error = Some((e, cut_back(&writer, whole_len))),
                 }
