@@ -97,7 +97,8 @@ const SCENES: [(&str, &str); 9] = [
     ("push.ron", include_str!("../../assets/scenes/push.ron")),
 ];
 
-/// An interactive session is long; the clock needs an end.
+/// An interactive session is long; the clock needs an end. It runs in real time, so the limit on
+/// run lengths (`Sim::new`) does not apply.
 const SESSION_S: f64 = 24.0 * 3600.0;
 /// Trail points drawn per robot (60 s at 100 Hz).
 const DRAWN_TRAIL: usize = 6000;
@@ -188,7 +189,7 @@ impl Session {
             Some(s) => s.clone(),
             None => Scene::parse(PLAYGROUND, "playground.ron")?,
         };
-        let sim = Sim::new(&scene, opts.plant, Some(SESSION_S))?;
+        let sim = Sim::new_unbounded(&scene, opts.plant, Some(SESSION_S))?;
         let aspect = opts.size.0 as f32 / opts.size.1.max(1) as f32;
         let camera = OrbitCamera::framing(&sim.snapshot(), aspect, opts.top);
         Ok(Self {
@@ -222,7 +223,7 @@ impl Session {
     }
 
     fn load(&mut self, scene: Scene) -> Result<(), AppError> {
-        self.sim = Sim::new(&scene, self.opts.plant, Some(SESSION_S))?;
+        self.sim = Sim::new_unbounded(&scene, self.opts.plant, Some(SESSION_S))?;
         self.robot = first_robot(&self.sim);
         self.scene = scene;
         self.adaptive = true;
