@@ -512,12 +512,15 @@ fn markdown<'a>(
                 }
             }
         }
+    }
+    // The figures after the whole table: an image inside it would end the table there.
+    s.push('\n');
+    for &kind in kinds {
         if let Some(Ok(_)) = get(Experiment::Payload, kind) {
             let k = kind.label();
-            let _ = writeln!(s, "\n![payload on {k}](payload-{k}.png)\n");
+            let _ = writeln!(s, "![payload on {k}](payload-{k}.png)\n");
         }
     }
-    s.push('\n');
 
     s.push_str(&reading(kinds, get));
     s

@@ -355,6 +355,12 @@ impl Sim {
             };
             let goal = reference.goal();
             let segment = goal.map(|g| ([start.x, start.y], [g.x, g.y]));
+            // Before the first tick the robot is where it starts: a picture at t = 0 shows that.
+            let at_rest = RobotState {
+                pose: start,
+                twist: Vec3::zeros(),
+            };
+            let reference_now = reference.sample(0.0);
             let first_event_s = events
                 .iter()
                 .find(|e| e.robot.is_none_or(|r| r == i))
@@ -373,9 +379,9 @@ impl Sim {
                 },
                 Sensed {
                     sensor: spec.sensor.build(&params, start),
-                    state: RobotState::default(),
-                    measured: RobotState::default(),
-                    reference: RefSample::default(),
+                    state: at_rest,
+                    measured: at_rest,
+                    reference: reference_now,
                     height_m: None,
                 },
                 params,
@@ -671,6 +677,43 @@ impl Sim {
             zones: self.plant.zones(),
             obstacles: self.plant.obstacles(),
         }
+    }
+
+    /// What a fixed camera must show to follow the whole run: the snapshot now, with each robot's
+    /// reference sampled over the entire run and the poses its events send it to added to its
+    /// trail. For framing a series of pictures once (GIFs, frame sequences), not for drawing.
+    pub fn framing_snapshot(&self) -> Snapshot {
+        let mut snap = self.snapshot();
+        let duration_s = self.clock.total_steps as f64 * self.clock.dt_s;
+        let n = 4 * REFERENCE_PATH_POINTS;
+        let mut q = self.world.query::<(&RobotId, &Tracking)>();
+        for (id, tracking) in q.iter() {
+            let Some(r) = snap.robots.get_mut(id.0) else {
+                continue;
+            };
+            r.reference_path = (0..=n)
+                .map(|k| {
+                    let z = tracking
+                        .reference
+                        .sample(duration_s * k as f64 / n as f64)
+                        .z;
+                    [z.x, z.y]
+                })
+                .collect();
+            for e in &self.events {
+                if e.robot.is_some_and(|i| i != id.0) {
+                    continue;
+                }
+                match &e.action {
+                    ActionSpec::NewGoal { pose, .. } => r.trail.push([pose.x, pose.y]),
+                    ActionSpec::NewPath { poses, .. } => {
+                        r.trail.extend(poses.iter().map(|p| [p.x, p.y]));
+                    }
+                    _ => {}
+                }
+            }
+        }
+        snap
     }
 
     /// The figures so far; `wall_time_s` is the caller's measurement.

@@ -305,3 +305,113 @@ fn hundreds_of_robots_fit_in_one_picture() {
         "{coloured} coloured columns"
     );
 }
+
+/// The pixel column where the green y axis is drawn: the one with the most axis-green pixels in
+/// the top rows of the frame, a margin no robot reaches.
+fn y_axis_column(img: &image::RgbaImage) -> u32 {
+    (0..img.width())
+        .max_by_key(|&x| {
+            (0..img.height() / 10)
+                .filter(|&y| {
+                    let p = img.get_pixel(x, y).0;
+                    p[0] < 90 && p[1] > 110 && p[2] < 90
+                })
+                .count()
+        })
+        .unwrap()
+}
+
+#[test]
+fn frames_of_a_run_hold_the_camera_still_and_start_at_the_start_poses() {
+    let dir = temp_dir("still");
+    let out = dir.join("out");
+    let o = omnibot(&[
+        "run",
+        &scene("paper-ellipse.ron"),
+        "--out",
+        out.to_str().unwrap(),
+        "--frames",
+        "4",
+        "--size",
+        "320x180",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let cols: Vec<u32> = (0..4)
+        .map(|k| {
+            let img = image::open(out.join(format!("frames/frame-{k:04}.png")))
+                .unwrap()
+                .to_rgba8();
+            y_axis_column(&img)
+        })
+        .collect();
+    assert!(
+        cols.iter().all(|c| *c == cols[0]),
+        "the origin moves: {cols:?}"
+    );
+    // Frame 0 of the fleet shows five robots apart, not one pile at the origin.
+    let png = dir.join("fleet0.png");
+    let o = omnibot(&[
+        "render",
+        &scene("fleet.ron"),
+        "--at",
+        "0",
+        "--out",
+        png.to_str().unwrap(),
+        "--size",
+        "320x180",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = image::open(&png).unwrap().to_rgba8();
+    // The fleet's first robot is blue (Tableau 10), its fourth orange: both drawn, apart.
+    let centroid = |want: [u8; 3]| {
+        let (mut sx, mut n) = (0u64, 0u64);
+        for (x, _, p) in img.enumerate_pixels() {
+            if (0..3).all(|c| p.0[c].abs_diff(want[c]) < 25) {
+                sx += u64::from(x);
+                n += 1;
+            }
+        }
+        assert!(n > 50, "no robot of colour {want:?}");
+        sx / n
+    };
+    let (blue, orange) = (centroid([31, 119, 180]), centroid([255, 127, 14]));
+    assert!(
+        blue.abs_diff(orange) > 30,
+        "blue at {blue}, orange at {orange}"
+    );
+}
+
+#[test]
+fn robots_on_top_of_each_other_draw_one_over_the_other_without_speckle() {
+    // Two robots a tenth of a millimetre and a hundredth of a radian apart (two controllers on one
+    // path): the second is drawn over the first, not a speckle of both colours.
+    let dir = temp_dir("zfight");
+    let file = dir.join("pair.ron");
+    std::fs::write(
+        &file,
+        "Scene(duration_s: 0.01, robots: [(name: \"a\"), (name: \"b\", start: (x: 0.0001, theta: 0.01))])",
+    )
+    .unwrap();
+    let png = dir.join("pair.png");
+    let o = omnibot(&[
+        "render",
+        file.to_str().unwrap(),
+        "--out",
+        png.to_str().unwrap(),
+        "--at",
+        "0",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = image::open(&png).unwrap().to_rgba8();
+    let count = |want: [u8; 3]| {
+        img.pixels()
+            .filter(|p| (0..3).all(|c| p.0[c].abs_diff(want[c]) < 40))
+            .count()
+    };
+    let (blue, red) = (count([31, 119, 180]), count([214, 39, 40]));
+    assert!(red > 10_000, "{red} red pixels");
+    assert!(
+        blue < red / 200,
+        "{blue} blue pixels show through {red} red ones"
+    );
+}

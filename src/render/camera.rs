@@ -147,7 +147,21 @@ impl Camera {
                 // Start from the bounding sphere, then close in until the bounds' corners (up to
                 // robot height) fill 90 % of the frame; the projection scales about as 1/distance.
                 let mut dist = half[0].hypot(half[1]).max(0.3) / (0.5 * fov_y).sin();
-                let corners: Vec<Vec3> = [0.0, 0.15]
+                // Up to the top of the tallest robot with its payloads.
+                let top = snap
+                    .robots
+                    .iter()
+                    .flat_map(|r| {
+                        let chassis = r.chassis_height_m.unwrap_or(r.wheel_radius_m) + 0.05;
+                        r.payloads
+                            .iter()
+                            .map(|p| p.center_m[2] + 0.5 * p.size_m[2])
+                            .chain([chassis, r.wheel_radius_m * 2.0])
+                    })
+                    .filter(|z| z.is_finite())
+                    .fold(0.15_f64, f64::max)
+                    .min(10.0) as f32;
+                let corners: Vec<Vec3> = [0.0, top]
                     .iter()
                     .flat_map(|&z| {
                         [bounds.min, bounds.max]

@@ -210,11 +210,13 @@ impl SceneGeometry {
                     MEASURED_WIDTH_PX,
                 );
             }
-            g.polyline(&r.trail, Z_PATH, color, TRAIL_WIDTH_PX);
+            // Later robots' trails over earlier ones where they coincide, not interleaved.
+            let z_trail = Z_PATH + (i % 8) as f32 * 1e-4;
+            g.polyline(&r.trail, z_trail, color, TRAIL_WIDTH_PX);
             if let Some(goal) = r.goal {
                 g.arrow(goal, r.base_radius_m as f32, shade(color, 0.7));
             }
-            g.robot(r, color);
+            g.robot(r, color, i);
         }
         g
     }
@@ -254,10 +256,13 @@ impl SceneGeometry {
         }
     }
 
-    fn robot(&mut self, r: &RobotSnapshot, color: Color) {
+    /// Robot number `index`: robots that overlap (two on one path) are lifted apart by half a
+    /// millimetre each, so that one is drawn on top of the other instead of a speckle of both.
+    fn robot(&mut self, r: &RobotSnapshot, color: Color, index: usize) {
         let wheel_r = r.wheel_radius_m as f32;
         let base_l = r.base_radius_m as f32;
-        let zc = r.chassis_height_m.unwrap_or(r.wheel_radius_m) as f32;
+        let lift = (index % 8) as f32 * 5e-4;
+        let zc = r.chassis_height_m.unwrap_or(r.wheel_radius_m) as f32 + lift;
         let yaw = r.pose[2] as f32;
         let centre = Vec3::new(r.pose[0] as f32, r.pose[1] as f32, zc);
         let body = Quat::from_rotation_z(yaw);

@@ -149,7 +149,18 @@ impl Renderer {
         snap: &Snapshot,
         opts: &RenderOptions,
     ) -> Result<RgbaImage, RenderError> {
-        let bounds = Bounds::of(snap);
+        self.render_framed(snap, opts, &Bounds::of(snap))
+    }
+
+    /// Draws `snap` with the camera framing `bounds` (the same for every frame of a series, so
+    /// that the picture holds still while the robots move).
+    pub fn render_framed(
+        &mut self,
+        snap: &Snapshot,
+        opts: &RenderOptions,
+        bounds: &Bounds,
+    ) -> Result<RgbaImage, RenderError> {
+        let bounds = *bounds;
         let geometry = SceneGeometry::build(snap, &bounds);
         let aspect = opts.width.max(1) as f32 / opts.height.max(1) as f32;
         let camera = Camera::frame(opts.camera, snap, &bounds, aspect);

@@ -103,6 +103,8 @@ pub fn check_writable(path: &Path) -> Result<(), Failure> {
 
 /// Frames taken at evenly spaced times of a run, written as PNGs and/or a GIF.
 pub struct FrameSeries {
+    /// What every frame shows: the whole run, framed once.
+    bounds: omnibot::render::Bounds,
     times_s: Vec<f64>,
     next: usize,
     png_dir: Option<PathBuf>,
@@ -115,6 +117,7 @@ impl FrameSeries {
     pub fn new(
         count: u32,
         duration_s: f64,
+        framing: &Snapshot,
         png_dir: Option<PathBuf>,
         gif: Option<&Path>,
     ) -> Result<Self, Failure> {
@@ -136,6 +139,7 @@ impl FrameSeries {
                 .collect()
         };
         Ok(Self {
+            bounds: omnibot::render::Bounds::of(framing),
             times_s,
             next: 0,
             png_dir,
@@ -160,7 +164,9 @@ impl FrameSeries {
         dt_s: f64,
     ) -> Result<(), Failure> {
         while self.due(snap.t_s, dt_s) {
-            let img = renderer.render(snap, opts).map_err(render_failure)?;
+            let img = renderer
+                .render_framed(snap, opts, &self.bounds)
+                .map_err(render_failure)?;
             if let Some(d) = &self.png_dir {
                 write_png(&img, &d.join(format!("frame-{:04}.png", self.next)))
                     .map_err(render_failure)?;

@@ -143,6 +143,7 @@ pub fn run(
                 Some(FrameSeries::new(
                     pics.frames.unwrap_or(60),
                     sim.duration_s(),
+                    &sim.framing_snapshot(),
                     pics.frames.map(|_| dir.join("frames")),
                     pics.gif.then(|| dir.join("run.gif")).as_deref(),
                 )?)
