@@ -148,6 +148,11 @@ impl FrameSeries {
         })
     }
 
+    /// What every frame of the series shows.
+    pub fn bounds(&self) -> &omnibot::render::Bounds {
+        &self.bounds
+    }
+
     /// Whether a frame is due at simulated time `t_s` on a clock of step `dt_s`.
     pub fn due(&self, t_s: f64, dt_s: f64) -> bool {
         self.times_s

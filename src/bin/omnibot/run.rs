@@ -246,10 +246,13 @@ pub fn run(
             wrote.push("plots.png".into());
         }
         if let Some(mut pics) = pictures {
-            let img = pics
-                .renderer
-                .render(&sim.snapshot(), &pics.opts)
-                .map_err(render_failure)?;
+            // With a frame series, final.png is its last frame: the same framing.
+            let snap = sim.snapshot();
+            let img = match &pics.frames {
+                Some(f) => pics.renderer.render_framed(&snap, &pics.opts, f.bounds()),
+                None => pics.renderer.render(&snap, &pics.opts),
+            }
+            .map_err(render_failure)?;
             write_png(&img, &dir.join("final.png")).map_err(render_failure)?;
             wrote.push("final.png".into());
             if let Some(f) = pics.frames {
