@@ -68,6 +68,8 @@ pub struct RobotBrief {
     pub pose: [f64; 3],
     /// |Ż_r| now (mixed units: a "still" test).
     pub reference_speed: f64,
+    /// Z_r now (x m, y m, θ rad).
+    pub reference_pose: [f64; 3],
     pub estimates: Option<Estimates>,
 }
 
@@ -107,6 +109,8 @@ struct Drive {
 /// segment (straightness).
 struct Tracking {
     reference: Reference,
+    /// The scene's own reference, to go back to after the user drove the robot by hand.
+    scene_reference: Reference,
     goal: Option<Vec3>,
     segment: Option<([f64; 2], [f64; 2])>,
 }
@@ -373,6 +377,7 @@ impl Sim {
                     output: ControlOutput::default(),
                 },
                 Tracking {
+                    scene_reference: reference.clone(),
                     reference,
                     goal,
                     segment,
@@ -512,6 +517,26 @@ impl Sim {
         }
     }
 
+    /// Gives the robot named `name` back its scene reference (the one it had at the start; events
+    /// since then are not replayed), from the next tick.
+    pub fn restore_reference(&mut self, name: &str) -> Result<(), SimError> {
+        let mut found = false;
+        for (n, tracking, drive) in self.world.query_mut::<(&Name, &mut Tracking, &mut Drive)>() {
+            if n.0 == name {
+                found = true;
+                drive.controller.on_new_reference();
+                tracking.reference = tracking.scene_reference.clone();
+                tracking.goal = tracking.reference.goal();
+                tracking.segment = None;
+            }
+        }
+        if found {
+            Ok(())
+        } else {
+            Err(SimError::UnknownRobot(name.to_string()))
+        }
+    }
+
     /// Replaces the ground's friction patches (ice, carpet) from the next step; false when the
     /// plant has none (the analytic plant).
     pub fn set_zones(&mut self, zones: Vec<crate::plant::Zone>) -> bool {
@@ -534,6 +559,7 @@ impl Sim {
                 RobotBrief {
                     pose: sensed.state.pose.into(),
                     reference_speed: r.dz.norm(),
+                    reference_pose: r.z.into(),
                     estimates: drive.controller.estimates(),
                 }
             })

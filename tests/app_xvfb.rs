@@ -23,6 +23,11 @@ const PANEL_PX: u32 = 300;
 /// Runs `omnibot drive` on the test scene under Xvfb with `actions` (shell, `$WID` is the window)
 /// and returns the state file's JSON.
 fn drive(dir: &Path, actions: &str) -> serde_json::Value {
+    drive_scene(dir, SCENE, actions)
+}
+
+/// As `drive`, on the scene `text`.
+fn drive_scene(dir: &Path, text: &str, actions: &str) -> serde_json::Value {
     for tool in ["xvfb-run", "xdotool"] {
         let found = Command::new("sh")
             .args(["-c", &format!("command -v {tool}")])
@@ -33,7 +38,7 @@ fn drive(dir: &Path, actions: &str) -> serde_json::Value {
         assert!(found, "{tool} is missing: apt-get install -y xvfb xdotool");
     }
     let scene = dir.join("scene.ron");
-    std::fs::write(&scene, SCENE).unwrap();
+    std::fs::write(&scene, text).unwrap();
     let state = dir.join("state.json");
     let script = format!(
         r#"
@@ -168,4 +173,76 @@ fn holding_d_drives_the_robot_along_plus_x() {
         "robot drifted: {p:?}"
     );
     screenshot(&dir);
+}
+
+/// Two robots on ellipses of their own, the first adaptive, the second with fixed gains.
+const ELLIPSES: &str = r#"Scene(
+    name: "two-ellipses",
+    duration_s: 60.0,
+    robots: [
+        (name: "a", start: (x: 0.2), reference: Ellipse(radii_m: (0.2, 0.3), omega_rad_s: 0.5)),
+        (name: "b", start: (x: 1.7), controller: Fixed(),
+         reference: Ellipse(center_m: (1.5, 0.0), radii_m: (0.2, 0.3), omega_rad_s: 0.5)),
+    ],
+)"#;
+
+fn robot_field(state: &serde_json::Value, k: usize, field: &str) -> [f64; 3] {
+    let p = &state["robots"][k][field];
+    [0, 1, 2].map(|i| p[i].as_f64().unwrap())
+}
+
+#[test]
+fn every_robot_follows_its_scene_reference_until_the_user_takes_it() {
+    let dir = temp_dir("scene-ref");
+    let state = drive_scene(&dir, ELLIPSES, "sleep 5");
+    for (k, start_x) in [(0, 0.2), (1, 1.7)] {
+        let r = robot_field(&state, k, "reference_pose");
+        let p = robot_field(&state, k, "pose");
+        let moved = (r[0] - start_x).hypot(r[1]);
+        assert!(
+            moved > 0.1,
+            "robot {k}: its reference stayed {moved:.3} m from the start"
+        );
+        let lag = (p[0] - r[0]).hypot(p[1] - r[1]);
+        assert!(lag < 0.05, "robot {k}: {lag:.3} m behind its reference");
+    }
+}
+
+#[test]
+fn tab_switches_the_controller_and_the_hotkeys_still_work_after_it() {
+    let dir = temp_dir("tab");
+    // Tab, then Space (pause): both must reach the sandbox; Escape (the harness's last key) quits.
+    let state = drive(
+        &dir,
+        "xdotool key Tab\nsleep 0.5\nxdotool key space\nsleep 0.5",
+    );
+    assert_eq!(state["controller"], "fixed", "{state}");
+    assert_eq!(state["paused"], true, "{state}");
+}
+
+#[test]
+fn the_real_time_factor_is_of_the_last_seconds_not_since_launch() {
+    let dir = temp_dir("rtf");
+    // Three seconds in, reset: the factor since launch would read about zero.
+    let state = drive(&dir, "sleep 3\nxdotool key r\nsleep 4");
+    let recent = state["recent_real_time_factor"].as_f64().unwrap();
+    assert!(recent > 0.6, "recent real-time factor {recent}");
+}
+
+#[test]
+fn a_shift_click_after_a_finished_path_starts_a_new_one_from_the_robot() {
+    let dir = temp_dir("waypoints");
+    let (ax, ay) = pixel_of(0.3, 0.0);
+    let (bx, by) = pixel_of(0.0, 0.3);
+    let actions = format!(
+        "xdotool mousemove --window \"$WID\" {ax} {ay} keydown shift click 1 keyup shift\nsleep 8\n\
+         xdotool mousemove --window \"$WID\" {bx} {by} keydown shift click 1 keyup shift\nsleep 8"
+    );
+    let state = drive(&dir, &actions);
+    assert_eq!(state["waypoints"], 1, "{state}");
+    let p = pose(&state);
+    assert!(
+        (p[0] - 0.0).hypot(p[1] - 0.3) < 0.05,
+        "robot at {p:?}, not at the second click"
+    );
 }

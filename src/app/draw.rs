@@ -1,0 +1,258 @@
+//! The window's pictures: the surface and the renderer on it, egui and its panel, screenshots;
+//! each frame draws the session's snapshot and the panel.
+
+use super::*;
+
+pub(super) struct Gfx {
+    pub(super) instance: wgpu::Instance,
+    pub(super) window: Arc<Window>,
+    pub(super) surface: wgpu::Surface<'static>,
+    pub(super) config: wgpu::SurfaceConfiguration,
+    pub(super) renderer: Renderer,
+    pub(super) offscreen: Option<Renderer>,
+    pub(super) egui_ctx: egui::Context,
+    pub(super) egui_state: egui_winit::State,
+    pub(super) egui_renderer: egui_wgpu::Renderer,
+}
+
+impl App {
+    pub(super) fn init_gfx(&mut self, el: &ActiveEventLoop) -> Result<(), AppError> {
+        let (w, h) = self.session.opts.size;
+        let attrs = Window::default_attributes()
+            .with_title("omnibot")
+            .with_inner_size(winit::dpi::PhysicalSize::new(w, h));
+        let window = Arc::new(
+            el.create_window(attrs)
+                .map_err(|e| AppError::Window(e.to_string()))?,
+        );
+        let mut found = Vec::new();
+        let mut chosen = None;
+        for backends in [wgpu::Backends::VULKAN, wgpu::Backends::GL] {
+            let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
+                backends,
+                ..wgpu::InstanceDescriptor::new_with_display_handle(Box::new(self.display.clone()))
+            });
+            let Ok(surface) = instance.create_surface(window.clone()) else {
+                continue;
+            };
+            let mut adapters = pollster::block_on(instance.enumerate_adapters(backends));
+            crate::render::gpu::sort_adapters(&mut adapters);
+            found.extend(adapters.iter().map(crate::render::gpu::describe));
+            if let Some(a) = adapters.into_iter().find(|a| {
+                a.is_surface_supported(&surface)
+                    && crate::render::gpu::matches(&self.session.opts.adapter, a)
+            }) {
+                chosen = Some((instance, surface, a));
+                break;
+            }
+        }
+        let Some((instance, surface, adapter)) = chosen else {
+            return Err(crate::render::gpu::no_adapter(&self.session.opts.adapter, &found).into());
+        };
+        let size = window.inner_size();
+        let mut config = surface
+            .get_default_config(&adapter, size.width.max(1), size.height.max(1))
+            .ok_or_else(|| AppError::Window("the adapter cannot present to this window".into()))?;
+        // Colours are sRGB-encoded already: prefer a plain UNORM format.
+        let caps = surface.get_capabilities(&adapter);
+        if let Some(f) = caps.formats.iter().find(|f| !f.is_srgb()) {
+            config.format = *f;
+        }
+        config.present_mode = wgpu::PresentMode::AutoVsync;
+        let renderer = Renderer::for_window(&adapter, config.format)?;
+        surface.configure(renderer.device(), &config);
+        eprintln!(
+            "drive: adapter {}, surface {:?}, {}× MSAA",
+            crate::render::gpu::describe(&adapter),
+            config.format,
+            renderer.sample_count()
+        );
+        self.session.camera.aspect =
+            self.session
+                .scene_width(config.width, window.scale_factor()) as f32
+                / config.height.max(1) as f32;
+        let egui_ctx = egui::Context::default();
+        let egui_state = egui_winit::State::new(
+            egui_ctx.clone(),
+            egui::ViewportId::ROOT,
+            &window,
+            Some(window.scale_factor() as f32),
+            None,
+            Some(renderer.max_dimension() as usize),
+        );
+        let egui_renderer = egui_wgpu::Renderer::new(
+            renderer.device(),
+            config.format,
+            egui_wgpu::RendererOptions::default(),
+        );
+        self.gfx = Some(Gfx {
+            instance,
+            window,
+            surface,
+            config,
+            renderer,
+            offscreen: None,
+            egui_ctx,
+            egui_state,
+            egui_renderer,
+        });
+        Ok(())
+    }
+
+    pub(super) fn resize(&mut self, w: u32, h: u32) {
+        if let Some(g) = &mut self.gfx
+            && w > 0
+            && h > 0
+        {
+            g.config.width = w;
+            g.config.height = h;
+            g.surface.configure(g.renderer.device(), &g.config);
+            self.session.camera.aspect =
+                self.session.scene_width(w, g.window.scale_factor()) as f32 / h as f32;
+        }
+    }
+
+    pub(super) fn redraw(&mut self) -> Result<(), AppError> {
+        let start = Instant::now();
+        self.session.step_physics()?;
+        let snap = self.session.snapshot();
+        let Some(g) = &mut self.gfx else {
+            return Ok(());
+        };
+        let (w, h) = (g.config.width, g.config.height);
+        if w == 0 || h == 0 {
+            return Ok(());
+        }
+        self.session.camera.aspect =
+            self.session.scene_width(w, g.window.scale_factor()) as f32 / h as f32;
+        let view_proj = self.session.camera.view_proj();
+        let frame = match g.surface.get_current_texture() {
+            wgpu::CurrentSurfaceTexture::Success(t)
+            | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
+            wgpu::CurrentSurfaceTexture::Outdated => {
+                g.surface.configure(g.renderer.device(), &g.config);
+                return Ok(());
+            }
+            wgpu::CurrentSurfaceTexture::Lost => {
+                // The surface is gone (the compositor restarted, say): make a new one.
+                g.surface = g
+                    .instance
+                    .create_surface(g.window.clone())
+                    .map_err(|e| AppError::Window(format!("the window's surface was lost: {e}")))?;
+                g.surface.configure(g.renderer.device(), &g.config);
+                return Ok(());
+            }
+            // Minimised, occluded or slow: skip this frame.
+            _ => return Ok(()),
+        };
+        let view = frame.texture.create_view(&Default::default());
+        let scene_w = self.session.scene_width(w, g.window.scale_factor());
+        g.renderer
+            .draw_into(&snap, view_proj, &view, (w, h), scene_w)?;
+        // The panel on top of the scene.
+        let status = self.session.status();
+        let raw = g.egui_state.take_egui_input(&g.window);
+        let mut requests = panel::Requests::default();
+        let panel = &mut self.session.panel;
+        let mut out = g
+            .egui_ctx
+            .run_ui(raw, |ui| requests = panel.ui(ui, &status, HELP));
+        // egui insists that every texture change is applied (it checks when they are dropped).
+        let texture_sets: Vec<_> = out.textures_delta.set.drain().collect();
+        let texture_frees: Vec<_> = out.textures_delta.free.drain().collect();
+        g.egui_state
+            .handle_platform_output(&g.window, out.platform_output);
+        let jobs = g.egui_ctx.tessellate(out.shapes, out.pixels_per_point);
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: [w, h],
+            pixels_per_point: out.pixels_per_point,
+        };
+        for (id, deltas) in &texture_sets {
+            for delta in deltas {
+                g.egui_renderer
+                    .update_texture(g.renderer.device(), g.renderer.queue(), *id, delta);
+            }
+        }
+        let mut encoder = g
+            .renderer
+            .device()
+            .create_command_encoder(&Default::default());
+        let extra = g.egui_renderer.update_buffers(
+            g.renderer.device(),
+            g.renderer.queue(),
+            &mut encoder,
+            &jobs,
+            &screen,
+        );
+        {
+            let mut pass = encoder
+                .begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("egui"),
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view: &view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Load,
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })],
+                    depth_stencil_attachment: None,
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                })
+                .forget_lifetime();
+            g.egui_renderer.render(&mut pass, &jobs, &screen);
+        }
+        g.renderer
+            .queue()
+            .submit(extra.into_iter().chain([encoder.finish()]));
+        for id in &texture_frees {
+            g.egui_renderer.free_texture(id);
+        }
+        g.renderer.queue().present(frame);
+        if requests.apply_controller {
+            self.session.apply_controller()?;
+        }
+        if requests.apply_and_reset {
+            self.session.apply_and_reset()?;
+        }
+        let Some(g) = &mut self.gfx else {
+            return Ok(());
+        };
+        if self.session.shots > 0 {
+            self.session.shots -= 1;
+            let off = match &mut g.offscreen {
+                Some(r) => r,
+                None => g.offscreen.insert(Renderer::new(&AdapterChoice::Named(
+                    g.renderer.adapter().name.clone(),
+                ))?),
+            };
+            // The scene part of the window, as the user sees it.
+            let sw = self.session.scene_width(w, g.window.scale_factor());
+            let img = off.render_with(&snap, view_proj, sw, h)?;
+            std::fs::create_dir_all(&self.session.opts.screenshot_dir).map_err(|e| {
+                AppError::Write {
+                    path: self.session.opts.screenshot_dir.clone(),
+                    reason: e.to_string(),
+                }
+            })?;
+            let path = self
+                .session
+                .opts
+                .screenshot_dir
+                .join(format!("omnibot-{:06.1}s.png", self.session.sim.time_s()));
+            write_png(&img, &path)?;
+            println!("saved {}", path.display());
+        }
+        self.session
+            .frame_ms
+            .push(start.elapsed().as_secs_f64() * 1e3);
+        self.session.note_pace();
+        if self.session.frame_ms.len() % 15 == 1 {
+            g.window.set_title(&self.session.title());
+        }
+        Ok(())
+    }
+}

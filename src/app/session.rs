@@ -1,0 +1,446 @@
+//! The sandbox's state between frames: the scene and its run, the robot the user acts on, the
+//! camera, timing, goals and waypoints; and what acting on it means (goals, driving, payloads,
+//! controllers, resets). Input (`input`) calls it; drawing (`draw`) reads it.
+
+use super::input::drag_heading;
+use super::*;
+
+/// What the sandbox is doing, kept between frames.
+pub(super) struct Session {
+    pub(super) opts: DriveOptions,
+    pub(super) scene: Scene,
+    pub(super) sim: Sim,
+    pub(super) robot: String,
+    pub(super) camera: OrbitCamera,
+    pub(super) paused: bool,
+    pub(super) speed_index: usize,
+    pub(super) accumulator_s: f64,
+    pub(super) last_frame: Option<Instant>,
+    pub(super) robot_frame: bool,
+    pub(super) keys: std::collections::HashSet<KeyCode>,
+    pub(super) modifiers: ModifiersState,
+    pub(super) cursor: (f64, f64),
+    /// Left button: where it went down on the ground and where the cursor is now.
+    pub(super) goal_drag: Option<([f64; 2], [f64; 2])>,
+    pub(super) waypoints: Vec<[f64; 3]>,
+    /// Whether the user drove the robot with the keys since its last goal: only then is its
+    /// reference steered to a stop; otherwise it follows the scene's reference and events.
+    pub(super) hand_driven: bool,
+    /// (wall time, simulated time) of recent frames, for the real-time factor of the last seconds.
+    pub(super) pace: std::collections::VecDeque<(Instant, f64)>,
+    pub(super) right_drag: Option<(f64, f64)>,
+    pub(super) middle_drag: Option<(f64, f64)>,
+    pub(super) adaptive: bool,
+    pub(super) last_goal: Option<[f64; 3]>,
+    pub(super) frame_ms: Vec<f64>,
+    pub(super) sim_time_at_start: f64,
+    pub(super) wall_start: Instant,
+    pub(super) shots: usize,
+    pub(super) error: Option<AppError>,
+    pub(super) panel: Panel,
+    /// Slippery patches taken away with I, to put back.
+    pub(super) ice_removed: Vec<crate::plant::Zone>,
+}
+
+impl Session {
+    pub(super) fn new(opts: DriveOptions) -> Result<Self, AppError> {
+        let scene = match &opts.scene {
+            Some(s) => s.clone(),
+            None => Scene::parse(PLAYGROUND, "playground.ron")?,
+        };
+        let sim = Sim::new_unbounded(&scene, opts.plant, Some(SESSION_S))?;
+        let aspect = opts.size.0 as f32 / opts.size.1.max(1) as f32;
+        let camera = OrbitCamera::framing(&sim.snapshot(), aspect, opts.top);
+        Ok(Self {
+            robot: first_robot(&sim),
+            scene,
+            sim,
+            camera,
+            paused: false,
+            speed_index: 2,
+            accumulator_s: 0.0,
+            last_frame: None,
+            robot_frame: false,
+            keys: Default::default(),
+            modifiers: ModifiersState::empty(),
+            cursor: (0.0, 0.0),
+            goal_drag: None,
+            waypoints: Vec::new(),
+            hand_driven: false,
+            pace: Default::default(),
+            right_drag: None,
+            middle_drag: None,
+            adaptive: true,
+            last_goal: None,
+            frame_ms: Vec::new(),
+            sim_time_at_start: 0.0,
+            wall_start: Instant::now(),
+            shots: 0,
+            error: None,
+            panel: Panel::default(),
+            ice_removed: Vec::new(),
+            opts,
+        })
+    }
+
+    pub(super) fn load(&mut self, scene: Scene) -> Result<(), AppError> {
+        self.sim = Sim::new_unbounded(&scene, self.opts.plant, Some(SESSION_S))?;
+        self.robot = first_robot(&self.sim);
+        self.scene = scene;
+        self.adaptive = true;
+        self.waypoints.clear();
+        self.hand_driven = false;
+        self.pace.clear();
+        self.last_goal = None;
+        self.accumulator_s = 0.0;
+        self.panel.clear();
+        self.ice_removed.clear();
+        let aspect = self.camera.aspect;
+        self.camera = OrbitCamera::framing(&self.sim.snapshot(), aspect, self.camera.top);
+        Ok(())
+    }
+
+    /// Advances the simulation by the real time since the last frame times the speed.
+    pub(super) fn step_physics(&mut self) -> Result<(), AppError> {
+        let now = Instant::now();
+        let real_dt = self
+            .last_frame
+            .map_or(0.0, |t| now.duration_since(t).as_secs_f64())
+            .min(0.25);
+        self.last_frame = Some(now);
+        self.steer()?;
+        if self.paused {
+            return Ok(());
+        }
+        let dt = self.scene.dt_s;
+        self.accumulator_s += real_dt * SPEEDS[self.speed_index];
+        // At most a quarter second of simulation per frame, so a slow frame cannot snowball.
+        let max_steps = (0.25 * SPEEDS[self.speed_index] / dt).ceil() as usize;
+        let mut steps = 0;
+        let panel = &mut self.panel;
+        while self.accumulator_s >= dt && steps < max_steps && !self.sim.is_done() {
+            self.sim.advance(&mut |row| panel.record(row, 0))?;
+            self.accumulator_s -= dt;
+            steps += 1;
+        }
+        if steps == max_steps {
+            self.accumulator_s = 0.0;
+        }
+        Ok(())
+    }
+
+    /// Keyboard driving: the held keys set a velocity the reference follows.
+    pub(super) fn steer(&mut self) -> Result<(), AppError> {
+        let k = |c| self.keys.contains(&c);
+        let mut v = Vec3::zeros();
+        if k(KeyCode::KeyW) {
+            v.y += DRIVE_SPEED_MPS;
+        }
+        if k(KeyCode::KeyS) {
+            v.y -= DRIVE_SPEED_MPS;
+        }
+        if k(KeyCode::KeyD) {
+            v.x += DRIVE_SPEED_MPS;
+        }
+        if k(KeyCode::KeyA) {
+            v.x -= DRIVE_SPEED_MPS;
+        }
+        if k(KeyCode::KeyQ) {
+            v.z += DRIVE_TURN_RAD_S;
+        }
+        if k(KeyCode::KeyE) {
+            v.z -= DRIVE_TURN_RAD_S;
+        }
+        let driving = v != Vec3::zeros();
+        let snap_robot = self.robot_pose();
+        if self.robot_frame
+            && let Some(p) = snap_robot
+        {
+            let (s, c) = p[2].sin_cos();
+            v = Vec3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z);
+        }
+        if driving {
+            self.hand_driven = true;
+        }
+        if driving || (self.hand_driven && self.teleop_moving()) {
+            self.last_goal = None;
+            self.sim.steer(
+                &self.robot,
+                v,
+                Vec3::new(DRIVE_ACCEL[0], DRIVE_ACCEL[1], DRIVE_ACCEL[2]),
+                0.3,
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Whether a hand-driven reference is still moving (it keeps being steered to a stop).
+    pub(super) fn teleop_moving(&self) -> bool {
+        self.last_goal.is_none()
+            && self
+                .sim
+                .snapshot_robot(&self.robot)
+                .is_some_and(|r| r.reference_speed > 1e-4)
+    }
+
+    pub(super) fn robot_pose(&self) -> Option<[f64; 3]> {
+        self.sim.snapshot_robot(&self.robot).map(|r| r.pose)
+    }
+
+    pub(super) fn snapshot(&self) -> Snapshot {
+        let mut snap = self.sim.snapshot();
+        for r in &mut snap.robots {
+            if r.trail.len() > DRAWN_TRAIL {
+                r.trail.drain(..r.trail.len() - DRAWN_TRAIL);
+            }
+            if r.measured_trail.len() > DRAWN_TRAIL {
+                r.measured_trail
+                    .drain(..r.measured_trail.len() - DRAWN_TRAIL);
+            }
+        }
+        // The goal being placed: an arrow from the press point towards the cursor.
+        if let Some((a, b)) = self.goal_drag
+            && let Some(r) = snap.robots.iter_mut().find(|r| r.name == self.robot)
+        {
+            r.goal = Some([a[0], a[1], drag_heading(a, b, r.pose[2])]);
+        }
+        snap
+    }
+
+    pub(super) fn send_goal(&mut self, pose: [f64; 3]) -> Result<(), AppError> {
+        let spec = |p: [f64; 3]| PoseSpec {
+            x: p[0],
+            y: p[1],
+            theta: p[2],
+        };
+        self.hand_driven = false;
+        if self.modifiers.shift_key() {
+            // A finished path (the reference at rest on its last waypoint) is not extended: the
+            // next one starts from where the robot is.
+            if let (Some(last), Some(r)) =
+                (self.waypoints.last(), self.sim.snapshot_robot(&self.robot))
+                && r.reference_speed < 1e-4
+                && (r.reference_pose[0] - last[0]).hypot(r.reference_pose[1] - last[1]) < 1e-3
+            {
+                self.waypoints.clear();
+            }
+            self.waypoints.push(pose);
+            self.sim.schedule(
+                Some(&self.robot),
+                ActionSpec::NewPath {
+                    poses: self.waypoints.iter().map(|&p| spec(p)).collect(),
+                    limits: LimitsSpec::default(),
+                },
+            )?;
+        } else {
+            self.waypoints.clear();
+            self.sim.schedule(
+                Some(&self.robot),
+                ActionSpec::NewGoal {
+                    pose: spec(pose),
+                    limits: LimitsSpec::default(),
+                },
+            )?;
+        }
+        self.last_goal = Some(pose);
+        Ok(())
+    }
+
+    /// Builds the robot's controller from the panel's settings, starting from its estimates now.
+    pub(super) fn apply_controller(&mut self) -> Result<(), AppError> {
+        let est = self
+            .sim
+            .snapshot_robot(&self.robot)
+            .and_then(|r| r.estimates)
+            .unwrap_or(Estimates {
+                m_hat_kg: 35.0,
+                j_hat_kg_m2: 10.0,
+                k_hat_n: 15.0,
+            });
+        let mut params = self
+            .sim
+            .robot_params()
+            .into_iter()
+            .next()
+            .unwrap_or_default();
+        params.voltage_limit_v = self.panel.settings.voltage_limit_v;
+        let spec = self
+            .panel
+            .settings
+            .controller([est.m_hat_kg, est.j_hat_kg_m2, est.k_hat_n]);
+        self.sim
+            .set_controller(&self.robot, crate::scene::build_controller(&spec, &params))?;
+        self.adaptive = self.panel.settings.adaptive;
+        Ok(())
+    }
+
+    /// I: takes the slippery patches (μ < 0.3) off the floor, or puts them back.
+    pub(super) fn toggle_ice(&mut self) {
+        let mut zones = self.sim.zones();
+        if self.ice_removed.is_empty() {
+            let (ice, rest): (Vec<_>, Vec<_>) = zones.into_iter().partition(|z| z.mu < 0.3);
+            if !ice.is_empty() && self.sim.set_zones(rest) {
+                self.ice_removed = ice;
+            }
+        } else {
+            zones.append(&mut self.ice_removed);
+            self.sim.set_zones(zones);
+        }
+    }
+
+    /// Tab: adaptive ⇄ fixed gains, the estimates frozen where they are.
+    pub(super) fn switch_controller(&mut self) -> Result<(), AppError> {
+        self.panel.settings.adaptive = !self.adaptive;
+        self.apply_controller()
+    }
+
+    /// The panel's sensor and wheel model, applied by reloading the scene.
+    pub(super) fn apply_and_reset(&mut self) -> Result<(), AppError> {
+        let mut scene = self.scene.clone();
+        for r in &mut scene.robots {
+            r.sensor = if self.panel.settings.encoders {
+                crate::scene::SensorSpec::Encoders {
+                    pulses_per_rev: 300,
+                    quadrature: true,
+                    velocity_window_s: 0.05,
+                }
+            } else {
+                crate::scene::SensorSpec::Truth
+            };
+        }
+        if let crate::scene::PlantSpec::Rapier(r) = &mut scene.plant {
+            if self.panel.settings.rollers {
+                scene = scene.on_roller_wheels();
+            } else {
+                r.wheels = crate::scene::WheelSpec::Contact;
+            }
+        }
+        self.load(scene)?;
+        self.apply_controller()
+    }
+
+    /// The window's width left of the panel (px).
+    pub(super) fn scene_width(&self, width: u32, scale: f64) -> u32 {
+        if self.panel.hidden {
+            width
+        } else {
+            let panel = (f64::from(panel::WIDTH_POINTS) * scale).round() as u32;
+            width.saturating_sub(panel).max(1)
+        }
+    }
+
+    /// The panel's first lines: time, speed, frame rate, real-time factor.
+    pub(super) fn status(&self) -> String {
+        let recent = &self.frame_ms[self.frame_ms.len().saturating_sub(30)..];
+        let ms = recent.iter().sum::<f64>() / recent.len().max(1) as f64;
+        let rtf = self.recent_real_time_factor();
+        let asked = if self.paused {
+            0.0
+        } else {
+            SPEEDS[self.speed_index]
+        };
+        let lag = match rtf {
+            Some(f) if asked > 0.0 && f < 0.9 * asked => {
+                format!(" — cannot keep up: {f:.2}× of the {asked}× asked")
+            }
+            _ => String::new(),
+        };
+        format!(
+            "{} — t = {:.1} s{}\nspeed {}×, {:.0} fps ({:.1} ms), real-time factor {} (last {PACE_WINDOW_S:.0} s){lag}\n{} frame — H: help",
+            self.scene.display_name(),
+            self.sim.time_s(),
+            if self.paused { " (paused)" } else { "" },
+            SPEEDS[self.speed_index],
+            1000.0 / ms.max(1e-3),
+            ms,
+            rtf.map_or("—".into(), |f| format!("{f:.2}")),
+            if self.robot_frame { "robot" } else { "world" },
+        )
+    }
+
+    /// Notes this frame's wall and simulated time; keeps the last PACE_WINDOW_S of them.
+    pub(super) fn note_pace(&mut self) {
+        let now = Instant::now();
+        self.pace.push_back((now, self.sim.time_s()));
+        while self
+            .pace
+            .front()
+            .is_some_and(|(t, _)| now.duration_since(*t).as_secs_f64() > PACE_WINDOW_S)
+        {
+            self.pace.pop_front();
+        }
+        // The frame times feed the frame rate and the state file's median: a bounded record.
+        if self.frame_ms.len() > MAX_FRAME_RECORD {
+            self.frame_ms.drain(..MAX_FRAME_RECORD / 2);
+        }
+    }
+
+    /// Simulated seconds per wall second over the last few seconds (None until there are two
+    /// frames half a second apart).
+    pub(super) fn recent_real_time_factor(&self) -> Option<f64> {
+        let (t0, s0) = *self.pace.front()?;
+        let (t1, s1) = *self.pace.back()?;
+        let wall = t1.duration_since(t0).as_secs_f64();
+        (wall > 0.5).then(|| (s1 - s0) / wall)
+    }
+
+    pub(super) fn title(&self) -> String {
+        let fps = self.frame_ms.len().checked_sub(1).map_or(0.0, |_| {
+            let recent = &self.frame_ms[self.frame_ms.len().saturating_sub(30)..];
+            1000.0 / (recent.iter().sum::<f64>() / recent.len() as f64).max(1e-3)
+        });
+        format!(
+            "omnibot — {} — t = {:.1} s, {}× {}{} — {} — {:.0} fps — H: help",
+            self.scene.display_name(),
+            self.sim.time_s(),
+            SPEEDS[self.speed_index],
+            if self.paused { "(paused) " } else { "" },
+            if self.robot_frame {
+                "robot frame"
+            } else {
+                "world frame"
+            },
+            if self.adaptive {
+                "adaptive"
+            } else {
+                "fixed gains"
+            },
+            fps
+        )
+    }
+
+    /// The state file: what happened in the session, for scripts and tests.
+    pub(super) fn state_json(&self) -> serde_json::Value {
+        let snap = self.sim.snapshot();
+        let wall = self.wall_start.elapsed().as_secs_f64();
+        let mut ms = self.frame_ms.clone();
+        ms.sort_by(f64::total_cmp);
+        let median = ms.get(ms.len() / 2).copied();
+        serde_json::json!({
+            "scene": self.scene.display_name(),
+            "t_s": self.sim.time_s(),
+            "paused": self.paused,
+            "speed": SPEEDS[self.speed_index],
+            "controller": if self.adaptive { "adaptive" } else { "fixed" },
+            "last_goal": self.last_goal,
+            "waypoints": self.waypoints.len(),
+            "frames": self.frame_ms.len(),
+            "median_frame_ms": median,
+            "real_time_factor": (self.sim.time_s() - self.sim_time_at_start) / wall.max(1e-9),
+            "recent_real_time_factor": self.recent_real_time_factor(),
+            "robots": snap.robots.iter().map(|r| serde_json::json!({
+                "name": r.name,
+                "pose": r.pose,
+                "goal": r.goal,
+                "reference_pose": r.reference_pose,
+                "mass_kg": r.mass_kg,
+                "payloads": r.payloads.len(),
+                "estimates": r.estimates.map(|e| [e.m_hat_kg, e.j_hat_kg_m2, e.k_hat_n]),
+            })).collect::<Vec<_>>(),
+        })
+    }
+
+    pub(super) fn screenshot_pending(&mut self) {
+        self.shots += 1;
+    }
+}
