@@ -28,6 +28,16 @@ fn drive(dir: &Path, actions: &str) -> serde_json::Value {
 
 /// As `drive`, on the scene `text`.
 fn drive_scene(dir: &Path, text: &str, actions: &str) -> serde_json::Value {
+    drive_until(
+        dir,
+        text,
+        actions,
+        "xdotool key F12\nsleep 1\nxdotool key Escape",
+    )
+}
+
+/// As `drive_scene`, ended by `finish` (by default a screenshot, then Escape).
+fn drive_until(dir: &Path, text: &str, actions: &str, finish: &str) -> serde_json::Value {
     for tool in ["xvfb-run", "xdotool"] {
         let found = Command::new("sh")
             .args(["-c", &format!("command -v {tool}")])
@@ -53,9 +63,7 @@ done
 sleep 1.5
 xdotool windowfocus --sync "$WID"
 {actions}
-xdotool key F12
-sleep 1
-xdotool key Escape
+{finish}
 wait $PID
 "#,
         bin = env!("CARGO_BIN_EXE_omnibot"),
@@ -65,6 +73,7 @@ wait $PID
         state = state.display(),
         shots = dir.join("shots").display(),
         dir = dir.display(),
+        finish = finish,
     );
     let out = Command::new("timeout")
         .args([
@@ -245,4 +254,12 @@ fn a_shift_click_after_a_finished_path_starts_a_new_one_from_the_robot() {
         (p[0] - 0.0).hypot(p[1] - 0.3) < 0.05,
         "robot at {p:?}, not at the second click"
     );
+}
+
+#[test]
+fn a_window_destroyed_from_outside_ends_the_session_cleanly() {
+    let dir = temp_dir("windowclose");
+    // The window goes without a close request: the surface is gone under the renderer.
+    let state = drive_until(&dir, SCENE, "sleep 1", "xdotool windowclose \"$WID\"");
+    assert!(state["frames"].as_u64().unwrap() > 0, "{state}");
 }

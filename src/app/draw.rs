@@ -107,6 +107,11 @@ impl App {
             g.config.width = w;
             g.config.height = h;
             g.surface.configure(g.renderer.device(), &g.config);
+            if let Err(e) = g.renderer.device_error("configuring the window's surface") {
+                self.session.error = Some(e.into());
+                self.gfx = None;
+                return;
+            }
             self.session.camera.aspect =
                 self.session.scene_width(w, g.window.scale_factor()) as f32 / h as f32;
         }
@@ -131,6 +136,10 @@ impl App {
             | wgpu::CurrentSurfaceTexture::Suboptimal(t) => t,
             wgpu::CurrentSurfaceTexture::Outdated => {
                 g.surface.configure(g.renderer.device(), &g.config);
+                // A surface that cannot be configured (its window is gone) ends the session
+                // cleanly rather than failing on the next frame.
+                g.renderer
+                    .device_error("configuring the window's surface")?;
                 return Ok(());
             }
             wgpu::CurrentSurfaceTexture::Lost => {
@@ -140,6 +149,8 @@ impl App {
                     .create_surface(g.window.clone())
                     .map_err(|e| AppError::Window(format!("the window's surface was lost: {e}")))?;
                 g.surface.configure(g.renderer.device(), &g.config);
+                g.renderer
+                    .device_error("configuring the window's new surface")?;
                 return Ok(());
             }
             // Minimised, occluded or slow: skip this frame.

@@ -102,12 +102,13 @@ impl App {
         // the hotkeys.
         let key_event = matches!(event, WindowEvent::KeyboardInput { .. });
         if let Some(g) = &mut self.gfx
-            && !(key_event && !g.egui_ctx.egui_wants_keyboard_input())
+            && (!key_event || g.egui_ctx.egui_wants_keyboard_input())
         {
             let used = g.egui_state.on_window_event(&g.window, &event).consumed;
             let always = matches!(
                 event,
                 WindowEvent::CloseRequested
+                    | WindowEvent::Destroyed
                     | WindowEvent::Resized(_)
                     | WindowEvent::RedrawRequested
                     | WindowEvent::ModifiersChanged(_)
@@ -128,6 +129,12 @@ impl App {
         }
         match event {
             WindowEvent::CloseRequested => el.exit(),
+            // Destroyed from outside (`xdotool windowclose`, a window manager): nothing to draw
+            // on any more; end the session as a close would.
+            WindowEvent::Destroyed => {
+                self.gfx = None;
+                el.exit();
+            }
             WindowEvent::Resized(s) => self.resize(s.width, s.height),
             WindowEvent::RedrawRequested => self.redraw()?,
             WindowEvent::ModifiersChanged(m) => self.session.modifiers = m.state(),

@@ -441,7 +441,7 @@ impl Gpu {
 
     /// The error the device reported since the last call, as a result (`what` says what was
     /// being done).
-    fn take_error(&self, what: &str) -> Result<(), RenderError> {
+    pub fn take_error(&self, what: &str) -> Result<(), RenderError> {
         let e = self.errors.lock().ok().and_then(|mut s| s.take());
         match e {
             None => Ok(()),

@@ -91,6 +91,12 @@ impl Renderer {
         self.gpu.check_size(width, height)
     }
 
+    /// The error the device reported since the last call (from work outside the renderer's own
+    /// calls, such as configuring a window's surface), as a result.
+    pub fn device_error(&self, what: &str) -> Result<(), RenderError> {
+        self.gpu.take_error(what)
+    }
+
     /// MSAA samples per pixel.
     pub fn sample_count(&self) -> u32 {
         self.gpu.sample_count()
