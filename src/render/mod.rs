@@ -4,6 +4,7 @@
 //! - [`geometry`]: snapshot → lit triangles and wide lines (CPU only, testable without a GPU);
 //! - [`camera`]: bounds that frame everything, the top, orbit and wheel views;
 //! - [`gpu`]: adapter choice, pipelines, MSAA target and readback;
+//! - [`overlay`]: the time, a scale bar and robot names written on offscreen frames;
 //! - [`bench`]: frame time, for `omnibot bench --render`.
 //!
 //! The same renderer serves headless runs (software adapters: lavapipe or llvmpipe) and windows.
@@ -12,6 +13,7 @@ pub mod bench;
 pub mod camera;
 pub mod geometry;
 pub mod gpu;
+pub mod overlay;
 
 pub use camera::{Bounds, Camera, CameraView};
 pub use geometry::SceneGeometry;
@@ -173,8 +175,10 @@ impl Renderer {
         let rgba = self
             .gpu
             .draw(&geometry, camera.view_proj, opts.width, opts.height)?;
-        RgbaImage::from_raw(opts.width, opts.height, rgba)
-            .ok_or_else(|| RenderError::Device("the frame read back has the wrong size".into()))
+        let mut img = RgbaImage::from_raw(opts.width, opts.height, rgba)
+            .ok_or_else(|| RenderError::Device("the frame read back has the wrong size".into()))?;
+        overlay::annotate(&mut img, snap, &camera, opts.camera == CameraView::Top);
+        Ok(img)
     }
 }
 
