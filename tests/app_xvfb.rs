@@ -80,6 +80,8 @@ wait $PID
             "120",
             "xvfb-run",
             "-a",
+            "-n",
+            &display_number().to_string(),
             "-s",
             "-screen 0 1280x1024x24",
             "bash",
@@ -99,9 +101,22 @@ wait $PID
     serde_json::from_str(&std::fs::read_to_string(&state).unwrap()).unwrap()
 }
 
+/// A display number of this test's own to start from: `xvfb-run -a` alone races when tests run
+/// in parallel (two servers pick the same free number and one fails).
+fn display_number() -> u32 {
+    static NEXT: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    100 + (std::process::id() % 200) * 20 + 2 * k
+}
+
 /// The window pixel showing world point (x, y) in the sandbox's first top view.
 fn pixel_of(x: f64, y: f64) -> (i64, i64) {
-    let scene = Scene::parse(SCENE, "drive-test").unwrap();
+    pixel_in(SCENE, x, y)
+}
+
+/// The window pixel showing world point (x, y) in the first top view of the scene `text`.
+fn pixel_in(text: &str, x: f64, y: f64) -> (i64, i64) {
+    let scene = Scene::parse(text, "drive-test").unwrap();
     let snap = Sim::new(&scene, PlantChoice::Scene, Some(24.0 * 3600.0))
         .unwrap()
         .snapshot();
@@ -262,4 +277,80 @@ fn a_window_destroyed_from_outside_ends_the_session_cleanly() {
     // The window goes without a close request: the surface is gone under the renderer.
     let state = drive_until(&dir, SCENE, "sleep 1", "xdotool windowclose \"$WID\"");
     assert!(state["frames"].as_u64().unwrap() > 0, "{state}");
+}
+
+#[test]
+fn n_selects_the_next_robot_and_clicks_then_act_on_it_alone() {
+    let dir = temp_dir("select");
+    let (px, py) = pixel_in(ELLIPSES, 1.5, -0.45);
+    let actions = format!(
+        "xdotool key n\nsleep 0.3\nxdotool mousemove --window \"$WID\" {px} {py} click 1\nsleep 6"
+    );
+    let state = drive_scene(&dir, ELLIPSES, &actions);
+    assert_eq!(state["selected"], "b", "{state}");
+    let goal = &state["robots"][1]["goal"];
+    let (gx, gy) = (goal[0].as_f64().unwrap(), goal[1].as_f64().unwrap());
+    assert!(
+        (gx - 1.5).hypot(gy + 0.45) < 0.05,
+        "b's goal ({gx:.3}, {gy:.3})"
+    );
+    let p = robot_field(&state, 1, "pose");
+    assert!(
+        (p[0] - gx).hypot(p[1] - gy) < 0.05,
+        "b at {p:?}, not at its goal"
+    );
+    // a goes on along its ellipse, near its reference.
+    let (ra, pa) = (
+        robot_field(&state, 0, "reference_pose"),
+        robot_field(&state, 0, "pose"),
+    );
+    assert!(
+        (ra[0] - pa[0]).hypot(ra[1] - pa[1]) < 0.05,
+        "a left its ellipse: {pa:?} vs {ra:?}"
+    );
+}
+
+#[test]
+fn t_and_r_keep_the_zoom_and_c_follows_the_robot() {
+    let dir = temp_dir("camera");
+    let (px, py) = pixel_of(0.0, 0.0);
+    let actions = format!(
+        "xdotool mousemove --window \"$WID\" {px} {py}\nxdotool click --repeat 4 --delay 100 4\nsleep 0.3\n\
+         xdotool key t\nsleep 0.3\nxdotool key r\nsleep 0.5\nxdotool key c\n\
+         xdotool keydown d\nsleep 1\nxdotool keyup d\nsleep 1.5"
+    );
+    let state = drive(&dir, &actions);
+    let cam = &state["camera"];
+    assert_eq!(cam["top"], false, "{state}");
+    let (dist, hh) = (
+        cam["distance_m"].as_f64().unwrap(),
+        cam["top_half_height_m"].as_f64().unwrap(),
+    );
+    // The orbit view shows at its target what the zoomed top view showed: one scale.
+    let shown = dist * (20f64).to_radians().tan();
+    assert!(
+        (shown - hh).abs() < 0.01 * hh,
+        "orbit shows {shown:.3} m, top showed {hh:.3} m"
+    );
+    // Zoomed in (four clicks: 0.9 a notch, one or two notches a click) and kept through T and R.
+    let scene = Scene::parse(SCENE, "drive-test").unwrap();
+    let snap = Sim::new(&scene, PlantChoice::Scene, Some(60.0))
+        .unwrap()
+        .snapshot();
+    let b = Bounds::of(&snap);
+    let aspect = f64::from(SIZE.0 - PANEL_PX) / f64::from(SIZE.1);
+    let first = (1.06 * 0.5 * f64::from(b.max[1] - b.min[1]))
+        .max(1.06 * 0.5 * f64::from(b.max[0] - b.min[0]) / aspect);
+    assert!(
+        hh < 0.7 * first,
+        "top half height {hh:.3} of the first {first:.3}: the zoom was lost"
+    );
+    // Following: the view's centre is on the robot, which moved along x.
+    let p = pose(&state);
+    let t = &cam["target"];
+    let (tx, ty) = (t[0].as_f64().unwrap(), t[1].as_f64().unwrap());
+    assert!(
+        p[0] > 0.1 && (tx - p[0]).hypot(ty - p[1]) < 0.01,
+        "target ({tx:.3}, {ty:.3}), robot {p:?}"
+    );
 }

@@ -85,6 +85,18 @@ impl OrbitCamera {
         self.target += (right * -(dx as f32) + up * dy as f32) * metres_per_px;
     }
 
+    /// T: top view or orbit view, at the same scale (the top view's half height is what the orbit
+    /// view shows at its target).
+    pub fn toggle_top(&mut self) {
+        let half_fov = (0.5 * FOV_Y).tan();
+        if self.top {
+            self.distance = (self.top_half_height / half_fov).clamp(0.2, 500.0);
+        } else {
+            self.top_half_height = (self.distance * half_fov).clamp(0.05, 300.0);
+        }
+        self.top = !self.top;
+    }
+
     /// Wheel: closer (positive) or further.
     pub fn zoom(&mut self, lines: f64) {
         let k = 0.9f32.powf(lines as f32);

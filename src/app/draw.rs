@@ -67,10 +67,13 @@ impl App {
             config.format,
             renderer.sample_count()
         );
-        self.session.camera.aspect =
-            self.session
-                .scene_width(config.width, window.scale_factor()) as f32
-                / config.height.max(1) as f32;
+        // Framed for the part of the window left of the panel, now that its size is known.
+        let aspect = self
+            .session
+            .scene_width(config.width, window.scale_factor()) as f32
+            / config.height.max(1) as f32;
+        let top = self.session.camera.top;
+        self.session.camera = OrbitCamera::framing(&self.session.sim.snapshot(), aspect, top);
         let egui_ctx = egui::Context::default();
         let egui_state = egui_winit::State::new(
             egui_ctx.clone(),
@@ -120,6 +123,7 @@ impl App {
     pub(super) fn redraw(&mut self) -> Result<(), AppError> {
         let start = Instant::now();
         self.session.step_physics()?;
+        self.session.follow();
         let snap = self.session.snapshot();
         let Some(g) = &mut self.gfx else {
             return Ok(());
@@ -162,12 +166,21 @@ impl App {
             .draw_into(&snap, view_proj, &view, (w, h), scene_w)?;
         // The panel on top of the scene.
         let status = self.session.status();
+        let names = name_tags(
+            &snap,
+            view_proj,
+            scene_w,
+            h,
+            g.window.scale_factor(),
+            &self.session.robot,
+        );
         let raw = g.egui_state.take_egui_input(&g.window);
         let mut requests = panel::Requests::default();
         let panel = &mut self.session.panel;
-        let mut out = g
-            .egui_ctx
-            .run_ui(raw, |ui| requests = panel.ui(ui, &status, HELP));
+        let mut out = g.egui_ctx.run_ui(raw, |ui| {
+            paint_names(ui.ctx(), &names);
+            requests = panel.ui(ui, &status, HELP);
+        });
         // egui insists that every texture change is applied (it checks when they are dropped).
         let texture_sets: Vec<_> = out.textures_delta.set.drain().collect();
         let texture_frees: Vec<_> = out.textures_delta.free.drain().collect();
@@ -265,5 +278,86 @@ impl App {
             g.window.set_title(&self.session.title());
         }
         Ok(())
+    }
+}
+
+/// A robot's name and where to write it (egui points), and whether it is the selected one.
+pub(super) struct NameTag {
+    text: String,
+    at: egui::Pos2,
+    selected: bool,
+}
+
+/// Where each robot's name goes in the window: beside its chassis, in the scene's part of it.
+/// None for crowds (over 40 robots) but the selected robot's.
+pub(super) fn name_tags(
+    snap: &Snapshot,
+    view_proj: crate::render::glam::Mat4,
+    scene_w: u32,
+    h: u32,
+    scale: f64,
+    selected: &str,
+) -> Vec<NameTag> {
+    let crowd = snap.robots.len() > 40;
+    snap.robots
+        .iter()
+        .filter(|r| !crowd || r.name == selected)
+        .filter_map(|r| {
+            let z = r.chassis_height_m.unwrap_or(r.wheel_radius_m) as f32 + 0.05;
+            let p = view_proj
+                * crate::render::glam::Vec4::new(
+                    r.pose[0] as f32,
+                    r.pose[1] as f32 + r.base_radius_m as f32,
+                    z,
+                    1.0,
+                );
+            if p.w <= 0.0 {
+                return None;
+            }
+            let (x, y) = (p.x / p.w, p.y / p.w);
+            if !(x.abs() <= 1.2 && y.abs() <= 1.2) {
+                return None;
+            }
+            let px = (x + 1.0) * 0.5 * scene_w as f32;
+            let py = (1.0 - y) * 0.5 * h as f32;
+            Some(NameTag {
+                text: r.name.clone(),
+                at: egui::pos2(px / scale as f32, py / scale as f32),
+                selected: r.name == selected,
+            })
+        })
+        .collect()
+}
+
+/// Writes the name tags behind the panel, the selected robot's marked.
+fn paint_names(ctx: &egui::Context, tags: &[NameTag]) {
+    let painter = ctx.layer_painter(egui::LayerId::background());
+    for t in tags {
+        let (text, fill) = if t.selected {
+            (
+                format!("» {}", t.text),
+                egui::Color32::from_rgb(255, 236, 140),
+            )
+        } else {
+            (
+                t.text.clone(),
+                egui::Color32::from_rgba_unmultiplied(250, 250, 246, 200),
+            )
+        };
+        let galley = painter.layout_no_wrap(
+            text,
+            egui::FontId::proportional(13.0),
+            egui::Color32::from_rgb(30, 30, 30),
+        );
+        let rect = egui::Rect::from_center_size(
+            t.at - egui::vec2(0.0, galley.size().y),
+            galley.size() + egui::vec2(8.0, 4.0),
+        );
+        painter.rect_filled(rect, 3.0, fill);
+        painter.galley(
+            rect.min + egui::vec2(4.0, 2.0),
+            galley,
+            egui::Color32::BLACK,
+        );
     }
 }

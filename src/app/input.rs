@@ -14,7 +14,9 @@ impl Session {
             KeyCode::Minus | KeyCode::NumpadSubtract => {
                 self.speed_index = self.speed_index.saturating_sub(1)
             }
-            KeyCode::KeyT => self.camera.top = !self.camera.top,
+            KeyCode::KeyT => self.camera.toggle_top(),
+            KeyCode::KeyN => self.select_next(),
+            KeyCode::KeyC => self.following = !self.following,
             KeyCode::KeyF => self.robot_frame = !self.robot_frame,
             KeyCode::KeyH => self.panel.show_help = !self.panel.show_help,
             KeyCode::KeyG => self.panel.hidden = !self.panel.hidden,
@@ -194,7 +196,13 @@ impl App {
                 match (button, state) {
                     (MouseButton::Left, ElementState::Pressed) => {
                         if let Some(p) = self.ground_point(x, y) {
-                            self.session.goal_drag = Some((p, p));
+                            // A click on another robot selects it; elsewhere it starts a goal.
+                            match self.session.robot_at(p) {
+                                Some(name) if name != self.session.robot => {
+                                    self.session.select(name)
+                                }
+                                _ => self.session.goal_drag = Some((p, p)),
+                            }
                         }
                     }
                     (MouseButton::Left, ElementState::Released) => {
@@ -217,6 +225,15 @@ impl App {
                     _ => {}
                 }
             }
+            // The wheel over the panel scrolls the panel (egui has it), never the 3D view.
+            WindowEvent::MouseWheel { .. }
+                if self.gfx.as_ref().is_some_and(|g| {
+                    self.session.cursor.0
+                        >= f64::from(
+                            self.session
+                                .scene_width(g.config.width, g.window.scale_factor()),
+                        )
+                }) => {}
             WindowEvent::MouseWheel { delta, .. } => {
                 let lines = match delta {
                     MouseScrollDelta::LineDelta(_, y) => f64::from(y),

@@ -126,7 +126,8 @@ omnibot drive — keys and mouse
   shift + left click    add a waypoint to a path (release shift to keep adding)
   W A S D, Q E          drive by hand (translate, rotate); F: world / robot frame
   right drag            orbit          middle drag  pan          wheel  zoom
-  T                     top view / orbit view
+  T                     top view / orbit view (same zoom)     C  follow the robot
+  N                     act on the next robot (or click a robot)
   P                     drop a 10 kg payload on the robot (shift+P: take one off)
   I                     take the ice off the floor / put it back
   Tab                   adaptive / fixed-gain controller

@@ -171,6 +171,8 @@ impl Panel {
             .open(&mut self.show_help)
             .resizable(false)
             .show(&ctx, |ui| {
+                // Each line whole: the two columns only read as columns unwrapped.
+                ui.style_mut().wrap_mode = Some(egui::TextWrapMode::Extend);
                 ui.monospace(help);
             });
         let samples = std::mem::take(&mut self.samples);
@@ -187,42 +189,44 @@ impl Panel {
             .resizable(false)
             .exact_size(WIDTH_POINTS)
             .show(root, |ui| {
-                ui.label(status);
-                ui.separator();
-                ui.horizontal(|ui| {
-                    ui.radio_value(&mut s.adaptive, true, "adaptive");
-                    ui.radio_value(&mut s.adaptive, false, "fixed gains");
+                egui::ScrollArea::vertical().show(ui, |ui| {
+                    ui.label(status);
+                    ui.separator();
+                    ui.horizontal(|ui| {
+                        ui.radio_value(&mut s.adaptive, true, "adaptive");
+                        ui.radio_value(&mut s.adaptive, false, "fixed gains");
+                    });
+                    ui.add(egui::Slider::new(&mut s.k_p, 0.5..=20.0).text("K_p"));
+                    ui.add(
+                        egui::Slider::new(&mut s.k, 10.0..=1000.0)
+                            .logarithmic(true)
+                            .text("K"),
+                    );
+                    ui.add(egui::Slider::new(&mut s.lambda_m, 0.0..=50.0).text("λ_m"));
+                    ui.add(egui::Slider::new(&mut s.lambda_j, 0.0..=50.0).text("λ_J"));
+                    ui.add(egui::Slider::new(&mut s.lambda_k, 0.0..=50.0).text("λ_k"));
+                    ui.add(
+                        egui::Slider::new(&mut s.epsilon, 0.001..=0.2)
+                            .logarithmic(true)
+                            .text("ε"),
+                    );
+                    ui.horizontal(|ui| {
+                        ui.checkbox(&mut s.e_mod, "e-mod");
+                        ui.add_enabled(s.e_mod, egui::Slider::new(&mut s.tau, 0.0..=1.0).text("τ"));
+                    });
+                    ui.add(egui::Slider::new(&mut s.voltage_limit_v, 6.0..=48.0).text("U max (V)"));
+                    if ui.button("apply to the controller").clicked() {
+                        req.apply_controller = true;
+                    }
+                    ui.separator();
+                    ui.checkbox(&mut s.encoders, "encoders (dead reckoning), else truth");
+                    ui.checkbox(&mut s.rollers, "roller wheels (Rapier), else contact");
+                    if ui.button("apply and reset the scene").clicked() {
+                        req.apply_and_reset = true;
+                    }
+                    ui.separator();
+                    view.plot_all(ui);
                 });
-                ui.add(egui::Slider::new(&mut s.k_p, 0.5..=20.0).text("K_p"));
-                ui.add(
-                    egui::Slider::new(&mut s.k, 10.0..=1000.0)
-                        .logarithmic(true)
-                        .text("K"),
-                );
-                ui.add(egui::Slider::new(&mut s.lambda_m, 0.0..=50.0).text("λ_m"));
-                ui.add(egui::Slider::new(&mut s.lambda_j, 0.0..=50.0).text("λ_J"));
-                ui.add(egui::Slider::new(&mut s.lambda_k, 0.0..=50.0).text("λ_k"));
-                ui.add(
-                    egui::Slider::new(&mut s.epsilon, 0.001..=0.2)
-                        .logarithmic(true)
-                        .text("ε"),
-                );
-                ui.horizontal(|ui| {
-                    ui.checkbox(&mut s.e_mod, "e-mod");
-                    ui.add_enabled(s.e_mod, egui::Slider::new(&mut s.tau, 0.0..=1.0).text("τ"));
-                });
-                ui.add(egui::Slider::new(&mut s.voltage_limit_v, 6.0..=48.0).text("U max (V)"));
-                if ui.button("apply to the controller").clicked() {
-                    req.apply_controller = true;
-                }
-                ui.separator();
-                ui.checkbox(&mut s.encoders, "encoders (dead reckoning), else truth");
-                ui.checkbox(&mut s.rollers, "roller wheels (Rapier), else contact");
-                if ui.button("apply and reset the scene").clicked() {
-                    req.apply_and_reset = true;
-                }
-                ui.separator();
-                view.plot_all(ui);
             });
         self.samples = view.samples;
         req

@@ -26,6 +26,8 @@ pub(super) struct Session {
     /// Whether the user drove the robot with the keys since its last goal: only then is its
     /// reference steered to a stop; otherwise it follows the scene's reference and events.
     pub(super) hand_driven: bool,
+    /// Whether the camera follows the selected robot (C).
+    pub(super) following: bool,
     /// (wall time, simulated time) of recent frames, for the real-time factor of the last seconds.
     pub(super) pace: std::collections::VecDeque<(Instant, f64)>,
     pub(super) right_drag: Option<(f64, f64)>,
@@ -67,6 +69,7 @@ impl Session {
             goal_drag: None,
             waypoints: Vec::new(),
             hand_driven: false,
+            following: false,
             pace: Default::default(),
             right_drag: None,
             middle_drag: None,
@@ -83,9 +86,14 @@ impl Session {
         })
     }
 
+    /// Loads `scene` afresh (R: the same one, keeping the camera and the selected robot; 1–9 and
+    /// the panel: another, framed anew).
     pub(super) fn load(&mut self, scene: Scene) -> Result<(), AppError> {
+        let same = scene.display_name() == self.scene.display_name();
         self.sim = Sim::new_unbounded(&scene, self.opts.plant, Some(SESSION_S))?;
-        self.robot = first_robot(&self.sim);
+        if !(same && self.sim.robot_names().contains(&self.robot.as_str())) {
+            self.robot = first_robot(&self.sim);
+        }
         self.scene = scene;
         self.adaptive = true;
         self.waypoints.clear();
@@ -95,9 +103,57 @@ impl Session {
         self.accumulator_s = 0.0;
         self.panel.clear();
         self.ice_removed.clear();
-        let aspect = self.camera.aspect;
-        self.camera = OrbitCamera::framing(&self.sim.snapshot(), aspect, self.camera.top);
+        if !same {
+            let aspect = self.camera.aspect;
+            self.camera = OrbitCamera::framing(&self.sim.snapshot(), aspect, self.camera.top);
+        }
         Ok(())
+    }
+
+    /// Acts on the next robot of the scene (N), in scene order.
+    pub(super) fn select_next(&mut self) {
+        let names = self.sim.robot_names();
+        let i = names
+            .iter()
+            .position(|n| *n == self.robot)
+            .map_or(0, |i| i + 1);
+        if let Some(n) = names.get(i % names.len().max(1)) {
+            self.select(n.to_string());
+        }
+    }
+
+    /// Makes `name` the robot clicks, keys and the panel act on.
+    pub(super) fn select(&mut self, name: String) {
+        if name != self.robot {
+            self.robot = name;
+            self.waypoints.clear();
+            self.hand_driven = false;
+            self.last_goal = None;
+            self.keys.clear();
+        }
+    }
+
+    /// The robot whose chassis covers ground point `p`, if any.
+    pub(super) fn robot_at(&self, p: [f64; 2]) -> Option<String> {
+        let snap = self.sim.snapshot();
+        snap.robots
+            .iter()
+            .filter(|r| (r.pose[0] - p[0]).hypot(r.pose[1] - p[1]) < r.base_radius_m)
+            .min_by(|a, b| {
+                let d =
+                    |r: &crate::snapshot::RobotSnapshot| (r.pose[0] - p[0]).hypot(r.pose[1] - p[1]);
+                d(a).total_cmp(&d(b))
+            })
+            .map(|r| r.name.clone())
+    }
+
+    /// Follow camera (C): the view's centre moves with the selected robot.
+    pub(super) fn follow(&mut self) {
+        if self.following
+            && let Some(p) = self.robot_pose()
+        {
+            self.camera.target = crate::render::glam::Vec3::new(p[0] as f32, p[1] as f32, 0.0);
+        }
     }
 
     /// Advances the simulation by the real time since the last frame times the speed.
@@ -423,6 +479,14 @@ impl Session {
             "speed": SPEEDS[self.speed_index],
             "controller": if self.adaptive { "adaptive" } else { "fixed" },
             "last_goal": self.last_goal,
+            "selected": self.robot,
+            "following": self.following,
+            "camera": {
+                "top": self.camera.top,
+                "distance_m": self.camera.distance,
+                "top_half_height_m": self.camera.top_half_height,
+                "target": [self.camera.target.x, self.camera.target.y],
+            },
             "waypoints": self.waypoints.len(),
             "frames": self.frame_ms.len(),
             "median_frame_ms": median,

@@ -27,8 +27,8 @@ fn blend(img: &mut RgbaImage, x: i64, y: i64, rgb: [u8; 3], alpha: f32) {
     }
     let p = img.get_pixel_mut(x as u32, y as u32);
     let a = alpha.clamp(0.0, 1.0);
-    for c in 0..3 {
-        p.0[c] = (f32::from(p.0[c]) * (1.0 - a) + f32::from(rgb[c]) * a).round() as u8;
+    for (channel, ink) in p.0.iter_mut().zip(rgb) {
+        *channel = (f32::from(*channel) * (1.0 - a) + f32::from(ink) * a).round() as u8;
     }
 }
 
@@ -77,7 +77,7 @@ fn pixel(camera: &Camera, p: Vec3, w: u32, h: u32) -> Option<(f32, f32)> {
     }
     let (x, y) = (c.x / c.w, c.y / c.w);
     x.is_finite()
-        .then(|| ((x + 1.0) * 0.5 * w as f32, (1.0 - y) * 0.5 * h as f32))
+        .then_some(((x + 1.0) * 0.5 * w as f32, (1.0 - y) * 0.5 * h as f32))
 }
 
 /// A round length (1, 2 or 5 × 10^k m) near `target_m`.
