@@ -354,3 +354,26 @@ fn t_and_r_keep_the_zoom_and_c_follows_the_robot() {
         "target ({tx:.3}, {ty:.3}), robot {p:?}"
     );
 }
+
+#[test]
+fn the_scene_file_reloads_when_it_changes_on_disk() {
+    let dir = temp_dir("reload");
+    let scene = dir.join("scene.ron");
+    // The harness writes SCENE there; rewrite it while the window runs.
+    let edited = SCENE.replace("name: \"robot\"", "name: \"edited\", start: (x: 0.5)");
+    let edited_path = dir.join("edited.ron");
+    std::fs::write(&edited_path, &edited).unwrap();
+    let actions = format!(
+        "sleep 1\ncp '{}' '{}'\ntouch '{}'\nsleep 2",
+        edited_path.display(),
+        scene.display(),
+        scene.display()
+    );
+    let state = drive(&dir, &actions);
+    assert_eq!(state["robots"][0]["name"], "edited", "{state}");
+    let p = pose(&state);
+    assert!(
+        (p[0] - 0.5).abs() < 0.02,
+        "robot at {p:?}, not at the edited start"
+    );
+}

@@ -179,7 +179,8 @@ impl App {
         let panel = &mut self.session.panel;
         let mut out = g.egui_ctx.run_ui(raw, |ui| {
             paint_names(ui.ctx(), &names);
-            requests = panel.ui(ui, &status, HELP);
+            let names: Vec<&str> = SCENES.iter().map(|(n, _)| *n).collect();
+            requests = panel.ui(ui, &status, HELP, &names);
         });
         // egui insists that every texture change is applied (it checks when they are dropped).
         let texture_sets: Vec<_> = out.textures_delta.set.drain().collect();
@@ -238,6 +239,9 @@ impl App {
         g.renderer.queue().present(frame);
         if requests.apply_controller {
             self.session.apply_controller()?;
+        }
+        if let Some(i) = requests.load_scene {
+            self.session.load_shipped(i)?;
         }
         if requests.apply_and_reset {
             self.session.apply_and_reset()?;

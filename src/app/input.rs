@@ -60,9 +60,7 @@ impl Session {
                     KeyCode::Digit9,
                 ];
                 if let Some(i) = digits.iter().position(|d| *d == code) {
-                    let (name, text) = SCENES[i];
-                    let scene = Scene::parse(text, name)?;
-                    self.load(scene)?;
+                    self.load_shipped(i)?;
                 }
             }
         }

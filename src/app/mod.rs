@@ -53,6 +53,8 @@ pub enum AppError {
 pub struct DriveOptions {
     /// The scene; `None`: the built-in playground.
     pub scene: Option<Scene>,
+    /// The scene's file, reloaded when it changes on disk.
+    pub scene_path: Option<PathBuf>,
     pub plant: PlantChoice,
     pub adapter: AdapterChoice,
     /// Inner window size (px).
@@ -68,8 +70,8 @@ pub struct DriveOptions {
 /// The playground: one robot on Rapier, an ice patch and a few obstacles.
 pub const PLAYGROUND: &str = include_str!("../../assets/scenes/playground.ron");
 
-/// The shipped scenes keys 1–9 load.
-const SCENES: [(&str, &str); 9] = [
+/// Every shipped scene, for the panel's list; keys 1–9 load the first nine.
+const SCENES: [(&str, &str); 15] = [
     (
         "paper-stabilize.ron",
         include_str!("../../assets/scenes/paper-stabilize.ron"),
@@ -100,6 +102,27 @@ const SCENES: [(&str, &str); 9] = [
     ),
     ("fleet.ron", include_str!("../../assets/scenes/fleet.ron")),
     ("push.ron", include_str!("../../assets/scenes/push.ron")),
+    ("playground.ron", PLAYGROUND),
+    (
+        "rapier-ellipse.ron",
+        include_str!("../../assets/scenes/rapier-ellipse.ron"),
+    ),
+    (
+        "paper-ellipse-rollers.ron",
+        include_str!("../../assets/scenes/paper-ellipse-rollers.ron"),
+    ),
+    (
+        "paper-stabilize-faithful.ron",
+        include_str!("../../assets/scenes/paper-stabilize-faithful.ron"),
+    ),
+    (
+        "paper-line-faithful.ron",
+        include_str!("../../assets/scenes/paper-line-faithful.ron"),
+    ),
+    (
+        "paper-ellipse-faithful.ron",
+        include_str!("../../assets/scenes/paper-ellipse-faithful.ron"),
+    ),
 ];
 
 /// An interactive session is long; the clock needs an end. It runs in real time, so the limit on

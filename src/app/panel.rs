@@ -99,6 +99,8 @@ struct Sample {
 pub struct Requests {
     pub apply_controller: bool,
     pub apply_and_reset: bool,
+    /// The shipped scene picked from the list (an index into `SCENES`).
+    pub load_scene: Option<usize>,
 }
 
 #[derive(Debug, Default)]
@@ -164,7 +166,13 @@ impl Panel {
     }
 
     /// Draws the panel; `status` is the line of figures at its top.
-    pub fn ui(&mut self, root: &mut egui::Ui, status: &str, help: &str) -> Requests {
+    pub fn ui(
+        &mut self,
+        root: &mut egui::Ui,
+        status: &str,
+        help: &str,
+        scenes: &[&str],
+    ) -> Requests {
         let mut req = Requests::default();
         let ctx = root.ctx().clone();
         egui::Window::new("help")
@@ -224,6 +232,19 @@ impl Panel {
                     if ui.button("apply and reset the scene").clicked() {
                         req.apply_and_reset = true;
                     }
+                    ui.separator();
+                    egui::CollapsingHeader::new("shipped scenes").show(ui, |ui| {
+                        for (i, name) in scenes.iter().enumerate() {
+                            let key = if i < 9 {
+                                format!("{}  ", i + 1)
+                            } else {
+                                "    ".into()
+                            };
+                            if ui.button(format!("{key}{name}")).clicked() {
+                                req.load_scene = Some(i);
+                            }
+                        }
+                    });
                     ui.separator();
                     view.plot_all(ui);
                 });

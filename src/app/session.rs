@@ -6,6 +6,13 @@ use super::input::drag_heading;
 use super::*;
 
 /// What the sandbox is doing, kept between frames.
+/// A scene file the sandbox reloads when it changes.
+pub(super) struct Watched {
+    pub(super) path: PathBuf,
+    pub(super) modified: Option<std::time::SystemTime>,
+    pub(super) checked: Instant,
+}
+
 pub(super) struct Session {
     pub(super) opts: DriveOptions,
     pub(super) scene: Scene,
@@ -26,6 +33,10 @@ pub(super) struct Session {
     /// Whether the user drove the robot with the keys since its last goal: only then is its
     /// reference steered to a stop; otherwise it follows the scene's reference and events.
     pub(super) hand_driven: bool,
+    /// The scene file and when it was last changed and looked at.
+    pub(super) watched: Option<Watched>,
+    /// Why the last reload of the scene file failed.
+    pub(super) reload_error: Option<String>,
     /// Whether the camera follows the selected robot (C).
     pub(super) following: bool,
     /// (wall time, simulated time) of recent frames, for the real-time factor of the last seconds.
@@ -70,6 +81,12 @@ impl Session {
             waypoints: Vec::new(),
             hand_driven: false,
             following: false,
+            watched: opts.scene_path.clone().map(|path| Watched {
+                modified: std::fs::metadata(&path).and_then(|m| m.modified()).ok(),
+                path,
+                checked: Instant::now(),
+            }),
+            reload_error: None,
             pace: Default::default(),
             right_drag: None,
             middle_drag: None,
@@ -106,6 +123,47 @@ impl Session {
         if !same {
             let aspect = self.camera.aspect;
             self.camera = OrbitCamera::framing(&self.sim.snapshot(), aspect, self.camera.top);
+        }
+        Ok(())
+    }
+
+    /// Loads shipped scene `i` of `SCENES` (keys 1–9, the panel's list); the file is no longer
+    /// watched.
+    pub(super) fn load_shipped(&mut self, i: usize) -> Result<(), AppError> {
+        if let Some((name, text)) = SCENES.get(i) {
+            let scene = Scene::parse(text, name)?;
+            self.watched = None;
+            self.load(scene)?;
+        }
+        Ok(())
+    }
+
+    /// Reloads the scene's file when it changed on disk (looked at twice a second). A file that
+    /// no longer parses keeps the running scene and says why in the panel.
+    pub(super) fn reload_if_changed(&mut self) -> Result<(), AppError> {
+        let Some(w) = &mut self.watched else {
+            return Ok(());
+        };
+        if w.checked.elapsed() < Duration::from_millis(500) {
+            return Ok(());
+        }
+        w.checked = Instant::now();
+        let modified = std::fs::metadata(&w.path).and_then(|m| m.modified()).ok();
+        if modified.is_none() || modified == w.modified {
+            return Ok(());
+        }
+        w.modified = modified;
+        let path = w.path.clone();
+        match Scene::load(&path) {
+            Ok(scene) => {
+                self.reload_error = None;
+                self.load(scene)?;
+                eprintln!("drive: reloaded {}", path.display());
+            }
+            Err(e) => {
+                eprintln!("drive: {e}");
+                self.reload_error = Some(e.to_string());
+            }
         }
         Ok(())
     }
@@ -158,6 +216,7 @@ impl Session {
 
     /// Advances the simulation by the real time since the last frame times the speed.
     pub(super) fn step_physics(&mut self) -> Result<(), AppError> {
+        self.reload_if_changed()?;
         let now = Instant::now();
         let real_dt = self
             .last_frame
@@ -400,6 +459,10 @@ impl Session {
                 format!(" — cannot keep up: {f:.2}× of the {asked}× asked")
             }
             _ => String::new(),
+        };
+        let lag = match &self.reload_error {
+            Some(e) => format!("{lag}\nreload failed: {e}"),
+            None => lag,
         };
         format!(
             "{} — t = {:.1} s{}\nspeed {}×, {:.0} fps ({:.1} ms), real-time factor {} (last {PACE_WINDOW_S:.0} s){lag}\n{} frame — H: help",

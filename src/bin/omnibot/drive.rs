@@ -15,6 +15,7 @@ pub fn drive(
     screenshot_dir: PathBuf,
 ) -> Result<(), Failure> {
     use omnibot::app::{AppError, DriveOptions, HELP};
+    let scene_path = scene;
     let scene = match scene {
         Some(p) => Some(Scene::load(p).map_err(bad_input)?),
         None => None,
@@ -25,6 +26,7 @@ pub fn drive(
     eprintln!("{HELP}");
     omnibot::app::drive(DriveOptions {
         scene,
+        scene_path: scene_path.map(Path::to_path_buf),
         plant: plant_choice(plant),
         adapter: pictures::adapter_choice(adapter),
         size,
