@@ -75,21 +75,36 @@ wait $PID
         dir = dir.display(),
         finish = finish,
     );
-    let out = Command::new("timeout")
-        .args([
-            "120",
-            "xvfb-run",
-            "-a",
-            "-n",
-            &display_number().to_string(),
-            "-s",
-            "-screen 0 1280x1024x24",
-            "bash",
-            "-c",
-            &script,
-        ])
-        .output()
-        .unwrap();
+    // One X server at a time (two starting together can leave one client without its server),
+    // and one more try when the window's process found no server at all.
+    static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let run = || {
+        Command::new("timeout")
+            .args([
+                "120",
+                "xvfb-run",
+                "-a",
+                "-n",
+                &display_number().to_string(),
+                "-s",
+                "-screen 0 1280x1024x24",
+                "bash",
+                "-c",
+                &script,
+            ])
+            .output()
+            .unwrap()
+    };
+    let mut out = run();
+    let no_server = |dir: &Path| {
+        std::fs::read_to_string(dir.join("err.txt"))
+            .unwrap_or_default()
+            .contains("Failed to open connection to X server")
+    };
+    if !out.status.success() && no_server(dir) {
+        out = run();
+    }
     let err = std::fs::read_to_string(dir.join("err.txt")).unwrap_or_default();
     assert!(
         out.status.success(),

@@ -130,6 +130,8 @@ const SCENES: [(&str, &str); 15] = [
 const SESSION_S: f64 = 24.0 * 3600.0;
 /// Trail points drawn per robot (60 s at 100 Hz).
 const DRAWN_TRAIL: usize = 6000;
+/// How often the keys re-plan the driven reference (simulated s).
+const STEER_PERIOD_S: f64 = 0.01;
 /// Keyboard driving: speeds and accelerations.
 const DRIVE_SPEED_MPS: f64 = 0.3;
 const DRIVE_TURN_RAD_S: f64 = 0.8;

@@ -184,6 +184,7 @@ impl Session {
     pub(super) fn select(&mut self, name: String) {
         if name != self.robot {
             self.robot = name;
+            self.panel.clear();
             self.waypoints.clear();
             self.hand_driven = false;
             self.last_goal = None;
@@ -223,18 +224,30 @@ impl Session {
             .map_or(0.0, |t| now.duration_since(t).as_secs_f64())
             .min(0.25);
         self.last_frame = Some(now);
-        self.steer()?;
         if self.paused {
-            return Ok(());
+            return self.steer();
         }
         let dt = self.scene.dt_s;
         self.accumulator_s += real_dt * SPEEDS[self.speed_index];
         // At most a quarter second of simulation per frame, so a slow frame cannot snowball.
         let max_steps = (0.25 * SPEEDS[self.speed_index] / dt).ceil() as usize;
+        // The keys steer every 10 ms of simulated time, not once a frame: at 8× a frame spans
+        // 8× more simulation, and a reference re-planned that seldom (in the robot frame, from a
+        // heading 8× staler) is not the one the robot gets at 1×. Speed changes no physics.
+        let steer_every = ((STEER_PERIOD_S / dt).round() as usize).max(1);
+        let selected = self
+            .sim
+            .robot_names()
+            .iter()
+            .position(|n| *n == self.robot)
+            .unwrap_or(0);
         let mut steps = 0;
-        let panel = &mut self.panel;
         while self.accumulator_s >= dt && steps < max_steps && !self.sim.is_done() {
-            self.sim.advance(&mut |row| panel.record(row, 0))?;
+            if self.sim.progress().0 % steer_every as u64 == 0 {
+                self.steer()?;
+            }
+            let panel = &mut self.panel;
+            self.sim.advance(&mut |row| panel.record(row, selected))?;
             self.accumulator_s -= dt;
             steps += 1;
         }
