@@ -1,6 +1,7 @@
-//! The sandbox end to end, in a real window under Xvfb, driven by xdotool: a click on the floor
-//! sends the robot there; holding D drives it along +x. Needs `xvfb-run` and `xdotool` (the CI
-//! script installs them); without them these tests fail rather than pass unseen.
+//! The sandbox end to end, in a real window on an Xvfb server of each test's own, driven by
+//! xdotool: clicks, keys, selection, the camera, scene reloads, a window destroyed from outside.
+//! Needs `Xvfb` and `xdotool` (package `xvfb` and `xdotool`; the CI script installs them); without
+//! them these tests fail rather than pass unseen.
 
 use omnibot::render::{Bounds, Camera, CameraView};
 use omnibot::scene::Scene;
@@ -38,7 +39,7 @@ fn drive_scene(dir: &Path, text: &str, actions: &str) -> serde_json::Value {
 
 /// As `drive_scene`, ended by `finish` (by default a screenshot, then Escape).
 fn drive_until(dir: &Path, text: &str, actions: &str, finish: &str) -> serde_json::Value {
-    for tool in ["xvfb-run", "xdotool"] {
+    for tool in ["Xvfb", "xdotool"] {
         let found = Command::new("sh")
             .args(["-c", &format!("command -v {tool}")])
             .output()
@@ -80,19 +81,10 @@ wait $PID
     static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let run = || {
+        let server = XServer::start();
         Command::new("timeout")
-            .args([
-                "120",
-                "xvfb-run",
-                "-a",
-                "-n",
-                &display_number().to_string(),
-                "-s",
-                "-screen 0 1280x1024x24",
-                "bash",
-                "-c",
-                &script,
-            ])
+            .args(["120", "bash", "-c", &script])
+            .env("DISPLAY", format!(":{}", server.number))
             .output()
             .unwrap()
     };
@@ -116,8 +108,61 @@ wait $PID
     serde_json::from_str(&std::fs::read_to_string(&state).unwrap()).unwrap()
 }
 
-/// A display number of this test's own to start from: `xvfb-run -a` alone races when tests run
-/// in parallel (two servers pick the same free number and one fails).
+/// An Xvfb server of this test's own, stopped when dropped. Started directly rather than through
+/// `xvfb-run`, whose readiness handshake now and then left the client without a server.
+struct XServer {
+    number: u32,
+    child: std::process::Child,
+}
+
+impl XServer {
+    fn start() -> Self {
+        for _ in 0..20 {
+            let number = display_number();
+            let socket = format!("/tmp/.X11-unix/X{number}");
+            if Path::new(&socket).exists() || Path::new(&format!("/tmp/.X{number}-lock")).exists() {
+                continue;
+            }
+            let mut child = Command::new("Xvfb")
+                .args([
+                    &format!(":{number}"),
+                    "-screen",
+                    "0",
+                    "1280x1024x24",
+                    "-nolisten",
+                    "tcp",
+                    "-ac",
+                ])
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .spawn()
+                .expect("Xvfb is missing: apt-get install -y xvfb xdotool");
+            // Ready when its socket exists; gone if it exited (the number was taken).
+            for _ in 0..100 {
+                if Path::new(&socket).exists() {
+                    std::thread::sleep(std::time::Duration::from_millis(200));
+                    return Self { number, child };
+                }
+                if child.try_wait().ok().flatten().is_some() {
+                    break;
+                }
+                std::thread::sleep(std::time::Duration::from_millis(100));
+            }
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+        panic!("no Xvfb server would start");
+    }
+}
+
+impl Drop for XServer {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// A display number of this test's own to start from (different in each test process).
 fn display_number() -> u32 {
     static NEXT: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
     let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::SeqCst);

@@ -243,7 +243,7 @@ impl Session {
             .unwrap_or(0);
         let mut steps = 0;
         while self.accumulator_s >= dt && steps < max_steps && !self.sim.is_done() {
-            if self.sim.progress().0 % steer_every as u64 == 0 {
+            if self.sim.progress().0.is_multiple_of(steer_every as u64) {
                 self.steer()?;
             }
             let panel = &mut self.panel;
