@@ -634,6 +634,16 @@ impl Sim {
 
     /// A plain-data picture of the scene now, for renderers.
     pub fn snapshot(&self) -> Snapshot {
+        self.snapshot_of(true)
+    }
+
+    /// A snapshot without trails and reference paths: what an instant is, cheap enough to keep
+    /// many of (the sandbox's timeline).
+    pub fn snapshot_light(&self) -> Snapshot {
+        self.snapshot_of(false)
+    }
+
+    fn snapshot_of(&self, paths: bool) -> Snapshot {
         let duration_s = self.clock.total_steps as f64 * self.clock.dt_s;
         // The reference 90 s either side of now (the whole run for runs up to 90 s), so
         // that long interactive sessions keep a fine path near the robot.
@@ -656,7 +666,7 @@ impl Sim {
             .iter()
             .map(|(id, name, drive, tracking, sensed, log, params)| {
                 let (state, measured) = (sensed.state, sensed.measured);
-                let differs = log.measured_trail != log.trail;
+                let differs = paths && log.measured_trail != log.trail;
                 let snap = RobotSnapshot {
                     name: name.0.clone(),
                     pose: state.pose.into(),
@@ -669,13 +679,14 @@ impl Sim {
                     roller_layout: self.plant.roller_layout(id.0),
                     reference_pose: sensed.reference.z.into(),
                     goal: tracking.goal.map(Into::into),
-                    trail: log.trail.clone(),
+                    trail: if paths { log.trail.clone() } else { Vec::new() },
                     measured_trail: if differs {
                         log.measured_trail.clone()
                     } else {
                         Vec::new()
                     },
-                    reference_path: (0..=REFERENCE_PATH_POINTS)
+                    reference_path: (0..=if paths { REFERENCE_PATH_POINTS } else { 0 })
+                        .filter(|_| paths)
                         .map(|k| {
                             let z = tracking
                                 .reference

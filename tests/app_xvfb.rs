@@ -437,3 +437,36 @@ fn the_scene_file_reloads_when_it_changes_on_disk() {
         "robot at {p:?}, not at the edited start"
     );
 }
+
+#[test]
+fn paused_the_sandbox_steps_10_ms_a_press_and_looks_back_along_its_timeline() {
+    let dir = temp_dir("timeline");
+    let actions = "sleep 2\nxdotool key space\nsleep 0.5\nxdotool key F12\nsleep 0.5\n\
+                   xdotool key --repeat 20 --delay 60 period\nsleep 0.5\nxdotool key F12\nsleep 0.5\n\
+                   xdotool key --repeat 3 --delay 60 comma\nsleep 0.3\nxdotool key period\nsleep 0.3";
+    let state = drive(&dir, actions);
+    assert_eq!(state["paused"], true, "{state}");
+    let back = state["looking_back_s"].as_f64().unwrap();
+    assert!(
+        (back - 0.2).abs() < 1e-9,
+        "looking back {back} s, not 0.3 − 0.1"
+    );
+    // Screenshots are named by simulated time: twenty steps of 10 ms between the first two.
+    let mut times: Vec<f64> = std::fs::read_dir(dir.join("shots"))
+        .unwrap()
+        .filter_map(|e| {
+            let name = e.ok()?.file_name().to_string_lossy().into_owned();
+            name.strip_prefix("omnibot-")?
+                .strip_suffix("s.png")?
+                .parse()
+                .ok()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    assert!(times.len() >= 2, "{times:?}");
+    assert!(
+        (times[1] - times[0] - 0.2).abs() < 0.051,
+        "steps moved {:.2} s: {times:?}",
+        times[1] - times[0]
+    );
+}

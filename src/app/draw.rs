@@ -174,13 +174,35 @@ impl App {
             g.window.scale_factor(),
             &self.session.robot,
         );
-        let raw = g.egui_state.take_egui_input(&g.window);
+        // egui's input for this frame, sized from the surface we track rather than by asking the
+        // window (`take_egui_input` does, and winit's X11 backend panics on that request when the
+        // window was destroyed from outside an instant ago).
+        let raw = {
+            let native_ppp = g.window.scale_factor() as f32;
+            let ppp = native_ppp * g.egui_ctx.zoom_factor();
+            let input = g.egui_state.egui_input_mut();
+            input.time = Some(self.session.wall_start.elapsed().as_secs_f64());
+            let size = egui::vec2(w as f32, h as f32) / ppp;
+            input.screen_rect = (size.x > 0.0 && size.y > 0.0)
+                .then(|| egui::Rect::from_min_size(egui::Pos2::ZERO, size));
+            input.viewport_id = egui::ViewportId::ROOT;
+            input
+                .viewports
+                .entry(egui::ViewportId::ROOT)
+                .or_default()
+                .native_pixels_per_point = Some(native_ppp);
+            input.take()
+        };
         let mut requests = panel::Requests::default();
+        let timeline = (
+            self.session.timeline.back_s(),
+            self.session.timeline.span_s(),
+        );
         let panel = &mut self.session.panel;
         let mut out = g.egui_ctx.run_ui(raw, |ui| {
             paint_names(ui.ctx(), &names);
             let names: Vec<&str> = SCENES.iter().map(|(n, _)| *n).collect();
-            requests = panel.ui(ui, &status, HELP, &names);
+            requests = panel.ui(ui, &status, HELP, &names, timeline);
         });
         // egui insists that every texture change is applied (it checks when they are dropped).
         let texture_sets: Vec<_> = out.textures_delta.set.drain().collect();
@@ -239,6 +261,10 @@ impl App {
         g.renderer.queue().present(frame);
         if requests.apply_controller {
             self.session.apply_controller()?;
+        }
+        if let Some(back) = requests.look_back_s {
+            self.session.paused = true;
+            self.session.timeline.look_back_s(back);
         }
         if let Some(i) = requests.load_scene {
             self.session.load_shipped(i)?;

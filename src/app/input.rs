@@ -7,7 +7,17 @@ impl Session {
     pub(super) fn key(&mut self, code: KeyCode, el: &ActiveEventLoop) -> Result<(), AppError> {
         match code {
             KeyCode::Escape => el.exit(),
-            KeyCode::Space => self.paused = !self.paused,
+            KeyCode::Space => {
+                self.paused = !self.paused;
+                if !self.paused {
+                    self.timeline.live();
+                }
+            }
+            KeyCode::Period => self.single_step()?,
+            KeyCode::Comma => {
+                self.paused = true;
+                self.timeline.back(1);
+            }
             KeyCode::Equal | KeyCode::NumpadAdd => {
                 self.speed_index = (self.speed_index + 1).min(SPEEDS.len() - 1)
             }

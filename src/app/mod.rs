@@ -11,6 +11,7 @@ mod draw;
 mod input;
 mod panel;
 mod session;
+mod timeline;
 
 use crate::control::Estimates;
 use crate::render::{AdapterChoice, RenderError, Renderer, wgpu, write_png};
@@ -130,6 +131,8 @@ const SCENES: [(&str, &str); 15] = [
 const SESSION_S: f64 = 24.0 * 3600.0;
 /// Trail points drawn per robot (60 s at 100 Hz).
 const DRAWN_TRAIL: usize = 6000;
+/// A single step while paused (simulated s).
+const STEP_S: f64 = 0.01;
 /// How often the keys re-plan the driven reference (simulated s).
 const STEER_PERIOD_S: f64 = 0.01;
 /// Keyboard driving: speeds and accelerations.
@@ -157,6 +160,7 @@ omnibot drive — keys and mouse
   I                     take the ice off the floor / put it back
   Tab                   adaptive / fixed-gain controller
   O                     back to the scene's own reference (after a goal or driving)
+  Space                 pause; paused: . steps 10 ms, , looks 0.1 s back (. forward again)
   R                     reset the scene          1–9  load a shipped scene
   Space                 pause          + / -  speed 0.25×–8×
   F12                   save a screenshot PNG

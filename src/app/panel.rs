@@ -95,12 +95,14 @@ struct Sample {
 }
 
 /// What the panel asks the session to do this frame.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Requests {
     pub apply_controller: bool,
     pub apply_and_reset: bool,
     /// The shipped scene picked from the list (an index into `SCENES`).
     pub load_scene: Option<usize>,
+    /// The timeline slider moved: look this many seconds back (pausing).
+    pub look_back_s: Option<f64>,
 }
 
 #[derive(Debug, Default)]
@@ -172,6 +174,7 @@ impl Panel {
         status: &str,
         help: &str,
         scenes: &[&str],
+        (back_s, span_s): (f64, f64),
     ) -> Requests {
         let mut req = Requests::default();
         let ctx = root.ctx().clone();
@@ -199,6 +202,14 @@ impl Panel {
             .show(root, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| {
                     ui.label(status);
+                    // The timeline: 0 is now, the far end the oldest instant kept.
+                    let mut back = back_s;
+                    let slider = egui::Slider::new(&mut back, 0.0..=span_s.max(0.1))
+                        .text("look back (s)")
+                        .max_decimals(1);
+                    if ui.add(slider).changed() {
+                        req.look_back_s = Some(back);
+                    }
                     ui.separator();
                     ui.horizontal(|ui| {
                         ui.radio_value(&mut s.adaptive, true, "adaptive");

@@ -37,6 +37,8 @@ pub(super) struct Session {
     pub(super) watched: Option<Watched>,
     /// Why the last reload of the scene file failed.
     pub(super) reload_error: Option<String>,
+    /// The last minute, to pause and look back at.
+    pub(super) timeline: super::timeline::Timeline,
     /// Whether the camera follows the selected robot (C).
     pub(super) following: bool,
     /// (wall time, simulated time) of recent frames, for the real-time factor of the last seconds.
@@ -81,6 +83,7 @@ impl Session {
             waypoints: Vec::new(),
             hand_driven: false,
             following: false,
+            timeline: Default::default(),
             watched: opts.scene_path.clone().map(|path| Watched {
                 modified: std::fs::metadata(&path).and_then(|m| m.modified()).ok(),
                 path,
@@ -116,6 +119,7 @@ impl Session {
         self.waypoints.clear();
         self.hand_driven = false;
         self.pace.clear();
+        self.timeline.clear();
         self.last_goal = None;
         self.accumulator_s = 0.0;
         self.panel.clear();
@@ -164,6 +168,39 @@ impl Session {
                 eprintln!("drive: {e}");
                 self.reload_error = Some(e.to_string());
             }
+        }
+        Ok(())
+    }
+
+    /// Paused: one step of 10 ms of simulated time (`.`), or forward in the timeline when looking
+    /// back.
+    pub(super) fn single_step(&mut self) -> Result<(), AppError> {
+        if !self.paused {
+            self.paused = true;
+            return Ok(());
+        }
+        if !self.timeline.is_live() {
+            self.timeline.forward(1);
+            return Ok(());
+        }
+        let dt = self.scene.dt_s;
+        let n = ((STEP_S / dt).round() as usize).max(1);
+        let keep_every = ((super::timeline::EVERY_S / dt).round() as u64).max(1);
+        let selected = self
+            .sim
+            .robot_names()
+            .iter()
+            .position(|r| *r == self.robot)
+            .unwrap_or(0);
+        for _ in 0..n {
+            if self.sim.is_done() {
+                break;
+            }
+            if self.sim.progress().0.is_multiple_of(keep_every) {
+                self.timeline.record(self.sim.snapshot_light());
+            }
+            let panel = &mut self.panel;
+            self.sim.advance(&mut |row| panel.record(row, selected))?;
         }
         Ok(())
     }
@@ -241,10 +278,14 @@ impl Session {
             .iter()
             .position(|n| *n == self.robot)
             .unwrap_or(0);
+        let keep_every = ((super::timeline::EVERY_S / dt).round() as u64).max(1);
         let mut steps = 0;
         while self.accumulator_s >= dt && steps < max_steps && !self.sim.is_done() {
             if self.sim.progress().0.is_multiple_of(steer_every as u64) {
                 self.steer()?;
+            }
+            if self.sim.progress().0.is_multiple_of(keep_every) {
+                self.timeline.record(self.sim.snapshot_light());
             }
             let panel = &mut self.panel;
             self.sim.advance(&mut |row| panel.record(row, selected))?;
@@ -317,6 +358,10 @@ impl Session {
 
     pub(super) fn snapshot(&self) -> Snapshot {
         let mut snap = self.sim.snapshot();
+        // Paused and looking back: that instant, not the present.
+        if let Some(past) = self.timeline.viewed(&snap) {
+            return past;
+        }
         for r in &mut snap.robots {
             if r.trail.len() > DRAWN_TRAIL {
                 r.trail.drain(..r.trail.len() - DRAWN_TRAIL);
@@ -473,6 +518,15 @@ impl Session {
             }
             _ => String::new(),
         };
+        let lag = if self.timeline.is_live() {
+            lag
+        } else {
+            format!(
+                "{lag}\nlooking back {:.1} s (of {:.0} s kept): , and . move, Space resumes",
+                self.timeline.back_s(),
+                self.timeline.span_s()
+            )
+        };
         let lag = match &self.reload_error {
             Some(e) => format!("{lag}\nreload failed: {e}"),
             None => lag,
@@ -552,6 +606,7 @@ impl Session {
             "scene": self.scene.display_name(),
             "t_s": self.sim.time_s(),
             "paused": self.paused,
+            "looking_back_s": self.timeline.back_s(),
             "speed": SPEEDS[self.speed_index],
             "controller": if self.adaptive { "adaptive" } else { "fixed" },
             "last_goal": self.last_goal,
