@@ -70,6 +70,10 @@ pub struct RobotBrief {
     pub reference_speed: f64,
     /// Z_r now (x m, y m, θ rad).
     pub reference_pose: [f64; 3],
+    /// True twist (m/s, m/s, rad/s).
+    pub twist: [f64; 3],
+    /// True mass now (kg).
+    pub mass_kg: f64,
     pub estimates: Option<Estimates>,
 }
 
@@ -551,15 +555,19 @@ impl Sim {
     /// A quick look at one robot, without copying its trails as `snapshot` does.
     pub fn snapshot_robot(&self, name: &str) -> Option<RobotBrief> {
         let t = self.time_s();
-        let mut q = self.world.query::<(&Name, &Sensed, &Tracking, &Drive)>();
+        let mut q = self
+            .world
+            .query::<(&RobotId, &Name, &Sensed, &Tracking, &Drive)>();
         q.iter()
-            .find(|(n, ..)| n.0 == name)
-            .map(|(_, sensed, tracking, drive)| {
+            .find(|(_, n, ..)| n.0 == name)
+            .map(|(id, _, sensed, tracking, drive)| {
                 let r = tracking.reference.sample(t);
                 RobotBrief {
                     pose: sensed.state.pose.into(),
                     reference_speed: r.dz.norm(),
                     reference_pose: r.z.into(),
+                    twist: sensed.state.twist.into(),
+                    mass_kg: self.plant.mass_properties(id.0).0,
                     estimates: drive.controller.estimates(),
                 }
             })

@@ -470,3 +470,19 @@ fn paused_the_sandbox_steps_10_ms_a_press_and_looks_back_along_its_timeline() {
         times[1] - times[0]
     );
 }
+
+#[test]
+fn ctrl_drag_pulls_the_robot_with_a_spring() {
+    let dir = temp_dir("spring");
+    let (rx, ry) = pixel_of(0.0, 0.0);
+    let (tx, ty) = pixel_of(0.4, 0.0);
+    let actions = format!(
+        "xdotool mousemove --window \"$WID\" {rx} {ry}\nxdotool keydown ctrl mousedown 1\nsleep 0.3\n\
+         xdotool mousemove --window \"$WID\" {tx} {ty}\nsleep 3"
+    );
+    let state = drive(&dir, &actions);
+    assert_eq!(state["spring"]["robot"], "robot", "{state}");
+    let p = pose(&state);
+    // Held at rest by its controller at the origin, pulled 0.4 m along +x by 300 N/m.
+    assert!(p[0] > 0.1 && p[1].abs() < 0.05, "robot at {p:?}");
+}

@@ -198,14 +198,25 @@ impl App {
                 {
                     self.session.goal_drag = Some((a, b));
                 }
+                if self.session.spring.is_some()
+                    && let Some(b) = self.ground_point(x, y)
+                    && let Some((_, anchor)) = &mut self.session.spring
+                {
+                    *anchor = b;
+                }
             }
             WindowEvent::MouseInput { state, button, .. } => {
                 let (x, y) = self.session.cursor;
                 match (button, state) {
                     (MouseButton::Left, ElementState::Pressed) => {
                         if let Some(p) = self.ground_point(x, y) {
-                            // A click on another robot selects it; elsewhere it starts a goal.
+                            // Ctrl on a robot: pull it with a spring (MuJoCo's viewer does the
+                            // same). A click on another robot selects it; elsewhere it starts a
+                            // goal.
                             match self.session.robot_at(p) {
+                                Some(name) if self.session.modifiers.control_key() => {
+                                    self.session.spring = Some((name, p))
+                                }
                                 Some(name) if name != self.session.robot => {
                                     self.session.select(name)
                                 }
@@ -213,6 +224,8 @@ impl App {
                             }
                         }
                     }
+                    (MouseButton::Left, ElementState::Released)
+                        if self.session.spring.take().is_some() => {}
                     (MouseButton::Left, ElementState::Released) => {
                         if let Some((a, b)) = self.session.goal_drag.take() {
                             let current = self.session.robot_pose().map_or(0.0, |p| p[2]);

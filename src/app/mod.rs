@@ -131,6 +131,9 @@ const SCENES: [(&str, &str); 15] = [
 const SESSION_S: f64 = 24.0 * 3600.0;
 /// Trail points drawn per robot (60 s at 100 Hz).
 const DRAWN_TRAIL: usize = 6000;
+/// Stiffness of the ctrl+drag spring (N/m): about three times what the motors push at 24 V, so a
+/// drag wins against the controller.
+const SPRING_N_PER_M: f64 = 300.0;
 /// A single step while paused (simulated s).
 const STEP_S: f64 = 0.01;
 /// How often the keys re-plan the driven reference (simulated s).
@@ -156,6 +159,7 @@ omnibot drive — keys and mouse
   right drag            orbit          middle drag  pan          wheel  zoom
   T                     top view / orbit view (same zoom)     C  follow the robot
   N                     act on the next robot (or click a robot)
+  ctrl + left drag      pull a robot with a spring
   P                     drop a 10 kg payload on the robot (shift+P: take one off)
   I                     take the ice off the floor / put it back
   Tab                   adaptive / fixed-gain controller

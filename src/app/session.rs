@@ -37,6 +37,8 @@ pub(super) struct Session {
     pub(super) watched: Option<Watched>,
     /// Why the last reload of the scene file failed.
     pub(super) reload_error: Option<String>,
+    /// Ctrl+drag: the robot pulled, and the ground point its spring is anchored to.
+    pub(super) spring: Option<(String, [f64; 2])>,
     /// The last minute, to pause and look back at.
     pub(super) timeline: super::timeline::Timeline,
     /// Whether the camera follows the selected robot (C).
@@ -84,6 +86,7 @@ impl Session {
             hand_driven: false,
             following: false,
             timeline: Default::default(),
+            spring: None,
             watched: opts.scene_path.clone().map(|path| Watched {
                 modified: std::fs::metadata(&path).and_then(|m| m.modified()).ok(),
                 path,
@@ -283,6 +286,7 @@ impl Session {
         while self.accumulator_s >= dt && steps < max_steps && !self.sim.is_done() {
             if self.sim.progress().0.is_multiple_of(steer_every as u64) {
                 self.steer()?;
+                self.pull(steer_every as f64 * dt)?;
             }
             if self.sim.progress().0.is_multiple_of(keep_every) {
                 self.timeline.record(self.sim.snapshot_light());
@@ -295,6 +299,28 @@ impl Session {
         if steps == max_steps {
             self.accumulator_s = 0.0;
         }
+        Ok(())
+    }
+
+    /// Ctrl+drag: a damped spring from the anchor to the robot's centre, as an impulse over the
+    /// next `span_s` of simulated time.
+    pub(super) fn pull(&mut self, span_s: f64) -> Result<(), AppError> {
+        let Some((name, anchor)) = self.spring.clone() else {
+            return Ok(());
+        };
+        let Some(r) = self.sim.snapshot_robot(&name) else {
+            self.spring = None;
+            return Ok(());
+        };
+        let m = r.mass_kg;
+        let (k, c) = (SPRING_N_PER_M, 2.0 * (SPRING_N_PER_M * m).sqrt());
+        let f = [0, 1].map(|i| k * (anchor[i] - r.pose[i]) - c * r.twist[i]);
+        self.sim.schedule(
+            Some(&name),
+            ActionSpec::Push {
+                impulse_n_s: (f[0] * span_s, f[1] * span_s),
+            },
+        )?;
         Ok(())
     }
 
@@ -611,6 +637,7 @@ impl Session {
             "controller": if self.adaptive { "adaptive" } else { "fixed" },
             "last_goal": self.last_goal,
             "selected": self.robot,
+            "spring": self.spring.as_ref().map(|(n, a)| serde_json::json!({"robot": n, "anchor": a})),
             "following": self.following,
             "camera": {
                 "top": self.camera.top,
