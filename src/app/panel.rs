@@ -11,6 +11,9 @@ use std::collections::VecDeque;
 /// The panel's width (points).
 pub const WIDTH_POINTS: f32 = 300.0;
 
+/// The most points a plotted line has.
+const PLOT_POINTS: usize = 400;
+
 /// Seconds of telemetry the plots show.
 const WINDOW_S: f64 = 30.0;
 
@@ -144,10 +147,14 @@ impl Panel {
         self.samples.clear();
     }
 
+    /// One line of a plot: at most PLOT_POINTS evenly spaced samples (the plot is ~300 points
+    /// wide; tessellating all 3000 samples of 30 s at 100 Hz every frame cost the frame rate).
     fn series(&self, f: impl Fn(&Sample) -> Option<f64>) -> PlotPoints<'static> {
+        let every = self.samples.len().div_ceil(PLOT_POINTS).max(1);
         PlotPoints::from(
             self.samples
                 .iter()
+                .step_by(every)
                 .filter_map(|s| f(s).map(|v| [s.t, v]))
                 .collect::<Vec<[f64; 2]>>(),
         )

@@ -164,13 +164,15 @@ impl Gpu {
         let Some(adapter) = pick else {
             return Err(no_adapter(choice, &found));
         };
-        Self::from_adapter(&adapter, COLOR_FORMAT)
+        Self::from_adapter(&adapter, COLOR_FORMAT, true)
     }
 
     /// A renderer on `adapter` drawing into targets of `color_format` (a window's surface format).
+    /// `msaa`: 4× MSAA where the adapter has it (else one sample).
     pub fn from_adapter(
         adapter: &wgpu::Adapter,
         color_format: wgpu::TextureFormat,
+        msaa: bool,
     ) -> Result<Self, RenderError> {
         let info = summary(&adapter.get_info());
         let limits = wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits());
@@ -200,7 +202,7 @@ impl Gpu {
                 .flags
                 .sample_count_supported(4)
         };
-        let sample_count = if msaa_ok(color_format) && msaa_ok(DEPTH_FORMAT) {
+        let sample_count = if msaa && msaa_ok(color_format) && msaa_ok(DEPTH_FORMAT) {
             4
         } else {
             1
