@@ -486,3 +486,34 @@ fn ctrl_drag_pulls_the_robot_with_a_spring() {
     // Held at rest by its controller at the origin, pulled 0.4 m along +x by 300 N/m.
     assert!(p[0] > 0.1 && p[1].abs() < 0.05, "robot at {p:?}");
 }
+
+#[test]
+fn shift_f12_captures_the_whole_window_with_the_panel() {
+    let dir = temp_dir("window-shot");
+    drive(&dir, "sleep 1\nxdotool key shift+F12\nsleep 1");
+    let shot = std::fs::read_dir(dir.join("shots"))
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .find(|p| p.to_string_lossy().contains("omnibot-window-"))
+        .expect("no window screenshot");
+    let img = image::open(&shot).unwrap().to_rgba8();
+    assert_eq!(img.dimensions(), SIZE);
+    // The panel's strip on the right is egui's, not the 3D view's light ground: many dark or
+    // text pixels there, and the 3D view's robot blue on the left.
+    let panel_dark = (SIZE.0 - PANEL_PX + 10..SIZE.0)
+        .flat_map(|x| (0..SIZE.1).map(move |y| (x, y)))
+        .filter(|&(x, y)| {
+            let p = img.get_pixel(x, y).0;
+            u32::from(p[0]) + u32::from(p[1]) + u32::from(p[2]) < 3 * 120
+        })
+        .count();
+    assert!(
+        panel_dark > 2000,
+        "only {panel_dark} dark pixels where the panel is"
+    );
+    let blue = img
+        .pixels()
+        .filter(|p| p[2] > 120 && p[0] < 60 && p[1] > 70 && p[1] < 140)
+        .count();
+    assert!(blue > 100, "only {blue} robot pixels");
+}

@@ -255,6 +255,58 @@ impl App {
         g.renderer
             .queue()
             .submit(extra.into_iter().chain([encoder.finish()]));
+        // Shift+F12: the whole window, panel included, drawn once more into a texture that can
+        // be read back (a window's surface cannot).
+        if self.session.window_shots > 0 {
+            self.session.window_shots -= 1;
+            let device = g.renderer.device();
+            let texture = device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("window capture"),
+                size: wgpu::Extent3d {
+                    width: w,
+                    height: h,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: g.config.format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                view_formats: &[],
+            });
+            let target = texture.create_view(&Default::default());
+            g.renderer
+                .draw_into(&snap, view_proj, &target, (w, h), scene_w)?;
+            let mut encoder = g
+                .renderer
+                .device()
+                .create_command_encoder(&Default::default());
+            {
+                let mut pass = encoder
+                    .begin_render_pass(&wgpu::RenderPassDescriptor {
+                        label: Some("egui capture"),
+                        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                            view: &target,
+                            depth_slice: None,
+                            resolve_target: None,
+                            ops: wgpu::Operations {
+                                load: wgpu::LoadOp::Load,
+                                store: wgpu::StoreOp::Store,
+                            },
+                        })],
+                        depth_stencil_attachment: None,
+                        timestamp_writes: None,
+                        occlusion_query_set: None,
+                        multiview_mask: None,
+                    })
+                    .forget_lifetime();
+                g.egui_renderer.render(&mut pass, &jobs, &screen);
+            }
+            let img = g.renderer.read_texture(encoder, &texture)?;
+            let path = self.session.shot_path("window")?;
+            write_png(&img, &path)?;
+            println!("saved {}", path.display());
+        }
         for id in &texture_frees {
             g.egui_renderer.free_texture(id);
         }
@@ -286,17 +338,7 @@ impl App {
             // The scene part of the window, as the user sees it.
             let sw = self.session.scene_width(w, g.window.scale_factor());
             let img = off.render_with(&snap, view_proj, sw, h)?;
-            std::fs::create_dir_all(&self.session.opts.screenshot_dir).map_err(|e| {
-                AppError::Write {
-                    path: self.session.opts.screenshot_dir.clone(),
-                    reason: e.to_string(),
-                }
-            })?;
-            let path = self
-                .session
-                .opts
-                .screenshot_dir
-                .join(format!("omnibot-{:06.1}s.png", self.session.sim.time_s()));
+            let path = self.session.shot_path("")?;
             write_png(&img, &path)?;
             println!("saved {}", path.display());
         }

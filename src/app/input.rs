@@ -56,6 +56,7 @@ impl Session {
                 let scene = self.scene.clone();
                 self.load(scene)?;
             }
+            KeyCode::F12 if self.modifiers.shift_key() => self.window_shots += 1,
             KeyCode::F12 => self.screenshot_pending(),
             _ => {
                 let digits = [

@@ -167,7 +167,7 @@ omnibot drive — keys and mouse
   Space                 pause; paused: . steps 10 ms, , looks 0.1 s back (. forward again)
   R                     reset the scene          1–9  load a shipped scene
   Space                 pause          + / -  speed 0.25×–8×
-  F12                   save a screenshot PNG
+  F12                   save a screenshot PNG (shift+F12: the whole window, panel too)
   G                     hide / show the panel
   H                     this help          Esc  quit";
 

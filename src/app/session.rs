@@ -39,6 +39,8 @@ pub(super) struct Session {
     pub(super) reload_error: Option<String>,
     /// Ctrl+drag: the robot pulled, and the ground point its spring is anchored to.
     pub(super) spring: Option<(String, [f64; 2])>,
+    /// Whole-window screenshots asked for (shift+F12).
+    pub(super) window_shots: usize,
     /// The last minute, to pause and look back at.
     pub(super) timeline: super::timeline::Timeline,
     /// Whether the camera follows the selected robot (C).
@@ -87,6 +89,7 @@ impl Session {
             following: false,
             timeline: Default::default(),
             spring: None,
+            window_shots: 0,
             watched: opts.scene_path.clone().map(|path| Watched {
                 modified: std::fs::metadata(&path).and_then(|m| m.modified()).ok(),
                 path,
@@ -660,6 +663,22 @@ impl Session {
                 "estimates": r.estimates.map(|e| [e.m_hat_kg, e.j_hat_kg_m2, e.k_hat_n]),
             })).collect::<Vec<_>>(),
         })
+    }
+
+    /// Where a screenshot goes: `omnibot-TTTT.Ts.png` (the 3D view) or `omnibot-window-…` (the
+    /// whole window), in the screenshot folder, which is made if needed.
+    pub(super) fn shot_path(&self, kind: &str) -> Result<PathBuf, AppError> {
+        let dir = &self.opts.screenshot_dir;
+        std::fs::create_dir_all(dir).map_err(|e| AppError::Write {
+            path: dir.clone(),
+            reason: e.to_string(),
+        })?;
+        let kind = if kind.is_empty() {
+            String::new()
+        } else {
+            format!("{kind}-")
+        };
+        Ok(dir.join(format!("omnibot-{kind}{:06.1}s.png", self.sim.time_s())))
     }
 
     pub(super) fn screenshot_pending(&mut self) {

@@ -614,55 +614,116 @@ impl Gpu {
             ),
             None => self.encode(&mut encoder, &frame, &t.resolved_view, None, &t.depth_view),
         }
-        encoder.copy_texture_to_buffer(
-            wgpu::TexelCopyTextureInfo {
-                texture: &t.resolved,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            wgpu::TexelCopyBufferInfo {
-                buffer: &t.readback,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(t.padded_row_bytes),
-                    rows_per_image: Some(height),
-                },
-            },
-            wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-        );
-        let index = self.queue.submit([encoder.finish()]);
-        self.take_error("drawing the frame")?;
-        let slice = t.readback.slice(..);
-        let (tx, rx) = std::sync::mpsc::channel();
-        slice.map_async(wgpu::MapMode::Read, move |r| {
-            let _ = tx.send(r);
+        read_back(
+            &self.device,
+            &self.queue,
+            encoder,
+            &t.resolved,
+            &t.readback,
+            t.padded_row_bytes,
+            (width, height),
+        )
+        .and_then(|rgba| self.take_error("drawing the frame").map(|_| rgba))
+    }
+
+    /// Reads `texture` (RGBA or BGRA, 8 bits a channel, with COPY_SRC) of `width`×`height` back
+    /// as RGBA rows, after what `encoder` holds: how a window's whole picture, panel included,
+    /// becomes a screenshot.
+    pub fn read_texture(
+        &self,
+        encoder: wgpu::CommandEncoder,
+        texture: &wgpu::Texture,
+        (width, height): (u32, u32),
+    ) -> Result<Vec<u8>, RenderError> {
+        self.check_size(width, height)?;
+        let padded = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let buffer = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("capture"),
+            size: u64::from(padded) * u64::from(height),
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
         });
-        self.device
-            .poll(wgpu::PollType::Wait {
-                submission_index: Some(index),
-                timeout: None,
-            })
-            .map_err(|e| RenderError::Device(format!("waiting for the frame: {e}")))?;
-        rx.recv()
-            .map_err(|e| RenderError::Device(format!("reading the frame back: {e}")))?
-            .map_err(|e| RenderError::Device(format!("reading the frame back: {e}")))?;
-        let mut rgba = Vec::with_capacity((width * height * 4) as usize);
-        {
-            let view = slice
-                .get_mapped_range()
-                .map_err(|e| RenderError::Device(format!("reading the frame back: {e}")))?;
-            for row in view.chunks(t.padded_row_bytes as usize) {
-                rgba.extend_from_slice(&row[..(width * 4) as usize]);
+        let mut rgba = read_back(
+            &self.device,
+            &self.queue,
+            encoder,
+            texture,
+            &buffer,
+            padded,
+            (width, height),
+        )?;
+        self.take_error("capturing the window")?;
+        if matches!(
+            texture.format(),
+            wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb
+        ) {
+            for px in rgba.chunks_exact_mut(4) {
+                px.swap(0, 2);
             }
         }
-        t.readback.unmap();
         Ok(rgba)
     }
+}
+
+/// Copies `texture` into `buffer` (rows of `padded_row_bytes`) after the work in `encoder`,
+/// waits, and returns the pixels as tightly packed rows.
+fn read_back(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    mut encoder: wgpu::CommandEncoder,
+    texture: &wgpu::Texture,
+    buffer: &wgpu::Buffer,
+    padded_row_bytes: u32,
+    (width, height): (u32, u32),
+) -> Result<Vec<u8>, RenderError> {
+    encoder.copy_texture_to_buffer(
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::TexelCopyBufferInfo {
+            buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded_row_bytes),
+                rows_per_image: Some(height),
+            },
+        },
+        wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+    );
+    let index = queue.submit([encoder.finish()]);
+    let slice = buffer.slice(..);
+    let (tx, rx) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    device
+        .poll(wgpu::PollType::Wait {
+            submission_index: Some(index),
+            timeout: None,
+        })
+        .map_err(|e| RenderError::Device(format!("waiting for the frame: {e}")))?;
+    rx.recv()
+        .map_err(|e| RenderError::Device(format!("reading the frame back: {e}")))?
+        .map_err(|e| RenderError::Device(format!("reading the frame back: {e}")))?;
+    let mut rgba = Vec::with_capacity((width * height * 4) as usize);
+    {
+        let view = slice
+            .get_mapped_range()
+            .map_err(|e| RenderError::Device(format!("reading the frame back: {e}")))?;
+        for row in view.chunks(padded_row_bytes as usize) {
+            rgba.extend_from_slice(&row[..(width * 4) as usize]);
+        }
+    }
+    buffer.unmap();
+    Ok(rgba)
 }
 
 /// The vertex buffers of one frame with their vertex counts, and the part of the target it covers

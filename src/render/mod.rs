@@ -93,6 +93,19 @@ impl Renderer {
         self.gpu.check_size(width, height)
     }
 
+    /// Reads `texture` (with COPY_SRC, RGBA or BGRA) back after the work in `encoder`: a window's
+    /// whole picture as an image.
+    pub fn read_texture(
+        &self,
+        encoder: wgpu::CommandEncoder,
+        texture: &wgpu::Texture,
+    ) -> Result<RgbaImage, RenderError> {
+        let (w, h) = (texture.width(), texture.height());
+        let rgba = self.gpu.read_texture(encoder, texture, (w, h))?;
+        RgbaImage::from_raw(w, h, rgba)
+            .ok_or_else(|| RenderError::Device("the capture read back has the wrong size".into()))
+    }
+
     /// The error the device reported since the last call (from work outside the renderer's own
     /// calls, such as configuring a window's surface), as a result.
     pub fn device_error(&self, what: &str) -> Result<(), RenderError> {
