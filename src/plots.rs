@@ -125,6 +125,20 @@ struct Frame<'a> {
     plain_x_labels: bool,
 }
 
+/// A tick label of `v` with `decimals` decimals; a value that rounds to zero is "0".
+fn tick(v: f64, decimals: usize) -> String {
+    let text = format!("{v:.decimals$}");
+    if text
+        .trim_start_matches('-')
+        .chars()
+        .all(|c| c == '0' || c == '.')
+    {
+        format!("{:.decimals$}", 0.0)
+    } else {
+        text
+    }
+}
+
 impl Frame<'_> {
     /// The chart on `area` over `x` × `y`, with its axes drawn.
     fn chart<'b, DB: DrawingBackend>(
@@ -138,7 +152,7 @@ impl Frame<'_> {
             .margin(self.margin)
             .x_label_area_size(self.x_area)
             .y_label_area_size(self.y_area)
-            .build_cartesian_2d(x, y)
+            .build_cartesian_2d(x.clone(), y.clone())
             .map_err(draw_err)?;
         let mut mesh = chart.configure_mesh();
         if !self.grid {
@@ -147,9 +161,18 @@ impl Frame<'_> {
         fn plain(v: &f64) -> String {
             format!("{v}")
         }
+        // Ticks at one decimal more than their spacing needs, and never "-0.0".
+        let step = |r: &std::ops::Range<f64>| (r.end - r.start).abs() / 10.0;
+        let decimals = |step: f64| (-(step.log10().floor())).clamp(0.0, 6.0) as usize;
+        let (dx, dy) = (decimals(step(&x)), decimals(step(&y)));
+        let tick_x = move |v: &f64| tick(*v, dx);
+        let tick_y = move |v: &f64| tick(*v, dy);
         if self.plain_x_labels {
             mesh.x_label_formatter(&plain);
+        } else {
+            mesh.x_label_formatter(&tick_x);
         }
+        mesh.y_label_formatter(&tick_y);
         mesh.x_desc(self.x_desc)
             .y_desc(self.y_desc)
             .label_style((FONT, self.label_px))
@@ -291,23 +314,36 @@ impl RunPlots {
             let est = panels[3].split_evenly((3, 1));
             self.draw_time(
                 &est[0],
-                "m̂ (kg), true m dashed",
+                // The font sets a combining circumflex after the letter, not over it: words.
+                "estimated m (kg), true m dashed",
                 |s| vec![(s.m_hat.as_slice(), 0)],
                 Some(|s: &Series| s.m_true.as_slice()),
             )?;
             self.draw_time(
                 &est[1],
-                "Ĵ (kg·m²), true J dashed",
+                "estimated J (kg·m²), true J dashed",
                 |s| vec![(s.j_hat.as_slice(), 0)],
                 Some(|s: &Series| s.j_true.as_slice()),
             )?;
-            self.draw_time(&est[2], "k̂ (N)", |s| vec![(s.k_hat.as_slice(), 0)], None)
+            self.draw_time(
+                &est[2],
+                "estimated k (N)",
+                |s| vec![(s.k_hat.as_slice(), 0)],
+                None,
+            )
         })
     }
 
     /// Draws and writes a PNG at `path` (through `path.partial`, renamed into place).
     pub fn write_png(&self, title: &str, path: &Path) -> Result<(), PlotError> {
         save_png(&self.draw(title, 1600, 1200)?, path)
+    }
+
+    /// The line width of robot `i`'s traces (px): earlier robots wider, so that robots on one
+    /// path (adaptive and fixed gains) both show, the later inside the earlier.
+    fn trace_width(&self, i: usize) -> u32 {
+        let n = self.robots.len().min(4) as u32;
+        2 + 2 * n.saturating_sub(1 + i as u32)
     }
 
     /// The xy path of every robot (solid) against its reference (dashed), equal scales.
@@ -342,14 +378,23 @@ impl RunPlots {
         .chart(area, x0..x1, y0..y1)?;
         for (i, s) in self.robots.iter().enumerate() {
             let c = COLORS[i % COLORS.len()];
+            let width = self.trace_width(i);
             chart
-                .draw_series(LineSeries::new(s.xy.iter().copied(), c.stroke_width(2)))
+                .draw_series(LineSeries::new(s.xy.iter().copied(), c.stroke_width(width)))
                 .map_err(draw_err)?
                 .label(s.name.clone())
                 .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(width))
                 });
-            // The reference on top, so that it shows where the robot tracks it well.
+            if let Some(&p) = s.xy.first() {
+                chart
+                    .draw_series(std::iter::once(Circle::new(p, 4, c.filled())))
+                    .map_err(draw_err)?;
+            }
+        }
+        // Every reference over every path (a later robot's path once covered an earlier one's
+        // reference), so that it shows where the robots track it well.
+        for s in &self.robots {
             chart
                 .draw_series(DashedLineSeries::new(
                     s.xy_ref.iter().copied(),
@@ -358,11 +403,6 @@ impl RunPlots {
                     ShapeStyle::from(&BLACK).stroke_width(1),
                 ))
                 .map_err(draw_err)?;
-            if let Some(&p) = s.xy.first() {
-                chart
-                    .draw_series(std::iter::once(Circle::new(p, 4, c.filled())))
-                    .map_err(draw_err)?;
-            }
         }
         if self.robots.len() > 1 {
             legend(&mut chart, SeriesLabelPosition::MiddleRight, 13)?;
@@ -489,7 +529,7 @@ impl RunPlots {
                 chart
                     .draw_series(LineSeries::new(
                         s.t.iter().copied().zip(v.iter().copied()),
-                        c.stroke_width(2),
+                        c.stroke_width(self.trace_width(i)),
                     ))
                     .map_err(draw_err)?;
                 if let Some(f) = truth {
@@ -790,4 +830,14 @@ pub fn sweep_chart(
         Ok(())
     })?;
     save_png(&img, path)
+}
+
+#[cfg(test)]
+mod tick_tests {
+    #[test]
+    fn ticks_never_read_minus_zero() {
+        assert_eq!(super::tick(-0.00001, 1), "0.0");
+        assert_eq!(super::tick(-0.2, 1), "-0.2");
+        assert_eq!(super::tick(0.25, 2), "0.25");
+    }
 }
