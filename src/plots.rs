@@ -468,15 +468,23 @@ impl RunPlots {
                         ck.stroke_width(1),
                     ))
                     .map_err(draw_err)?;
+                // One robot: a legend entry per wheel; several: per robot and wheel, up to
+                // four robots (past that the path plot's legend names the colours).
                 if self.robots.len() == 1 {
                     series.label(format!("U{}", k + 1)).legend(move |(x, y)| {
                         PathElement::new(vec![(x, y), (x + 18, y)], ck.stroke_width(2))
                     });
+                } else if self.robots.len() <= 4 {
+                    series
+                        .label(format!("{} U{}", s.name, k + 1))
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 18, y)], ck.stroke_width(2))
+                        });
                 }
             }
         }
-        if self.robots.len() == 1 {
-            legend(&mut chart, SeriesLabelPosition::MiddleRight, 13)?;
+        if self.robots.len() <= 4 {
+            legend(&mut chart, SeriesLabelPosition::UpperRight, 12)?;
         }
         Ok(())
     }
