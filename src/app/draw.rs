@@ -231,27 +231,7 @@ impl App {
             &jobs,
             &screen,
         );
-        {
-            let mut pass = encoder
-                .begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("egui"),
-                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                        view: &view,
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Load,
-                            store: wgpu::StoreOp::Store,
-                        },
-                    })],
-                    depth_stencil_attachment: None,
-                    timestamp_writes: None,
-                    occlusion_query_set: None,
-                    multiview_mask: None,
-                })
-                .forget_lifetime();
-            g.egui_renderer.render(&mut pass, &jobs, &screen);
-        }
+        egui_pass(&mut encoder, &view, &g.egui_renderer, &jobs, &screen);
         g.renderer
             .queue()
             .submit(extra.into_iter().chain([encoder.finish()]));
@@ -281,27 +261,7 @@ impl App {
                 .renderer
                 .device()
                 .create_command_encoder(&Default::default());
-            {
-                let mut pass = encoder
-                    .begin_render_pass(&wgpu::RenderPassDescriptor {
-                        label: Some("egui capture"),
-                        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                            view: &target,
-                            depth_slice: None,
-                            resolve_target: None,
-                            ops: wgpu::Operations {
-                                load: wgpu::LoadOp::Load,
-                                store: wgpu::StoreOp::Store,
-                            },
-                        })],
-                        depth_stencil_attachment: None,
-                        timestamp_writes: None,
-                        occlusion_query_set: None,
-                        multiview_mask: None,
-                    })
-                    .forget_lifetime();
-                g.egui_renderer.render(&mut pass, &jobs, &screen);
-            }
+            egui_pass(&mut encoder, &target, &g.egui_renderer, &jobs, &screen);
             let img = g.renderer.read_texture(encoder, &texture)?;
             let path = self.session.shot_path("window")?;
             write_png(&img, &path)?;
@@ -432,4 +392,33 @@ fn paint_names(ctx: &egui::Context, tags: &[NameTag]) {
             egui::Color32::BLACK,
         );
     }
+}
+
+/// The panel drawn over what `view` holds.
+fn egui_pass(
+    encoder: &mut wgpu::CommandEncoder,
+    view: &wgpu::TextureView,
+    egui_renderer: &egui_wgpu::Renderer,
+    jobs: &[egui::ClippedPrimitive],
+    screen: &egui_wgpu::ScreenDescriptor,
+) {
+    let mut pass = encoder
+        .begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("egui"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Load,
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        })
+        .forget_lifetime();
+    egui_renderer.render(&mut pass, jobs, screen);
 }
