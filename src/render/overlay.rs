@@ -1,6 +1,6 @@
 //! Text on offscreen frames, drawn on the CPU after readback: the simulated time, a scale bar
-//! (top view) and each robot's name beside it. Glyphs come from the bundled DejaVu Sans through
-//! `ab_glyph`; the same frame always gets the same pixels.
+//! (top view), each robot's name beside it and each friction zone's μ. Glyphs come from the
+//! bundled DejaVu Sans through `ab_glyph`; the same frame always gets the same pixels.
 
 use super::camera::Camera;
 use crate::snapshot::Snapshot;
@@ -120,6 +120,21 @@ pub fn annotate(img: &mut RgbaImage, snap: &Snapshot, camera: &Camera, top: bool
         margin,
         &format!("t = {:.2} s", snap.t_s),
     );
+    // Each friction zone's μ at its centre (the part of it in the frame).
+    for z in &snap.zones {
+        let c = Vec3::new(
+            (0.5 * (z.min_m[0].max(-1e7) + z.max_m[0].min(1e7))) as f32,
+            (0.5 * (z.min_m[1].max(-1e7) + z.max_m[1].min(1e7))) as f32,
+            0.0,
+        );
+        if let Some((x, y)) = pixel(camera, c, w, h) {
+            let text = format!("μ = {:.2}", z.mu);
+            let tw = text_width(&font, px, &text);
+            let x = (x - 0.5 * tw).clamp(margin, (w as f32 - tw - margin).max(margin));
+            let y = y.clamp(3.0 * margin, (h as f32 - 3.0 * margin).max(margin));
+            label(img, &font, px, x, y, &text);
+        }
+    }
     if snap.robots.len() <= MAX_NAMED_ROBOTS {
         for r in &snap.robots {
             let z = r.chassis_height_m.unwrap_or(r.wheel_radius_m) as f32 + 0.05;
