@@ -94,7 +94,10 @@ wait $PID
             .unwrap_or_default()
             .contains("Failed to open connection to X server")
     };
-    if !out.status.success() && no_server(dir) {
+    for _ in 0..2 {
+        if out.status.success() || !no_server(dir) {
+            break;
+        }
         out = run();
     }
     let err = std::fs::read_to_string(dir.join("err.txt")).unwrap_or_default();
@@ -137,10 +140,18 @@ impl XServer {
                 .stderr(std::process::Stdio::null())
                 .spawn()
                 .expect("Xvfb is missing: apt-get install -y xvfb xdotool");
-            // Ready when its socket exists; gone if it exited (the number was taken).
+            // Ready when a client gets an answer from it (its socket appears before it accepts);
+            // gone if it exited (the number was taken).
             for _ in 0..100 {
-                if Path::new(&socket).exists() {
-                    std::thread::sleep(std::time::Duration::from_millis(200));
+                let answers = Path::new(&socket).exists()
+                    && Command::new("xdotool")
+                        .arg("getdisplaygeometry")
+                        .env("DISPLAY", format!(":{number}"))
+                        .stdout(std::process::Stdio::null())
+                        .stderr(std::process::Stdio::null())
+                        .status()
+                        .is_ok_and(|s| s.success());
+                if answers {
                     return Self { number, child };
                 }
                 if child.try_wait().ok().flatten().is_some() {
@@ -157,6 +168,16 @@ impl XServer {
 
 impl Drop for XServer {
     fn drop(&mut self) {
+        // SIGTERM first, so that it removes its socket and lock file; SIGKILL if it lingers.
+        let _ = Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status();
+        for _ in 0..30 {
+            if self.child.try_wait().ok().flatten().is_some() {
+                return;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
