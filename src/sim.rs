@@ -284,12 +284,13 @@ impl Sim {
             PlantChoice::Analytic => false,
             PlantChoice::Rapier => true,
         };
-        // Scenes built or edited in code have not been through `Scene::parse`.
+        // Scenes built or edited in code have not been through `Scene::parse`. `check` covers the
+        // Rapier rules of a Rapier scene; a scene run on Rapier by `--plant rapier` needs them too.
         scene.check()?;
         let settings = scene
             .plant
             .rapier_settings(scene.robots_collide, &scene.obstacles);
-        if rapier {
+        if rapier && !matches!(scene.plant, PlantSpec::Rapier(_)) {
             scene.check_rapier(&settings)?;
         }
         let steps = (duration_s / scene.dt_s).round().max(1.0);
@@ -693,8 +694,8 @@ impl Sim {
                     } else {
                         Vec::new()
                     },
-                    reference_path: (0..=if paths { REFERENCE_PATH_POINTS } else { 0 })
-                        .filter(|_| paths)
+                    reference_path: (0..=REFERENCE_PATH_POINTS)
+                        .take_while(|_| paths)
                         .map(|k| {
                             let z = tracking
                                 .reference
