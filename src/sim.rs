@@ -488,7 +488,10 @@ impl Sim {
     }
 
     /// Drives the robot named `name` by hand: its reference accelerates (within `accel`) towards
-    /// the world velocity `v_cmd` (m/s, m/s, rad/s), reaching it within `horizon_s`.
+    /// the world velocity `v_cmd` (m/s, m/s, rad/s), reaching it within `horizon_s`. Both are first
+    /// scaled to what the robot can do at its heading, mass and friction now
+    /// (`plant::reach::feasible_drive`): an ask beyond its motors would leave it saturated and the
+    /// reference running away from it.
     pub fn steer(
         &mut self,
         name: &str,
@@ -498,11 +501,30 @@ impl Sim {
     ) -> Result<(), SimError> {
         let t = self.time_s();
         let mut found = false;
-        for (n, tracking, drive) in self.world.query_mut::<(&Name, &mut Tracking, &mut Drive)>() {
+        let plant = &self.plant;
+        for (id, n, tracking, drive, params) in
+            self.world
+                .query_mut::<(&RobotId, &Name, &mut Tracking, &mut Drive, &RobotParams)>()
+        {
             if n.0 != name {
                 continue;
             }
             found = true;
+            // What the robot can do now: its true mass (payloads included) and friction.
+            let (mass_kg, inertia_kg_m2) = plant.mass_properties(id.0);
+            let now_params = RobotParams {
+                mass_kg,
+                inertia_kg_m2,
+                ..*params
+            };
+            let theta = plant.state(id.0).pose.z;
+            let (v_cmd, accel) = crate::plant::reach::feasible_drive(
+                &now_params,
+                plant.friction(id.0),
+                theta,
+                v_cmd,
+                accel,
+            );
             let now = match &tracking.reference {
                 Reference::Teleop(tp) => **tp,
                 other => {

@@ -270,8 +270,14 @@ impl Session {
         if self.paused {
             return self.steer();
         }
+        self.advance_by(real_dt * SPEEDS[self.speed_index])
+    }
+
+    /// Advances the simulation by `span_s` of simulated time (what a frame of real time is worth
+    /// at the chosen speed), steering and recording on simulated time only.
+    pub(super) fn advance_by(&mut self, span_s: f64) -> Result<(), AppError> {
         let dt = self.scene.dt_s;
-        self.accumulator_s += real_dt * SPEEDS[self.speed_index];
+        self.accumulator_s += span_s;
         // At most a quarter second of simulation per frame, so a slow frame cannot snowball.
         let max_steps = (0.25 * SPEEDS[self.speed_index] / dt).ceil() as usize;
         // The keys steer every 10 ms of simulated time, not once a frame: at 8× a frame spans
@@ -683,5 +689,61 @@ impl Session {
 
     pub(super) fn screenshot_pending(&mut self) {
         self.shots += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn session(scene: &str) -> Session {
+        let scene = Scene::parse(scene, "test.ron").unwrap();
+        Session::new(DriveOptions {
+            scene: Some(scene),
+            scene_path: None,
+            plant: PlantChoice::Scene,
+            adapter: AdapterChoice::Auto,
+            size: (1280, 720),
+            top: false,
+            state_file: None,
+            screenshot_dir: std::env::temp_dir(),
+        })
+        .unwrap()
+    }
+
+    /// Holds W and Q in the robot frame for `total_s` of simulated time in frames of 1/60 s at
+    /// `speed`; returns the selected robot's pose after every frame.
+    fn drive(scene: &str, speed: f64, total_s: f64) -> Vec<(f64, [f64; 3])> {
+        let mut s = session(scene);
+        s.robot_frame = true;
+        s.keys.insert(KeyCode::KeyW);
+        s.keys.insert(KeyCode::KeyQ);
+        let frame_s = speed / 60.0;
+        let mut rows = Vec::new();
+        while s.sim.time_s() < total_s {
+            let before = s.sim.progress().0;
+            s.advance_by(frame_s).unwrap();
+            assert!(s.sim.progress().0 > before);
+            let snap = s.sim.snapshot_robot(&s.robot).unwrap();
+            rows.push((s.sim.time_s(), snap.pose));
+        }
+        rows
+    }
+
+    const ELLIPSE: &str = include_str!("../../assets/scenes/paper-ellipse.ron");
+
+    #[test]
+    fn speed_up_changes_no_physics_while_driving_by_hand() {
+        let slow = drive(ELLIPSE, 1.0, 8.0);
+        let fast = drive(ELLIPSE, 8.0, 8.0);
+        // Frames end at different instants; wherever both have one, the poses agree bit for bit.
+        let mut common = 0;
+        for (t, pose) in &fast {
+            if let Some((_, p)) = slow.iter().find(|(ts, _)| ts == t) {
+                assert_eq!(p, pose, "at t = {t}");
+                common += 1;
+            }
+        }
+        assert!(common >= 5, "{common} instants in common");
     }
 }

@@ -255,6 +255,10 @@ impl Plant for AnalyticPlant {
         };
     }
 
+    fn friction(&self, robot: usize) -> Friction {
+        self.bodies[robot].friction
+    }
+
     fn wheel_angles_rad(&self, robot: usize) -> [f64; 3] {
         self.bodies[robot].wheel_angles_rad
     }

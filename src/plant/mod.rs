@@ -7,6 +7,7 @@
 mod analytic;
 mod barrel;
 mod rapier;
+pub mod reach;
 
 pub use analytic::AnalyticPlant;
 pub use rapier::{
@@ -99,6 +100,8 @@ pub trait Plant: Send {
     }
     /// Changes the friction under robot `robot`.
     fn set_friction(&mut self, robot: usize, friction: Friction);
+    /// The friction under robot `robot` now (the analytic model's terms; on Rapier, the rollers').
+    fn friction(&self, robot: usize) -> Friction;
     /// Each hub's angle relative to the chassis (rad, continuous), what an encoder on it measures.
     /// A positive angle rolls the robot along +D_i.
     fn wheel_angles_rad(&self, robot: usize) -> [f64; 3];

@@ -987,6 +987,10 @@ impl Plant for RapierPlant {
         self.robots[robot].friction = friction;
     }
 
+    fn friction(&self, robot: usize) -> Friction {
+        self.robots[robot].friction
+    }
+
     fn wheel_angles_rad(&self, robot: usize) -> [f64; 3] {
         let w = &self.robots[robot].wheels;
         [w[0].angle_rad, w[1].angle_rad, w[2].angle_rad]
