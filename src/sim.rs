@@ -570,6 +570,12 @@ impl Sim {
         self.plant.set_zones(zones)
     }
 
+    /// Every contact on every robot after the last step and the force it carried (empty on the
+    /// analytic plant, which has no contact geometry).
+    pub fn contacts(&self) -> Vec<crate::plant::ContactMark> {
+        self.plant.contacts()
+    }
+
     /// The ground's friction patches now.
     pub fn zones(&self) -> Vec<crate::plant::Zone> {
         self.plant.zones()

@@ -538,3 +538,42 @@ fn shift_f12_captures_the_whole_window_with_the_panel() {
         .count();
     assert!(blue > 100, "only {blue} robot pixels");
 }
+
+#[test]
+fn k_shows_the_contacts_their_forces_and_the_zones_friction() {
+    let dir = temp_dir("contacts");
+    let scene = r#"Scene(
+    name: "contacts-test",
+    plant: Rapier(wheels: Contact, zones: [(min_m: (0.5, -0.5), max_m: (1.5, 0.5), mu: 0.1)]),
+    duration_s: 60.0,
+    robots: [(name: "robot", controller: Adaptive(k_hat0: 15.0))],
+)"#;
+    let state = drive_scene(
+        &dir,
+        scene,
+        "sleep 1\nxdotool key k\nsleep 1\nxdotool key shift+F12\nsleep 1",
+    );
+    assert_eq!(state["show_contacts"], true, "{state}");
+    let contacts = state["contacts"].as_array().unwrap();
+    assert_eq!(contacts.len(), 3, "one per wheel: {contacts:?}");
+    let load: f64 = contacts
+        .iter()
+        .map(|c| c["force_n"][2].as_f64().unwrap())
+        .sum();
+    assert!(
+        (load - 35.0 * 9.81).abs() < 10.0,
+        "the wheels carry {load} N"
+    );
+    let shot = std::fs::read_dir(dir.join("shots"))
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .find(|p| p.to_string_lossy().contains("omnibot-window-"))
+        .expect("no window screenshot");
+    let img = image::open(&shot).unwrap().to_rgba8();
+    // The contact dots' magenta, and the zone's label on its light box.
+    let magenta = img
+        .pixels()
+        .filter(|p| p[0] > 150 && p[1] < 90 && p[2] > 80 && p[2] < 160)
+        .count();
+    assert!(magenta > 20, "only {magenta} contact-mark pixels");
+}

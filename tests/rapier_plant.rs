@@ -285,3 +285,83 @@ fn the_chassis_rides_at_the_wheel_radius() {
     );
     assert!(s.pose.z > 0.3, "it turned");
 }
+
+/// Sum of the contact forces on the robot (N).
+fn total_contact_force(plant: &dyn Plant) -> [f64; 3] {
+    plant
+        .contacts()
+        .iter()
+        .fold([0.0; 3], |s, c| [0, 1, 2].map(|k| s[k] + c.force_n[k]))
+}
+
+#[test]
+fn contact_forces_carry_the_weight_and_push_the_robot_where_it_accelerates() {
+    for wheels in [WheelModel::Contact, WheelModel::Rollers] {
+        let dt = if wheels == WheelModel::Rollers {
+            ROLLERS_DT_S
+        } else {
+            1e-3
+        };
+        let mut plant = RapierPlant::new(
+            RapierSettings {
+                wheels,
+                ..Default::default()
+            },
+            dt,
+            [(RobotParams::PAPER, Friction::None, RobotState::default())],
+        );
+        run_dt(&mut plant, [0.0; 3], 0.5, dt);
+        let weight = RobotParams::PAPER.mass_kg * 9.81;
+        let f = total_contact_force(&plant);
+        assert!(
+            plant.contacts().len() >= 3,
+            "{wheels:?}: {:?}",
+            plant.contacts()
+        );
+        assert!(
+            (f[2] - weight).abs() < 0.03 * weight,
+            "{wheels:?}: {f:?} against {weight} N"
+        );
+        assert!(
+            f[0].abs() < 2.0 && f[1].abs() < 2.0,
+            "{wheels:?} at rest: {f:?}"
+        );
+        // Wheel 0 drives along +y at θ = 0: a push from the ground along +y while speeding up.
+        let u = voltages_for(Vec3::new(0.0, 0.3, 0.0));
+        plant.set_voltages(0, u);
+        let (mut fy, mut n) = (0.0, 0);
+        let v0 = plant.state(0).twist.y;
+        for _ in 0..(0.1 / dt).round() as usize {
+            plant.step(dt).unwrap();
+            fy += total_contact_force(&plant)[1];
+            n += 1;
+        }
+        let ma = RobotParams::PAPER.mass_kg * (plant.state(0).twist.y - v0) / 0.1;
+        let mean = fy / f64::from(n);
+        assert!(
+            ma > 5.0 && (mean - ma).abs() < 0.2 * ma,
+            "{wheels:?}: mean {mean} N, m·a {ma} N"
+        );
+    }
+}
+
+#[test]
+fn analytic_wheel_forces_sum_to_mass_times_acceleration() {
+    let friction = Friction::Coulomb {
+        wheel_n: 5.0,
+        transverse_n: 4.0,
+        smoothing_mps: 0.005,
+    };
+    let p = RobotParams::PAPER;
+    let mut plant = AnalyticPlant::new([(p, friction, RobotState::default())]);
+    let u = [12.0, -3.0, 5.0];
+    run(&mut plant, u, 0.3);
+    let s = plant.state(0);
+    let acc = AnalyticPlant::acceleration(&p, friction, &s.pose, &s.twist, &Vec3::from(u));
+    let f = total_contact_force(&plant);
+    assert!(
+        (f[0] - p.mass_kg * acc.x).abs() < 1e-9 && (f[1] - p.mass_kg * acc.y).abs() < 1e-9,
+        "{f:?} vs {acc:?}"
+    );
+    assert!((f[2] - p.mass_kg * 9.81).abs() < 1e-9);
+}

@@ -31,6 +31,7 @@ impl Session {
             KeyCode::KeyH => self.panel.show_help = !self.panel.show_help,
             KeyCode::KeyG => self.panel.hidden = !self.panel.hidden,
             KeyCode::KeyI => self.toggle_ice(),
+            KeyCode::KeyK => self.show_contacts = !self.show_contacts,
             KeyCode::KeyP => {
                 let sign = if self.modifiers.shift_key() {
                     -1.0

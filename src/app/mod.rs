@@ -155,18 +155,21 @@ pub const HELP: &str = "\
 omnibot drive — keys and mouse
   left click            send the robot to that point (drag before releasing: its heading)
   shift + left click    add a waypoint to a path (release shift to keep adding)
-  W A S D, Q E          drive by hand (translate, rotate); F: world / robot frame
+  W A S D, Q E          drive by hand (translate, rotate; as fast as the motors allow with
+                        headroom to correct); F: world / robot frame
   right drag            orbit          middle drag  pan          wheel  zoom
   T                     top view / orbit view (same zoom)     C  follow the robot
   N                     act on the next robot (or click a robot)
   ctrl + left drag      pull a robot with a spring
   P                     drop a 10 kg payload on the robot (shift+P: take one off)
   I                     take the ice off the floor / put it back
+  K                     contacts: dot ∝ load, arrow = force along the ground (1 cm per N);
+                        each friction zone's μ
   Tab                   adaptive / fixed-gain controller
   O                     back to the scene's own reference (after a goal or driving)
   Space                 pause; paused: . steps 10 ms, , looks 0.1 s back (. forward again)
   R                     reset the scene          1–9  load a shipped scene
-  Space                 pause          + / -  speed 0.25×–8×
+  + / -                 speed 0.25×–8× (the physics is the same at every speed)
   F12                   save a screenshot PNG (shift+F12: the whole window, panel too)
   G                     hide / show the panel
   H                     this help          Esc  quit";

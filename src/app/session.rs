@@ -59,6 +59,8 @@ pub(super) struct Session {
     pub(super) panel: Panel,
     /// Slippery patches taken away with I, to put back.
     pub(super) ice_removed: Vec<crate::plant::Zone>,
+    /// K: contact points, their forces and the zones' μ drawn over the view.
+    pub(super) show_contacts: bool,
 }
 
 impl Session {
@@ -108,6 +110,7 @@ impl Session {
             error: None,
             panel: Panel::default(),
             ice_removed: Vec::new(),
+            show_contacts: false,
             opts,
         })
     }
@@ -387,6 +390,15 @@ impl Session {
                 .is_some_and(|r| r.reference_speed > 1e-4)
     }
 
+    /// The contacts to draw: now's, or none while looking back (the timeline keeps no contacts).
+    pub(super) fn contacts(&self) -> Vec<crate::plant::ContactMark> {
+        if self.timeline.back_s() > 0.0 {
+            Vec::new()
+        } else {
+            self.sim.contacts()
+        }
+    }
+
     pub(super) fn robot_pose(&self) -> Option<[f64; 3]> {
         self.sim.snapshot_robot(&self.robot).map(|r| r.pose)
     }
@@ -648,6 +660,8 @@ impl Session {
             "selected": self.robot,
             "spring": self.spring.as_ref().map(|(n, a)| serde_json::json!({"robot": n, "anchor": a})),
             "following": self.following,
+            "show_contacts": self.show_contacts,
+            "contacts": self.contacts().iter().map(|c| serde_json::json!({"point_m": c.point_m, "force_n": c.force_n})).collect::<Vec<_>>(),
             "camera": {
                 "top": self.camera.top,
                 "distance_m": self.camera.distance,

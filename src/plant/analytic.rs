@@ -1,7 +1,7 @@
 //! Model (4) of the paper: Ż₁ = Z₂, M·Ż₂ = α·Pᵀ(θ)·U − B·Z₂ − f̄, integrated with classical RK4.
 //! Voltages are held constant over a step (the controller is a zero-order hold).
 
-use super::{Friction, Plant, PlantError, RobotState};
+use super::{ContactMark, Friction, Plant, PlantError, RobotState};
 use crate::fastmath::{rotate_sin_cos, sin_cos, tanh6};
 use crate::robot::{RobotParams, Vec3};
 
@@ -257,6 +257,50 @@ impl Plant for AnalyticPlant {
 
     fn friction(&self, robot: usize) -> Friction {
         self.bodies[robot].friction
+    }
+
+    /// The model's wheel forces at each wheel's ground point: drive d_i·(α·U_i − β·V_i − F_Wi),
+    /// roller friction −F_Ti·t_i, and a third of the weight.
+    fn contacts(&self) -> Vec<ContactMark> {
+        use crate::robot::{drive_direction_world, roller_axis_world};
+        let mut marks = Vec::with_capacity(3 * self.bodies.len());
+        for b in &self.bodies {
+            let (p, z1, z2) = (&b.params, b.state.pose, b.state.twist);
+            let coulomb = |f: f64, v: f64| match b.friction {
+                Friction::None => 0.0,
+                Friction::Constant { force_n } => force_n,
+                Friction::Coulomb { smoothing_mps, .. } => f * (v / smoothing_mps).tanh(),
+            };
+            let (fw, ft) = match b.friction {
+                Friction::Coulomb {
+                    wheel_n,
+                    transverse_n,
+                    ..
+                } => (wheel_n, transverse_n),
+                _ => (0.0, 0.0),
+            };
+            for i in 0..3 {
+                let d = drive_direction_world(z1.z, i);
+                let t = roller_axis_world(z1.z, i);
+                let v = d.x * z2.x + d.y * z2.y + p.base_radius_m * z2.z;
+                let slide = t.x * z2.x + t.y * z2.y;
+                let drive = b.model.alpha_u[i] - p.beta_n_s_per_m * v - coulomb(fw, v);
+                let side = coulomb(ft, slide);
+                marks.push(ContactMark {
+                    point_m: [
+                        z1.x + p.base_radius_m * t.x,
+                        z1.y + p.base_radius_m * t.y,
+                        0.0,
+                    ],
+                    force_n: [
+                        d.x * drive - t.x * side,
+                        d.y * drive - t.y * side,
+                        p.mass_kg * 9.81 / 3.0,
+                    ],
+                });
+            }
+        }
+        marks
     }
 
     fn wheel_angles_rad(&self, robot: usize) -> [f64; 3] {

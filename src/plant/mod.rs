@@ -42,6 +42,14 @@ pub enum Friction {
     },
 }
 
+/// A force a robot gets from what it touches (the ground, an obstacle, another robot), for drawing:
+/// where it acts (m, world frame) and the force on the robot (N, world frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactMark {
+    pub point_m: [f64; 3],
+    pub force_n: [f64; 3],
+}
+
 /// A payload box riding on a chassis: its centre (m), full size (m) and yaw (rad).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PayloadBox {
@@ -100,6 +108,10 @@ pub trait Plant: Send {
     }
     /// Changes the friction under robot `robot`.
     fn set_friction(&mut self, robot: usize, friction: Friction);
+    /// Every contact on every robot after the last step, with the force it carried.
+    fn contacts(&self) -> Vec<ContactMark> {
+        Vec::new()
+    }
     /// The friction under robot `robot` now (the analytic model's terms; on Rapier, the rollers').
     fn friction(&self, robot: usize) -> Friction;
     /// Each hub's angle relative to the chassis (rad, continuous), what an encoder on it measures.

@@ -22,7 +22,9 @@
 //! Everything Rapier stays in this file: the rest of the crate sees poses and twists in f64.
 
 use super::barrel::Barrel;
-use super::{Friction, PayloadBox, Plant, PlantError, RobotState, RollerLayout};
+mod contacts;
+
+use super::{ContactMark, Friction, PayloadBox, Plant, PlantError, RobotState, RollerLayout};
 use crate::robot::{RobotParams, Vec3, WHEEL_ANGLES_RAD, wrap_angle};
 use rapier3d::prelude::*;
 
@@ -989,6 +991,10 @@ impl Plant for RapierPlant {
 
     fn friction(&self, robot: usize) -> Friction {
         self.robots[robot].friction
+    }
+
+    fn contacts(&self) -> Vec<ContactMark> {
+        self.contact_marks()
     }
 
     fn wheel_angles_rad(&self, robot: usize) -> [f64; 3] {

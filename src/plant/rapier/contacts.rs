@@ -1,0 +1,82 @@
+//! What the robots touch after a step, for drawing: each contact point of the narrow phase with the
+//! force it carried, and for `contact` wheels the grip joint's force at the wheel's contact point
+//! (their ball touches the ground frictionlessly; the joint is their friction).
+
+use super::{ContactMark, RapierPlant};
+use rapier3d::prelude::*;
+
+impl RapierPlant {
+    pub(super) fn contact_marks(&self) -> Vec<ContactMark> {
+        let dt = self.world.integration_parameters.dt;
+        if dt <= 0.0 {
+            return Vec::new();
+        }
+        let mut robot_body = std::collections::HashSet::new();
+        for r in &self.robots {
+            robot_body.insert(r.chassis);
+            for w in &r.wheels {
+                robot_body.insert(w.body);
+                robot_body.extend(w.rollers.iter().map(|(b, ..)| *b));
+            }
+            robot_body.extend(r.payloads.iter().map(|p| p.body));
+        }
+        let mut marks = Vec::new();
+        let mut grip_wheels = std::collections::HashSet::new();
+        for r in &self.robots {
+            for cw in r.wheels.iter().filter_map(|w| w.contact.as_ref()) {
+                grip_wheels.insert(cw.collider);
+                let Some(j) = self.world.impulse_joints.get(cw.grip) else {
+                    continue;
+                };
+                if cw.normal_n <= 0.0 {
+                    continue;
+                }
+                // The joint's first body is the ground: its frame is the world's, and the motors'
+                // impulse on the ground is minus the one on the wheel. Its axes lock nothing:
+                // the two friction motors (x: roller axis, y: rolling direction) are all it does.
+                let frame = j.data.local_frame1;
+                let m = &j.data.motors;
+                let lin = Vector::new(m[0].impulse, m[1].impulse, 0.0);
+                let grip = -(frame.rotation * lin) / dt;
+                let p = frame.translation;
+                marks.push(ContactMark {
+                    point_m: [p.x, p.y, p.z].map(f64::from),
+                    force_n: [grip.x, grip.y, grip.z + cw.normal_n].map(f64::from),
+                });
+            }
+        }
+        for pair in self.world.narrow_phase.contact_pairs() {
+            if grip_wheels.contains(&pair.collider1) || grip_wheels.contains(&pair.collider2) {
+                continue;
+            }
+            let body = |c: ColliderHandle| self.world.colliders.get(c).and_then(|c| c.parent());
+            let (b1, b2) = (body(pair.collider1), body(pair.collider2));
+            let on1 = b1.is_some_and(|b| robot_body.contains(&b));
+            let on2 = b2.is_some_and(|b| robot_body.contains(&b));
+            if !on1 && !on2 {
+                continue;
+            }
+            let Some(c1) = self.world.colliders.get(pair.collider1) else {
+                continue;
+            };
+            for m in pair.solver_manifolds() {
+                for point in &m.points {
+                    if point.data.impulse <= 0.0 {
+                        continue;
+                    }
+                    // The impulse pushes the colliders apart along the normal (from 1 towards
+                    // 2); friction is given as applied to the first body.
+                    let on_2 =
+                        m.data.normal * point.data.impulse - point.data.warmstart_tangent_world;
+                    let f = if on2 { on_2 } else { -on_2 } / dt;
+                    let p = c1.position() * point.local_p1;
+                    marks.push(ContactMark {
+                        point_m: [p.x, p.y, p.z].map(f64::from),
+                        force_n: [f.x, f.y, f.z].map(f64::from),
+                    });
+                }
+            }
+        }
+        marks
+    }
+}
