@@ -1,0 +1,377 @@
+//! The run plot: the xy path against the reference, errors against time, the wheel voltages with
+//! the supply limit, and the estimates with the truth, from one run's telemetry rows.
+
+use super::PlotError;
+use super::frame::*;
+use crate::sim::Row;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// What one robot's rows say, kept for plotting.
+#[derive(Debug, Default, Clone)]
+struct Series {
+    name: String,
+    voltage_limit_v: f64,
+    t: Vec<f64>,
+    xy: Vec<(f64, f64)>,
+    xy_ref: Vec<(f64, f64)>,
+    err_pos_mm: Vec<f64>,
+    err_heading_deg: Vec<f64>,
+    u_v: [Vec<f64>; 3],
+    m_hat: Vec<f64>,
+    j_hat: Vec<f64>,
+    k_hat: Vec<f64>,
+    m_true: Vec<f64>,
+    j_true: Vec<f64>,
+    /// Which rows are kept: at most MAX_PLOT_ROWS, evenly spaced.
+    keep: Option<crate::thin::Keep>,
+}
+
+/// The most rows of one robot a plot keeps (a plot is a thousand pixels wide).
+const MAX_PLOT_ROWS: usize = 200_000;
+
+impl Series {
+    fn halve(&mut self) {
+        use crate::thin::halve;
+        halve(&mut self.t);
+        halve(&mut self.xy);
+        halve(&mut self.xy_ref);
+        halve(&mut self.err_pos_mm);
+        halve(&mut self.err_heading_deg);
+        for u in &mut self.u_v {
+            halve(u);
+        }
+        halve(&mut self.m_hat);
+        halve(&mut self.j_hat);
+        halve(&mut self.k_hat);
+        halve(&mut self.m_true);
+        halve(&mut self.j_true);
+    }
+}
+
+/// Collects telemetry rows of every robot and draws them.
+#[derive(Debug, Default, Clone)]
+pub struct RunPlots {
+    robots: Vec<Series>,
+}
+
+impl RunPlots {
+    /// Plots for robots named `names`, with the supply limit of each (V).
+    pub fn new(names: &[String], voltage_limits_v: &[f64]) -> Self {
+        Self {
+            robots: names
+                .iter()
+                .zip(voltage_limits_v)
+                .map(|(n, &v)| Series {
+                    name: n.clone(),
+                    voltage_limit_v: v,
+                    ..Series::default()
+                })
+                .collect(),
+        }
+    }
+
+    /// Keeps what the plots need from one telemetry row.
+    pub fn record(&mut self, row: &Row) {
+        let Some(s) = self.robots.get_mut(row.robot) else {
+            return;
+        };
+        if !s
+            .keep
+            .get_or_insert_with(|| crate::thin::Keep::new(MAX_PLOT_ROWS))
+            .take()
+        {
+            return;
+        }
+        s.t.push(row.t_s);
+        s.xy.push((row.state.pose.x, row.state.pose.y));
+        s.xy_ref.push((row.reference.z.x, row.reference.z.y));
+        s.err_pos_mm.push(row.error.x.hypot(row.error.y) * 1e3);
+        s.err_heading_deg.push(row.error.z.to_degrees());
+        for (k, u) in s.u_v.iter_mut().enumerate() {
+            u.push(row.output.applied_v[k]);
+        }
+        if let Some(e) = row.estimates {
+            s.m_hat.push(e.m_hat_kg);
+            s.j_hat.push(e.j_hat_kg_m2);
+            s.k_hat.push(e.k_hat_n);
+        }
+        s.m_true.push(row.mass_kg);
+        s.j_true.push(row.inertia_kg_m2);
+        if s.keep.as_mut().is_some_and(|k| k.full(s.t.len())) {
+            s.halve();
+        }
+    }
+
+    /// Draws the four panels into an RGB image of `width`×`height`.
+    pub fn draw(&self, title: &str, width: u32, height: u32) -> Result<image::RgbImage, PlotError> {
+        bitmap(width, height, |root| {
+            let root = root.titled(title, (FONT, 26)).map_err(draw_err)?;
+            let panels = root.split_evenly((2, 2));
+            self.draw_path(&panels[0])?;
+            let errors = panels[1].split_evenly((2, 1));
+            self.draw_time(
+                &errors[0],
+                "position error (mm)",
+                |s| vec![(s.err_pos_mm.as_slice(), 0)],
+                None,
+            )?;
+            self.draw_time(
+                &errors[1],
+                "heading error (°)",
+                |s| vec![(s.err_heading_deg.as_slice(), 0)],
+                None,
+            )?;
+            self.draw_voltages(&panels[2])?;
+            let est = panels[3].split_evenly((3, 1));
+            self.draw_time(
+                &est[0],
+                // The font sets a combining circumflex after the letter, not over it: words.
+                "estimated m (kg), true m dashed",
+                |s| vec![(s.m_hat.as_slice(), 0)],
+                Some(|s: &Series| s.m_true.as_slice()),
+            )?;
+            self.draw_time(
+                &est[1],
+                "estimated J (kg·m²), true J dashed",
+                |s| vec![(s.j_hat.as_slice(), 0)],
+                Some(|s: &Series| s.j_true.as_slice()),
+            )?;
+            self.draw_time(
+                &est[2],
+                "estimated k (N)",
+                |s| vec![(s.k_hat.as_slice(), 0)],
+                None,
+            )
+        })
+    }
+
+    /// Draws and writes a PNG at `path` (through `path.partial`, renamed into place).
+    pub fn write_png(&self, title: &str, path: &Path) -> Result<(), PlotError> {
+        save_png(&self.draw(title, 1600, 1200)?, path)
+    }
+
+    /// The line width of robot `i`'s traces (px): earlier robots wider, so that robots on one
+    /// path (adaptive and fixed gains) both show, the later inside the earlier.
+    fn trace_width(&self, i: usize) -> u32 {
+        let n = self.robots.len().min(4) as u32;
+        2 + 2 * n.saturating_sub(1 + i as u32)
+    }
+
+    /// The xy path of every robot (solid) against its reference (dashed), equal scales.
+    fn draw_path<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, plotters::coord::Shift>,
+    ) -> Result<(), PlotError> {
+        let pts = || {
+            self.robots
+                .iter()
+                .flat_map(|s| s.xy.iter().chain(&s.xy_ref))
+        };
+        let (mut x0, mut x1) = range(pts().map(|p| p.0));
+        let (mut y0, mut y1) = range(pts().map(|p| p.1));
+        // Equal metres per pixel on both axes (the plot area is about 0.85 × 0.8 of the panel).
+        let (w, h) = area.dim_in_pixel();
+        let aspect = (w as f64 * 0.85) / (h as f64 * 0.8);
+        let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+        let (mut hw, mut hh) = (0.5 * (x1 - x0), 0.5 * (y1 - y0));
+        if hw / hh > aspect {
+            hh = hw / aspect;
+        } else {
+            hw = hh * aspect;
+        }
+        (x0, x1, y0, y1) = (cx - hw, cx + hw, cy - hh, cy + hh);
+        let mut chart = Frame {
+            caption: "path: actual (solid) and reference (dashed)",
+            x_desc: "x (m)",
+            y_desc: "y (m)",
+            ..PANEL
+        }
+        .chart(area, x0..x1, y0..y1)?;
+        for (i, s) in self.robots.iter().enumerate() {
+            let c = COLORS[i % COLORS.len()];
+            let width = self.trace_width(i);
+            chart
+                .draw_series(LineSeries::new(s.xy.iter().copied(), c.stroke_width(width)))
+                .map_err(draw_err)?
+                .label(s.name.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(width))
+                });
+            if let Some(&p) = s.xy.first() {
+                chart
+                    .draw_series(std::iter::once(Circle::new(p, 4, c.filled())))
+                    .map_err(draw_err)?;
+            }
+        }
+        // Every reference over every path (a later robot's path once covered an earlier one's
+        // reference), so that it shows where the robots track it well.
+        for s in &self.robots {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    s.xy_ref.iter().copied(),
+                    6,
+                    4,
+                    ShapeStyle::from(&BLACK).stroke_width(1),
+                ))
+                .map_err(draw_err)?;
+        }
+        if self.robots.len() > 1 {
+            legend(&mut chart, SeriesLabelPosition::MiddleRight, 13)?;
+        }
+        Ok(())
+    }
+
+    /// Each robot's three voltages against time (shades of its colour) and the supply limit.
+    fn draw_voltages<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, plotters::coord::Shift>,
+    ) -> Result<(), PlotError> {
+        let t1 = self
+            .robots
+            .iter()
+            .filter_map(|s| s.t.last())
+            .fold(1e-3_f64, |a, &b| a.max(b));
+        let limit = self
+            .robots
+            .iter()
+            .map(|s| s.voltage_limit_v)
+            .fold(0.0_f64, f64::max);
+        let (lo, hi) = range(
+            self.robots
+                .iter()
+                .flat_map(|s| s.u_v.iter().flatten().copied())
+                .chain([-limit, limit]),
+        );
+        let mut chart = Frame {
+            caption: "wheel voltages U₁ U₂ U₃ (V), limit dashed",
+            x_desc: "t (s)",
+            y_desc: "U (V)",
+            ..PANEL
+        }
+        .chart(area, 0.0..t1, lo..hi)?;
+        for l in [-limit, limit] {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(0.0, l), (t1, l)],
+                    8,
+                    5,
+                    ShapeStyle::from(&BLACK).stroke_width(1),
+                ))
+                .map_err(draw_err)?;
+        }
+        for (i, s) in self.robots.iter().enumerate() {
+            let c = COLORS[i % COLORS.len()];
+            for (k, u) in s.u_v.iter().enumerate() {
+                // One robot: a colour per wheel; several: shades of the robot's colour.
+                let ck = if self.robots.len() == 1 {
+                    COLORS[k]
+                } else {
+                    let shade = [1.0, 0.65, 0.35][k];
+                    RGBColor(
+                        (f64::from(c.0) * shade) as u8,
+                        (f64::from(c.1) * shade) as u8,
+                        (f64::from(c.2) * shade) as u8,
+                    )
+                };
+                let series = chart
+                    .draw_series(LineSeries::new(
+                        s.t.iter().copied().zip(u.iter().copied()),
+                        ck.stroke_width(1),
+                    ))
+                    .map_err(draw_err)?;
+                // One robot: a legend entry per wheel; several: per robot and wheel, up to
+                // four robots (past that the path plot's legend names the colours).
+                if self.robots.len() == 1 {
+                    series.label(format!("U{}", k + 1)).legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], ck.stroke_width(2))
+                    });
+                } else if self.robots.len() <= 4 {
+                    series
+                        .label(format!("{} U{}", s.name, k + 1))
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 18, y)], ck.stroke_width(2))
+                        });
+                }
+            }
+        }
+        if self.robots.len() <= 4 {
+            legend(&mut chart, SeriesLabelPosition::UpperRight, 12)?;
+        }
+        Ok(())
+    }
+
+    /// One quantity per robot against time, with an optional dashed truth.
+    fn draw_time<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, plotters::coord::Shift>,
+        caption: &str,
+        values: impl Fn(&Series) -> Vec<(&[f64], usize)>,
+        truth: Option<fn(&Series) -> &[f64]>,
+    ) -> Result<(), PlotError> {
+        let t1 = self
+            .robots
+            .iter()
+            .filter_map(|s| s.t.last())
+            .fold(1e-3_f64, |a, &b| a.max(b));
+        let mut all: Vec<f64> = Vec::new();
+        for s in &self.robots {
+            for (v, _) in values(s) {
+                all.extend_from_slice(v);
+            }
+            if let Some(f) = truth
+                && !values(s).iter().all(|(v, _)| v.is_empty())
+            {
+                all.extend_from_slice(f(s));
+            }
+        }
+        let (lo, hi) = range(all.iter().copied());
+        let mut chart = Frame {
+            caption,
+            caption_px: 18,
+            margin: 8,
+            x_area: 40,
+            x_desc: "t (s)",
+            label_px: 13,
+            plain_x_labels: true,
+            ..PANEL
+        }
+        .chart(area, 0.0..t1, lo..hi)?;
+        let mut any = false;
+        for (i, s) in self.robots.iter().enumerate() {
+            let c = COLORS[i % COLORS.len()];
+            for (v, _) in values(s) {
+                if v.is_empty() {
+                    continue;
+                }
+                any = true;
+                // Estimates exist only for adaptive robots, one per row like t.
+                chart
+                    .draw_series(LineSeries::new(
+                        s.t.iter().copied().zip(v.iter().copied()),
+                        c.stroke_width(self.trace_width(i)),
+                    ))
+                    .map_err(draw_err)?;
+                if let Some(f) = truth {
+                    chart
+                        .draw_series(DashedLineSeries::new(
+                            s.t.iter().copied().zip(f(s).iter().copied()),
+                            8,
+                            5,
+                            ShapeStyle::from(&c).stroke_width(1),
+                        ))
+                        .map_err(draw_err)?;
+                }
+            }
+        }
+        if !any {
+            area.draw(&Text::new(
+                "no adaptive estimates in this run",
+                (80, 60),
+                (FONT, 16).into_font().color(&BLACK.mix(0.6)),
+            ))
+            .map_err(draw_err)?;
+        }
+        Ok(())
+    }
+}
