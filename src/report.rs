@@ -167,6 +167,8 @@ fn run_one(exp: Experiment, kind: PlantKind, scene: &Scene) -> Outcome {
             .map(|p| p.voltage_limit_v)
             .collect();
         let mut plots = RunPlots::new(&names, &limits);
+        let world = sim.framing_snapshot();
+        plots.set_world(scene.event_marks(), world.zones, world.obstacles);
         let mut heading = Vec::new();
         let start = std::time::Instant::now();
         sim.run(&mut |row| {

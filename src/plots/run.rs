@@ -53,7 +53,15 @@ impl Series {
 #[derive(Debug, Default, Clone)]
 pub struct RunPlots {
     robots: Vec<Series>,
+    /// (time, label) of the scene's events, marked on every time axis.
+    events: Vec<(f64, String)>,
+    /// Friction patches and obstacles, drawn under the paths.
+    zones: Vec<crate::plant::Zone>,
+    obstacles: Vec<crate::plant::Obstacle>,
 }
+
+/// Grey of event marks and obstacles.
+const EVENT: RGBColor = RGBColor(110, 110, 110);
 
 impl RunPlots {
     /// Plots for robots named `names`, with the supply limit of each (V).
@@ -68,7 +76,21 @@ impl RunPlots {
                     ..Series::default()
                 })
                 .collect(),
+            ..Self::default()
         }
+    }
+
+    /// What the plots mark besides the rows: the scene's events (time, label) on the time axes,
+    /// its friction zones and obstacles in the path plot.
+    pub fn set_world(
+        &mut self,
+        events: Vec<(f64, String)>,
+        zones: Vec<crate::plant::Zone>,
+        obstacles: Vec<crate::plant::Obstacle>,
+    ) {
+        self.events = events;
+        self.zones = zones;
+        self.obstacles = obstacles;
     }
 
     /// Keeps what the plots need from one telemetry row.
@@ -110,18 +132,30 @@ impl RunPlots {
             let panels = root.split_evenly((2, 2));
             self.draw_path(&panels[0])?;
             let errors = panels[1].split_evenly((2, 1));
-            self.draw_time(
-                &errors[0],
-                "position error (mm)",
-                |s| vec![(s.err_pos_mm.as_slice(), 0)],
-                None,
-            )?;
-            self.draw_time(
-                &errors[1],
-                "heading error (°)",
-                |s| vec![(s.err_heading_deg.as_slice(), 0)],
-                None,
-            )?;
+            // Each error over the whole run, and its last half zoomed: millimetres of steady
+            // state are invisible beside a 200 mm start.
+            let pos: fn(&Series) -> Vec<(&[f64], usize)> = |s| vec![(s.err_pos_mm.as_slice(), 0)];
+            let head: fn(&Series) -> Vec<(&[f64], usize)> =
+                |s| vec![(s.err_heading_deg.as_slice(), 0)];
+            for (area, caption, zoomed, values) in [
+                (
+                    &errors[0],
+                    "position error (mm)",
+                    "last half, zoomed (mm)",
+                    pos,
+                ),
+                (
+                    &errors[1],
+                    "heading error (°)",
+                    "last half, zoomed (°)",
+                    head,
+                ),
+            ] {
+                let (w, _) = area.dim_in_pixel();
+                let (whole, half) = area.split_horizontally(w * 3 / 5);
+                self.draw_time(&whole, caption, values, None)?;
+                self.draw_time_from(&half, zoomed, values, None, 0.5)?;
+            }
             self.draw_voltages(&panels[2])?;
             let est = panels[3].split_evenly((3, 1));
             self.draw_time(
@@ -158,6 +192,51 @@ impl RunPlots {
         2 + 2 * n.saturating_sub(1 + i as u32)
     }
 
+    /// The run's last recorded time (s).
+    fn end_s(&self) -> f64 {
+        self.robots
+            .iter()
+            .filter_map(|s| s.t.last())
+            .fold(1e-3_f64, |a, &b| a.max(b))
+    }
+
+    /// Line width on time axes (px): as `trace_width` but at most 4, since wide lines spike at
+    /// the sharp corners a transient draws.
+    fn time_trace_width(&self, i: usize) -> u32 {
+        self.trace_width(i).min(4)
+    }
+
+    /// The scene's events within `t` as dotted vertical lines, labelled when `labels`.
+    fn mark_events<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        t: std::ops::Range<f64>,
+        y: std::ops::Range<f64>,
+        labels: bool,
+    ) -> Result<(), PlotError> {
+        for (at, label) in self.events.iter().filter(|(at, _)| t.contains(at)) {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(*at, y.start), (*at, y.end)],
+                    3,
+                    3,
+                    ShapeStyle::from(&EVENT).stroke_width(1),
+                ))
+                .map_err(draw_err)?;
+            if labels {
+                let top = y.end - 0.02 * (y.end - y.start);
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        label.clone(),
+                        (*at, top),
+                        (FONT, 12).into_font().color(&EVENT),
+                    )))
+                    .map_err(draw_err)?;
+            }
+        }
+        Ok(())
+    }
+
     /// The xy path of every robot (solid) against its reference (dashed), equal scales.
     fn draw_path<DB: DrawingBackend>(
         &self,
@@ -172,6 +251,13 @@ impl RunPlots {
         let (mut y0, mut y1) = range(pts().map(|p| p.1));
         // Equal metres per pixel on both axes (the plot area is about 0.85 × 0.8 of the panel).
         let (w, h) = area.dim_in_pixel();
+        // Room on the right for the legend, so that it covers no path.
+        if self.robots.len() > 1 {
+            let longest = self.robots.iter().map(|s| s.name.chars().count()).max();
+            let legend_px = 40.0 + 8.0 * longest.unwrap_or(0) as f64;
+            let frac = (legend_px / (w as f64 * 0.85)).min(0.5);
+            x1 += (x1 - x0) * frac / (1.0 - frac);
+        }
         let aspect = (w as f64 * 0.85) / (h as f64 * 0.8);
         let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
         let (mut hw, mut hh) = (0.5 * (x1 - x0), 0.5 * (y1 - y0));
@@ -188,6 +274,7 @@ impl RunPlots {
             ..PANEL
         }
         .chart(area, x0..x1, y0..y1)?;
+        self.draw_world(&mut chart, x0..x1, y0..y1)?;
         for (i, s) in self.robots.iter().enumerate() {
             let c = COLORS[i % COLORS.len()];
             let width = self.trace_width(i);
@@ -217,7 +304,65 @@ impl RunPlots {
                 .map_err(draw_err)?;
         }
         if self.robots.len() > 1 {
-            legend(&mut chart, SeriesLabelPosition::MiddleRight, 13)?;
+            legend(&mut chart, SeriesLabelPosition::UpperRight, 13)?;
+        }
+        Ok(())
+    }
+
+    /// Friction zones (tinted, with their μ) and obstacles (grey) within `x` × `y`.
+    fn draw_world<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart<'_, DB>,
+        x: std::ops::Range<f64>,
+        y: std::ops::Range<f64>,
+    ) -> Result<(), PlotError> {
+        let clip = |p: (f64, f64)| (p.0.clamp(x.start, x.end), p.1.clamp(y.start, y.end));
+        for z in &self.zones {
+            let (a, b) = (
+                clip((z.min_m[0], z.min_m[1])),
+                clip((z.max_m[0], z.max_m[1])),
+            );
+            if a.0 >= b.0 || a.1 >= b.1 {
+                continue;
+            }
+            // As the renderer tints them: ice blue, carpet brown.
+            let tint = if z.mu < 0.5 {
+                RGBColor(190, 220, 245)
+            } else {
+                RGBColor(225, 205, 175)
+            };
+            chart
+                .draw_series(std::iter::once(Rectangle::new([a, b], tint.filled())))
+                .map_err(draw_err)?;
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    format!("μ = {:.2}", z.mu),
+                    (
+                        a.0 + 0.03 * (x.end - x.start),
+                        b.1 - 0.03 * (y.end - y.start),
+                    ),
+                    (FONT, 13).into_font().color(&BLACK.mix(0.7)),
+                )))
+                .map_err(draw_err)?;
+        }
+        for o in &self.obstacles {
+            let (s, c) = o.yaw_rad.sin_cos();
+            let [hx, hy, _] = o.half_extents_m;
+            let corner = |u: f64, v: f64| {
+                clip((
+                    o.center_m[0] + c * u * hx - s * v * hy,
+                    o.center_m[1] + s * u * hx + c * v * hy,
+                ))
+            };
+            let poly = vec![
+                corner(-1.0, -1.0),
+                corner(1.0, -1.0),
+                corner(1.0, 1.0),
+                corner(-1.0, 1.0),
+            ];
+            chart
+                .draw_series(std::iter::once(Polygon::new(poly, EVENT.mix(0.6).filled())))
+                .map_err(draw_err)?;
         }
         Ok(())
     }
@@ -237,12 +382,23 @@ impl RunPlots {
             .iter()
             .map(|s| s.voltage_limit_v)
             .fold(0.0_f64, f64::max);
-        let (lo, hi) = range(
+        let (lo, mut hi) = range(
             self.robots
                 .iter()
                 .flat_map(|s| s.u_v.iter().flatten().copied())
                 .chain([-limit, limit]),
         );
+        // Headroom for the legend above every line.
+        let entries = match self.robots.len() {
+            1 => 3,
+            n if n <= 4 => 3 * n,
+            _ => 0,
+        };
+        if entries > 0 {
+            let (_, h) = area.dim_in_pixel();
+            let frac = ((18 * entries + 14) as f64 / (f64::from(h) * 0.8)).min(0.6);
+            hi = lo + (hi - lo) / (1.0 - frac);
+        }
         let mut chart = Frame {
             caption: "wheel voltages U₁ U₂ U₃ (V), limit dashed",
             x_desc: "t (s)",
@@ -250,6 +406,7 @@ impl RunPlots {
             ..PANEL
         }
         .chart(area, 0.0..t1, lo..hi)?;
+        self.mark_events(&mut chart, 0.0..t1, lo..hi, false)?;
         for l in [-limit, limit] {
             chart
                 .draw_series(DashedLineSeries::new(
@@ -309,20 +466,36 @@ impl RunPlots {
         values: impl Fn(&Series) -> Vec<(&[f64], usize)>,
         truth: Option<fn(&Series) -> &[f64]>,
     ) -> Result<(), PlotError> {
-        let t1 = self
-            .robots
-            .iter()
-            .filter_map(|s| s.t.last())
-            .fold(1e-3_f64, |a, &b| a.max(b));
+        self.draw_time_from(area, caption, values, truth, 0.0)
+    }
+
+    /// As `draw_time`, over the run's last `1 − from` (`from` = 0.5: its second half).
+    fn draw_time_from<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, plotters::coord::Shift>,
+        caption: &str,
+        values: impl Fn(&Series) -> Vec<(&[f64], usize)>,
+        truth: Option<fn(&Series) -> &[f64]>,
+        from: f64,
+    ) -> Result<(), PlotError> {
+        let t1 = self.end_s();
+        let t0 = from * t1;
         let mut all: Vec<f64> = Vec::new();
         for s in &self.robots {
+            let shown = |v: &[f64]| {
+                s.t.iter()
+                    .zip(v)
+                    .filter(|(t, _)| **t >= t0)
+                    .map(|(_, v)| *v)
+                    .collect::<Vec<f64>>()
+            };
             for (v, _) in values(s) {
-                all.extend_from_slice(v);
+                all.extend(shown(v));
             }
             if let Some(f) = truth
                 && !values(s).iter().all(|(v, _)| v.is_empty())
             {
-                all.extend_from_slice(f(s));
+                all.extend(shown(f(s)));
             }
         }
         let (lo, hi) = range(all.iter().copied());
@@ -336,7 +509,8 @@ impl RunPlots {
             plain_x_labels: true,
             ..PANEL
         }
-        .chart(area, 0.0..t1, lo..hi)?;
+        .chart(area, t0..t1, lo..hi)?;
+        self.mark_events(&mut chart, t0..t1, lo..hi, from == 0.0)?;
         let mut any = false;
         for (i, s) in self.robots.iter().enumerate() {
             let c = COLORS[i % COLORS.len()];
@@ -348,14 +522,20 @@ impl RunPlots {
                 // Estimates exist only for adaptive robots, one per row like t.
                 chart
                     .draw_series(LineSeries::new(
-                        s.t.iter().copied().zip(v.iter().copied()),
-                        c.stroke_width(self.trace_width(i)),
+                        s.t.iter()
+                            .copied()
+                            .zip(v.iter().copied())
+                            .filter(|(t, _)| *t >= t0),
+                        c.stroke_width(self.time_trace_width(i)),
                     ))
                     .map_err(draw_err)?;
                 if let Some(f) = truth {
                     chart
                         .draw_series(DashedLineSeries::new(
-                            s.t.iter().copied().zip(f(s).iter().copied()),
+                            s.t.iter()
+                                .copied()
+                                .zip(f(s).iter().copied())
+                                .filter(|(t, _)| *t >= t0),
                             8,
                             5,
                             ShapeStyle::from(&c).stroke_width(1),
@@ -373,5 +553,60 @@ impl RunPlots {
             .map_err(draw_err)?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::{Obstacle, Zone};
+    use crate::sim::{PlantChoice, Sim};
+
+    fn plots_of(scene: &str) -> image::RgbImage {
+        let scene = crate::scene::Scene::parse(scene, "t.ron").unwrap();
+        let mut sim = Sim::new(&scene, PlantChoice::Scene, None).unwrap();
+        let names: Vec<String> = sim.robot_names().into_iter().map(String::from).collect();
+        let mut plots = RunPlots::new(&names, &[24.0]);
+        plots.set_world(
+            scene.event_marks(),
+            vec![Zone {
+                min_m: [0.05, -1.0],
+                max_m: [1.0, 1.0],
+                mu: 0.1,
+            }],
+            vec![Obstacle {
+                center_m: [-0.25, 0.0],
+                half_extents_m: [0.02, 0.1, 0.1],
+                yaw_rad: 0.3,
+            }],
+        );
+        sim.run(&mut |r| plots.record(r)).unwrap();
+        plots.draw("t", 1600, 1200).unwrap()
+    }
+
+    #[test]
+    fn zones_obstacles_and_events_appear_in_the_plots() {
+        let img = plots_of(
+            r#"Scene(name: "t", duration_s: 4.0, record_rate_hz: 100.0,
+                robots: [(name: "r", reference: Ellipse(center_m: (0.0, 0.0), radii_m: (0.2, 0.3),
+                    omega_rad_s: 0.3, heading: Fixed(1.57)))],
+                events: [(at_s: 2.0, action: AddPayload(mass_kg: 20.0))])"#,
+        );
+        let count = |x0: u32, x1: u32, y0: u32, y1: u32, f: &dyn Fn([u8; 3]) -> bool| {
+            (x0..x1)
+                .flat_map(|x| (y0..y1).map(move |y| (x, y)))
+                .filter(|&(x, y)| f(img.get_pixel(x, y).0))
+                .count()
+        };
+        // The path panel is the top-left quarter: the ice tint and the obstacle's grey.
+        let ice = count(0, 800, 40, 600, &|p| p == [190, 220, 245]);
+        assert!(ice > 10_000, "{ice} ice pixels");
+        let grey = count(0, 800, 40, 600, &|p| {
+            p[0] == p[1] && p[1] == p[2] && (150..190).contains(&p[0])
+        });
+        assert!(grey > 50, "{grey} obstacle pixels");
+        // The event's dotted line in the position-error chart (top right), at t = 2 of 4 s.
+        let marks = count(800, 1300, 40, 300, &|p| p == [110, 110, 110]);
+        assert!(marks > 30, "{marks} event-mark pixels");
     }
 }

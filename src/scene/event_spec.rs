@@ -53,3 +53,62 @@ pub enum ActionSpec {
         limits: LimitsSpec,
     },
 }
+
+impl EventSpec {
+    /// A few words for a plot's time axis: what happens (and to whom, when it is one robot).
+    pub fn label(&self) -> String {
+        let what = match &self.action {
+            ActionSpec::SetMass(m) => format!("m = {m:.4} kg"),
+            ActionSpec::SetInertia(j) => format!("J = {j:.4} kg·m²"),
+            ActionSpec::AddPayload { mass_kg, .. } if *mass_kg < 0.0 => {
+                format!("−{:.4} kg", -mass_kg)
+            }
+            ActionSpec::AddPayload { mass_kg, .. } => format!("+{mass_kg:.4} kg"),
+            ActionSpec::SetFriction(_) => "friction".into(),
+            ActionSpec::Push { .. } => "push".into(),
+            ActionSpec::NewGoal { .. } => "goal".into(),
+            ActionSpec::NewPath { .. } => "path".into(),
+        };
+        // Trim "35.0000" to "35".
+        let what = trim_zeros(&what);
+        match &self.robot {
+            Some(r) => format!("{r}: {what}"),
+            None => what,
+        }
+    }
+}
+
+/// "m = 35.5000 kg" → "m = 35.5 kg": trailing zeros of every number dropped.
+fn trim_zeros(text: &str) -> String {
+    text.split(' ')
+        .map(|w| {
+            if w.contains('.') && w.trim_start_matches(['+', '−', '-']).parse::<f64>().is_ok() {
+                w.trim_end_matches('0').trim_end_matches('.').to_string()
+            } else {
+                w.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn event_labels_are_short_and_name_their_robot() {
+        let e = |robot: Option<&str>, action| EventSpec {
+            at_s: 1.0,
+            robot: robot.map(String::from),
+            action,
+        };
+        let add = |m| ActionSpec::AddPayload {
+            mass_kg: m,
+            inertia_kg_m2: 0.0,
+        };
+        assert_eq!(e(None, add(20.0)).label(), "+20 kg");
+        assert_eq!(e(Some("r2"), add(-2.5)).label(), "r2: −2.5 kg");
+        assert_eq!(e(None, ActionSpec::SetMass(55.0)).label(), "m = 55 kg");
+    }
+}

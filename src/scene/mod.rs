@@ -128,6 +128,11 @@ fn ron_options() -> ron::Options {
 }
 
 impl Scene {
+    /// (time, label) of every event, for plots' time axes.
+    pub fn event_marks(&self) -> Vec<(f64, String)> {
+        self.events.iter().map(|e| (e.at_s, e.label())).collect()
+    }
+
     /// Reads and validates a scene file.
     pub fn load(path: &FsPath) -> Result<Scene, SceneError> {
         use std::io::Read;

@@ -122,7 +122,12 @@ pub fn run(
         .iter()
         .map(|p| p.voltage_limit_v)
         .collect();
-    let mut plots = out.map(|_| RunPlots::new(&names, &limits));
+    let mut plots = out.map(|_| {
+        let mut p = RunPlots::new(&names, &limits);
+        let world = sim.framing_snapshot();
+        p.set_world(scene.event_marks(), world.zones, world.obstacles);
+        p
+    });
     // The renderer comes up before the run, so that a missing adapter fails at once.
     let mut pictures = match out {
         Some(dir) if !pics.no_render => {
