@@ -60,6 +60,9 @@ pub struct RunPlots {
     obstacles: Vec<crate::plant::Obstacle>,
 }
 
+/// Which of a robot's series a time chart draws.
+type Lines = fn(&Series) -> Vec<(&[f64], usize)>;
+
 /// Grey of event marks and obstacles.
 const EVENT: RGBColor = RGBColor(110, 110, 110);
 
@@ -134,9 +137,8 @@ impl RunPlots {
             let errors = panels[1].split_evenly((2, 1));
             // Each error over the whole run, and its last half zoomed: millimetres of steady
             // state are invisible beside a 200 mm start.
-            let pos: fn(&Series) -> Vec<(&[f64], usize)> = |s| vec![(s.err_pos_mm.as_slice(), 0)];
-            let head: fn(&Series) -> Vec<(&[f64], usize)> =
-                |s| vec![(s.err_heading_deg.as_slice(), 0)];
+            let pos: Lines = |s| vec![(s.err_pos_mm.as_slice(), 0)];
+            let head: Lines = |s| vec![(s.err_heading_deg.as_slice(), 0)];
             for (area, caption, zoomed, values) in [
                 (
                     &errors[0],
