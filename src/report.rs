@@ -334,8 +334,10 @@ fn markdown<'a>(
          update laws (12)–(14) on the paper's robot (L = 0.23 m, r = 0.058 m, m = 35 kg, J = 10 kg·m², α = 0.757 N/V,\n\
          β = 25.74 N·s/m). *Shipped defaults* are what the scenes use: a smooth limited path to each goal,\n\
          ±24 V with direction-preserving scaling, a boundary layer sat(η/0.01) for sgn(η), anti-windup by\n\
-         projection. *As printed* is the law of the paper: raw step goals, exact sign, no voltage limit, no\n\
-         anti-windup. Errors are in mm, headings in degrees; \"last-half RMS\" is over the second half of the run.\n",
+         projection; every run of the paper's experiments keeps the update law (14) for k̂ as printed.\n\
+         *As printed* is the law of the paper: raw step goals, exact sign, no voltage limit, no\n\
+         anti-windup. The adaptive-against-fixed runs use the scenes' own default, e-modification (18) on\n\
+         k̂ alone (τ_k = 0.05), which keeps k̂ under √3/τ_k ≈ 35 N in sessions of any length. Errors are in mm, headings in degrees; \"last-half RMS\" is over the second half of the run.\n",
         env!("CARGO_PKG_VERSION"),
         plants.join(", ")
     );

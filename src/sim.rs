@@ -518,13 +518,6 @@ impl Sim {
                 ..*params
             };
             let theta = plant.state(id.0).pose.z;
-            let (v_cmd, accel) = crate::plant::reach::feasible_drive(
-                &now_params,
-                plant.friction(id.0),
-                theta,
-                v_cmd,
-                accel,
-            );
             let now = match &tracking.reference {
                 Reference::Teleop(tp) => **tp,
                 other => {
@@ -535,7 +528,30 @@ impl Sim {
                     crate::reference::Teleop::hold(t, other.sample(t).z)
                 }
             };
-            tracking.reference = Reference::Teleop(Box::new(now.steer(t, v_cmd, accel, horizon_s)));
+            // The acceleration this stretch would ask, scaled with the speed to what the motors
+            // can give; its size becomes the stretch's limit, so it is asked exactly.
+            let friction = plant.friction(id.0);
+            let v_now = now.sample(t).dz;
+            let (v_cmd, _) = crate::plant::reach::feasible_drive(
+                &now_params,
+                friction,
+                theta,
+                v_cmd,
+                v_now,
+                Vec3::zeros(),
+            );
+            let planned = (v_cmd - v_now) / horizon_s.max(1e-3);
+            let planned = planned.zip_map(&accel, |a, lim| a.clamp(-lim, lim));
+            let (_, feasible) = crate::plant::reach::feasible_drive(
+                &now_params,
+                friction,
+                theta,
+                Vec3::zeros(),
+                v_now,
+                planned,
+            );
+            tracking.reference =
+                Reference::Teleop(Box::new(now.steer(t, v_cmd, feasible.abs(), horizon_s)));
         }
         if found {
             Ok(())

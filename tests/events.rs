@@ -135,13 +135,15 @@ fn a_wall_stops_a_robot_sent_through_it() {
         robots: [(reference: Goal(pose: (x: 1.2)))])"#;
     // Both wheel models: the roller wheels' contact hook leaves obstacles alone. The first wheel
     // (0.23 m ahead) meets the wall's face at x = 0.55 with its ball (58 mm) or with the side of
-    // its rollers (29 mm from the hub's plane).
-    for (wheels, text, stop_x) in [
-        ("contact", text.to_string(), 0.55 - 0.23 - 0.058),
+    // its rollers (29 mm from the hub's plane). Which part of a barrel roller touches depends on
+    // where the hub has turned to when it arrives: a few millimetres either way.
+    for (wheels, text, stop_x, tol) in [
+        ("contact", text.to_string(), 0.55 - 0.23 - 0.058, 0.005),
         (
             "rollers",
             text.replace("Rapier()", "Rapier(wheels: Rollers)"),
             0.55 - 0.23 - 0.029,
+            0.008,
         ),
     ] {
         let scene = Scene::parse(&text, "wall.ron").unwrap();
@@ -151,7 +153,7 @@ fn a_wall_stops_a_robot_sent_through_it() {
         let s = last.unwrap().state;
         eprintln!("{wheels}: stopped at {:?}", s.pose.as_slice());
         assert!(
-            (s.pose.x - stop_x).abs() < 0.005,
+            (s.pose.x - stop_x).abs() < tol,
             "{wheels}: the robot stopped at x = {} m, not {stop_x} m",
             s.pose.x
         );

@@ -90,6 +90,10 @@ pub struct AdaptOptions {
     pub lambda_k: f64,
     /// e-modification τ of (16)–(18); `None` uses the plain laws (12)–(14).
     pub tau: Option<f64>,
+    /// e-modification (18) for k̂ alone, when `tau` is `None`: law (14) leaks k̂ at
+    /// λ_k·τ_k·‖η‖·k̂, so that k̂ ≤ max(k̂₀, √3/τ_k) however long the run (|η|₁ ≤ √3·‖η‖), while
+    /// m̂ and Ĵ keep (12)–(13), whose leak would pull them from the truth.
+    pub tau_k: Option<f64>,
     pub anti_windup: AntiWindup,
     /// Projection ranges [lo, hi] of m̂ (kg), Ĵ (kg·m²), k̂ (N).
     pub m_range_kg: (f64, f64),
@@ -104,6 +108,7 @@ impl Default for AdaptOptions {
             lambda_j: 10.0,
             lambda_k: 10.0,
             tau: None,
+            tau_k: None,
             anti_windup: AntiWindup::Project,
             m_range_kg: (1.0, 500.0),
             j_range_kg_m2: (0.1, 200.0),
@@ -122,6 +127,8 @@ pub struct Backstepping {
     saturation: Saturation,
     est: Estimates,
     adapt: Option<AdaptOptions>,
+    /// The composite law's prediction-error estimator, beside (12)–(13) (adaptive only).
+    composite: Option<Box<super::Composite>>,
 }
 
 impl Backstepping {
@@ -141,7 +148,17 @@ impl Backstepping {
             saturation,
             est: initial,
             adapt: Some(adapt),
+            composite: None,
         }
+    }
+
+    /// The composite law: (12)–(13) plus `composite`'s prediction-error term for m̂ and Ĵ, and its
+    /// friction estimate fed forward in law (8). No effect on a fixed-gain controller.
+    pub fn with_composite(mut self, composite: super::Composite) -> Self {
+        if self.adapt.is_some() {
+            self.composite = Some(Box::new(composite));
+        }
+        self
     }
 
     /// The non-adaptive baseline: law (8) with m̂, Ĵ, k̂ held at `fixed`.
@@ -159,6 +176,7 @@ impl Backstepping {
             saturation,
             est: fixed,
             adapt: None,
+            composite: None,
         }
     }
 
@@ -178,6 +196,9 @@ impl Backstepping {
             f[i] = b[i] * input.twist[i] + m_hat[i] * zr2[i]
                 - (self.gains.k[i] + m_hat[i] * self.gains.k_p[i]) * eta[i]
                 - self.est.k_hat_n * sgn[i];
+        }
+        if let Some(c) = &self.composite {
+            f += c.friction_force(&self.model, input.pose[2], &input.twist);
         }
         f
     }
@@ -204,7 +225,11 @@ impl Backstepping {
             - opts.lambda_m * tau_n2 * self.est.m_hat_kg;
         let mut dj = opts.lambda_j * (-eta[2] * a[2] + kp[2] * eta[2] * eta[2])
             - opts.lambda_j * tau_n2 * self.est.j_hat_kg_m2;
-        let mut dk = opts.lambda_k * n1 - opts.lambda_k * tau_n2 * self.est.k_hat_n;
+        let tau_k_n2 = match (opts.tau, opts.tau_k) {
+            (None, Some(tau_k)) => tau_k * eta.norm(),
+            _ => tau_n2,
+        };
+        let mut dk = opts.lambda_k * n1 - opts.lambda_k * tau_k_n2 * self.est.k_hat_n;
         if let Some((sgn, force_to_volts, u_req)) = saturated {
             match opts.anti_windup {
                 AntiWindup::Off => {}
@@ -246,6 +271,20 @@ pub fn tracking_errors(k_p: Vec3, input: &ControlInput) -> (Vec3, Vec3) {
 impl Controller for Backstepping {
     fn update(&mut self, input: &ControlInput) -> ControlOutput {
         let (_, eta) = self.errors(input);
+        // The composite law's prediction error first: it uses the voltages of the last tick.
+        if let (Some(c), Some(opts)) = (&mut self.composite, self.adapt) {
+            let (dm, dj) = c.observe(
+                &self.model,
+                input.pose[2],
+                &input.twist,
+                input.dt_s,
+                (self.est.m_hat_kg, self.est.j_hat_kg_m2),
+            );
+            self.est.m_hat_kg =
+                (self.est.m_hat_kg + dm).clamp(opts.m_range_kg.0, opts.m_range_kg.1);
+            self.est.j_hat_kg_m2 =
+                (self.est.j_hat_kg_m2 + dj).clamp(opts.j_range_kg_m2.0, opts.j_range_kg_m2.1);
+        }
         let sgn = self.sign.apply3(&eta);
         let f = self.generalized_force(input, &eta, &sgn);
         // U = (Pᵀ)⁻¹·α⁻¹·F; the adaptation's projection reuses the same map.
@@ -263,6 +302,9 @@ impl Controller for Backstepping {
                 saturated.then_some((&sgn, &force_to_volts, &u_req)),
             );
         }
+        if let Some(c) = &mut self.composite {
+            c.applied(u);
+        }
         ControlOutput {
             applied_v: u.into(),
             requested_v: u_req.into(),
@@ -275,7 +317,9 @@ impl Controller for Backstepping {
     }
 
     fn kind(&self) -> &'static str {
-        if self.adapt.is_some() {
+        if self.composite.is_some() {
+            "composite"
+        } else if self.adapt.is_some() {
             "adaptive"
         } else {
             "fixed"

@@ -6,9 +6,11 @@
 //! Knows nothing of plants: it sees only poses, twists and references.
 
 mod backstepping;
+mod composite;
 mod script;
 
 pub use backstepping::{AdaptOptions, AntiWindup, Backstepping, Gains, SignMode};
+pub use composite::{Composite, CompositeOptions};
 pub use script::{Sine, VoltageScript};
 
 use crate::reference::RefSample;

@@ -204,7 +204,8 @@ struct Robot {
 /// A box fixed on top of a chassis.
 #[derive(Debug)]
 struct Payload {
-    body: RigidBodyHandle,
+    /// Its box, a collider of the chassis body.
+    collider: ColliderHandle,
     mass_kg: f64,
     inertia_kg_m2: f64,
     size_m: [f64; 3],
@@ -447,46 +448,37 @@ impl RapierPlant {
             0.0,
             f64::from(CHASSIS_HALF_HEIGHT_M) + 0.5 * height + 0.001,
         );
-        let chassis_pose = *self.world.bodies[chassis].position();
         let others = if self.settings.robots_collide {
             CHASSIS_GROUP
         } else {
             Group::NONE
         };
-        let body = self.world.insert_body(
-            RigidBodyBuilder::dynamic()
-                .pose(chassis_pose * Pose::from_translation(offset))
-                .linvel(self.world.bodies[chassis].linvel())
-                .angvel(self.world.bodies[chassis].angvel())
-                .additional_mass_properties(MassProperties::new(
-                    Vector::ZERO,
-                    mass_kg as f32,
-                    v3(i_xy, i_xy, j_own),
-                ))
-                .can_sleep(false),
-        );
-        self.world.insert_collider(
+        // A collider of the chassis body itself, carrying the payload's mass: rigidly on board.
+        // (A body of its own fixed by a joint was held only as stiffly as one solver iteration
+        // holds a joint: three 10 kg boxes on a 35 kg robot rocked, and the controller chattered
+        // between the voltage limits on 66 % of its ticks.)
+        let collider = self.world.insert_collider(
             ColliderBuilder::cuboid(
                 (0.5 * side) as f32,
                 (0.5 * side) as f32,
                 (0.5 * height) as f32,
             )
-            .density(0.0)
+            .translation(offset)
+            .mass_properties(MassProperties::new(
+                Vector::ZERO,
+                mass_kg as f32,
+                v3(i_xy, i_xy, j_own),
+            ))
             .collision_groups(InteractionGroups::new(
                 CHASSIS_GROUP,
                 others | GROUND_GROUP,
                 InteractionTestMode::And,
             )),
-            Some(body),
+            Some(chassis),
         );
-        let fixed = GenericJointBuilder::new(JointAxesMask::LOCKED_FIXED_AXES)
-            .local_frame1(Pose::from_translation(offset))
-            .contacts_enabled(false)
-            .build();
-        self.world.insert_impulse_joint(chassis, body, fixed);
         let p = &mut self.robots[robot];
         p.payloads.push(Payload {
-            body,
+            collider,
             mass_kg,
             inertia_kg_m2: j_own,
             size_m: [side, side, height],
@@ -943,8 +935,8 @@ impl Plant for RapierPlant {
         let last = self.robots[robot]
             .payloads
             .last()
-            .map(|p| (p.mass_kg, p.body));
-        if let Some((m, body)) = last
+            .map(|p| (p.mass_kg, p.collider));
+        if let Some((m, collider)) = last
             && (m + mass_kg).abs() < 1e-9
         {
             if let Some(p) = self.robots[robot].payloads.pop() {
@@ -953,12 +945,10 @@ impl Plant for RapierPlant {
                 params.inertia_kg_m2 -= p.inertia_kg_m2;
             }
             let w = &mut self.world;
-            w.bodies.remove(
-                body,
+            w.colliders.remove(
+                collider,
                 &mut w.islands,
-                &mut w.colliders,
-                &mut w.impulse_joints,
-                &mut w.multibody_joints,
+                &mut w.bodies,
                 &mut w.soft_bodies,
                 true,
             );
@@ -973,8 +963,8 @@ impl Plant for RapierPlant {
             .payloads
             .iter()
             .map(|p| {
-                let b = &self.world.bodies[p.body];
-                let (t, x) = (b.translation(), *b.rotation() * Vector::X);
+                let b = self.world.colliders[p.collider].position();
+                let (t, x) = (b.translation, b.rotation * Vector::X);
                 PayloadBox {
                     center_m: [t.x, t.y, t.z].map(f64::from),
                     size_m: p.size_m,

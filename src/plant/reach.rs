@@ -8,7 +8,10 @@ use crate::robot::{RobotParams, Vec3, p_transpose_inverse};
 
 /// Share of the voltage limit a steady hand-driven twist may use.
 pub const STEADY_SHARE: f64 = 0.75;
-/// Share of the voltage limit the hand-driven acceleration may use on top.
+/// Share of the voltage limit the steady twist and the acceleration may use together; the rest is
+/// the controller's, to correct errors.
+pub const TOTAL_SHARE: f64 = 0.9;
+/// Share the acceleration may always use, however fast the robot already goes.
 pub const ACCEL_SHARE: f64 = 0.15;
 
 /// U such that model (4) holds twist `twist` (world frame) steady at heading `theta_rad`:
@@ -25,13 +28,16 @@ pub fn steady_voltages(
     p_transpose_inverse(theta_rad, params.base_radius_m) * force / params.alpha_n_per_v
 }
 
-/// `v_cmd` (world twist) and `accel` (per-axis limits) scaled so that the twist held steady needs at
-/// most `STEADY_SHARE` of the voltage limit and the acceleration at most `ACCEL_SHARE` more.
+/// `v_cmd` (world twist) scaled so that holding it needs at most `STEADY_SHARE` of the voltage
+/// limit, and the acceleration `accel` (world, the one about to be asked at twist `v_now`) scaled
+/// so that it needs what holding `v_now` leaves of `TOTAL_SHARE` (at least `ACCEL_SHARE`); both
+/// keep their direction.
 pub fn feasible_drive(
     params: &RobotParams,
     friction: Friction,
     theta_rad: f64,
     v_cmd: Vec3,
+    v_now: Vec3,
     accel: Vec3,
 ) -> (Vec3, Vec3) {
     let limit = params.voltage_limit_v;
@@ -52,12 +58,13 @@ pub fn feasible_drive(
         }
         v_cmd * lo
     };
-    // Worst case over the signs of the three axes: each wheel's |row|·|M·a| summed.
+    // The voltages M·a alone needs, by law (8)'s map (Pᵀ)⁻¹·α⁻¹.
     let pti = p_transpose_inverse(theta_rad, params.base_radius_m);
-    let force = params.mass_matrix_diag().component_mul(&accel.abs());
-    let worst = (pti.abs() * force / params.alpha_n_per_v).amax();
-    let a = if worst > ACCEL_SHARE * limit {
-        accel * (ACCEL_SHARE * limit / worst)
+    let need =
+        (pti * params.mass_matrix_diag().component_mul(&accel) / params.alpha_n_per_v).amax();
+    let budget = (TOTAL_SHARE * limit - peak(&v_now)).max(ACCEL_SHARE * limit);
+    let a = if need > budget {
+        accel * (budget / need)
     } else {
         accel
     };
@@ -87,7 +94,8 @@ mod tests {
     fn feasible_drive_keeps_the_voltage_share_and_direction() {
         let p = RobotParams::PAPER;
         let ask = Vec3::new(-0.3, 0.0, 0.8);
-        let (v, a) = feasible_drive(&p, COULOMB, 1.6, ask, Vec3::new(0.5, 0.5, 1.5));
+        // Already at the ask's speed: the acceleration gets the least share.
+        let (v, a) = feasible_drive(&p, COULOMB, 1.6, ask, ask, Vec3::new(0.5, 0.5, 1.5));
         let need = steady_voltages(&p, COULOMB, 1.6, &v).amax();
         assert!(
             need <= STEADY_SHARE * p.voltage_limit_v + 1e-6
@@ -97,11 +105,18 @@ mod tests {
         // Same direction, shorter.
         assert!((v.normalize() - ask.normalize()).amax() < 1e-12 && v.norm() < ask.norm());
         assert!(a.x < 0.5 && a.z < 1.5 && (a.x / a.z - 0.5 / 1.5).abs() < 1e-12);
+        let pti = p_transpose_inverse(1.6, p.base_radius_m);
+        let need = (pti * p.mass_matrix_diag().component_mul(&a) / p.alpha_n_per_v).amax();
+        assert!(
+            (need - ACCEL_SHARE * p.voltage_limit_v).abs() < 1e-9,
+            "{need}"
+        );
         // A gentle ask is left alone.
         let slow = Vec3::new(0.02, 0.0, 0.0);
+        let gentle = Vec3::new(0.01, 0.01, 0.01);
         assert_eq!(
-            feasible_drive(&p, Friction::None, 0.0, slow, Vec3::new(0.01, 0.01, 0.01)).0,
-            slow
+            feasible_drive(&p, Friction::None, 0.0, slow, Vec3::zeros(), gentle),
+            (slow, gentle)
         );
     }
 }

@@ -71,6 +71,17 @@ pub struct AdaptiveSpec {
     /// e-modification time constant τ of (16)–(18); absent = plain laws (12)–(14).
     #[serde(default, deserialize_with = "check::opt_non_negative")]
     pub tau: Option<f64>,
+    /// e-modification (18) on k̂ alone (τ_k); bounds k̂ by √3/τ_k in sessions of any length.
+    /// Shipped default 0.05 (k̂ ≤ 34.6 N); `tau_k: None` is the paper's law (14), as the paper's
+    /// scenes use it. Ignored when `tau` is set (that applies (16)–(18) to all three).
+    #[serde(
+        default = "defaults::tau_k",
+        deserialize_with = "check::opt_non_negative"
+    )]
+    pub tau_k: Option<f64>,
+    /// How m̂ and Ĵ adapt: the paper's (12)–(13), or those plus a prediction-error term.
+    #[serde(default)]
+    pub estimator: super::EstimatorSpec,
     #[serde(default)]
     pub anti_windup: AntiWindup,
     /// Initial m̂ (kg); defaults to the robot's mass at the start.
@@ -102,6 +113,8 @@ impl Default for AdaptiveSpec {
             lambda_j: a.lambda_j,
             lambda_k: a.lambda_k,
             tau: a.tau,
+            tau_k: defaults::tau_k(),
+            estimator: super::EstimatorSpec::Paper,
             anti_windup: a.anti_windup,
             m_hat0: None,
             j_hat0: None,
@@ -185,30 +198,7 @@ impl Default for FixedSpec {
 /// Builds the controller a robot spec asks for. `params` are the robot's parameters at the start.
 pub fn build_controller(spec: &ControllerSpec, params: &RobotParams) -> Box<dyn Controller> {
     match spec {
-        ControllerSpec::Adaptive(a) => Box::new(Backstepping::adaptive(
-            *params,
-            Gains {
-                k_p: Vec3::from(a.k_p),
-                k: Vec3::from(a.k),
-            },
-            a.sign.to_mode(),
-            a.saturation,
-            Estimates {
-                m_hat_kg: a.m_hat0.unwrap_or(params.mass_kg),
-                j_hat_kg_m2: a.j_hat0.unwrap_or(params.inertia_kg_m2),
-                k_hat_n: a.k_hat0,
-            },
-            AdaptOptions {
-                lambda_m: a.lambda_m,
-                lambda_j: a.lambda_j,
-                lambda_k: a.lambda_k,
-                tau: a.tau,
-                anti_windup: a.anti_windup,
-                m_range_kg: a.m_range_kg,
-                j_range_kg_m2: a.j_range_kg_m2,
-                k_range_n: a.k_range_n,
-            },
-        )),
+        ControllerSpec::Adaptive(a) => Box::new(adaptive(a, params)),
         ControllerSpec::Fixed(f) => Box::new(Backstepping::fixed(
             *params,
             Gains {
@@ -243,5 +233,40 @@ pub fn build_controller(spec: &ControllerSpec, params: &RobotParams) -> Box<dyn 
                 limit_v: params.voltage_limit_v,
             },
         }),
+    }
+}
+
+/// Law (8) with the adaptation `a` describes.
+fn adaptive(a: &AdaptiveSpec, params: &RobotParams) -> Backstepping {
+    let c = Backstepping::adaptive(
+        *params,
+        Gains {
+            k_p: Vec3::from(a.k_p),
+            k: Vec3::from(a.k),
+        },
+        a.sign.to_mode(),
+        a.saturation,
+        Estimates {
+            m_hat_kg: a.m_hat0.unwrap_or(params.mass_kg),
+            j_hat_kg_m2: a.j_hat0.unwrap_or(params.inertia_kg_m2),
+            k_hat_n: a.k_hat0,
+        },
+        AdaptOptions {
+            lambda_m: a.lambda_m,
+            lambda_j: a.lambda_j,
+            lambda_k: a.lambda_k,
+            tau: a.tau,
+            tau_k: a.tau_k,
+            anti_windup: a.anti_windup,
+            m_range_kg: a.m_range_kg,
+            j_range_kg_m2: a.j_range_kg_m2,
+            k_range_n: a.k_range_n,
+        },
+    );
+    match a.estimator {
+        super::EstimatorSpec::Paper => c,
+        super::EstimatorSpec::Composite(spec) => {
+            c.with_composite(crate::control::Composite::new(spec.to_options()))
+        }
     }
 }

@@ -31,6 +31,10 @@ pub fn m_range() -> (f64, f64) {
 pub fn j_range() -> (f64, f64) {
     AdaptOptions::default().j_range_kg_m2
 }
+/// τ_k of the shipped controller: k̂ stays under √3/0.05 = 34.6 N in any session.
+pub fn tau_k() -> Option<f64> {
+    Some(0.05)
+}
 pub fn k_range() -> (f64, f64) {
     AdaptOptions::default().k_range_n
 }

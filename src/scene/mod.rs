@@ -14,6 +14,7 @@
 mod check;
 mod controller_spec;
 mod defaults;
+mod estimator_spec;
 mod event_spec;
 pub mod locate;
 mod plant_spec;
@@ -22,6 +23,7 @@ mod robot_spec;
 mod validate;
 
 pub use controller_spec::*;
+pub use estimator_spec::{CompositeSpec, EstimatorSpec};
 pub use event_spec::*;
 pub use plant_spec::*;
 pub use reference_spec::*;

@@ -18,7 +18,6 @@ impl RapierPlant {
                 robot_body.insert(w.body);
                 robot_body.extend(w.rollers.iter().map(|(b, ..)| *b));
             }
-            robot_body.extend(r.payloads.iter().map(|p| p.body));
         }
         let mut marks = Vec::new();
         let mut grip_wheels = std::collections::HashSet::new();
