@@ -577,3 +577,25 @@ fn k_shows_the_contacts_their_forces_and_the_zones_friction() {
         .count();
     assert!(magenta > 20, "only {magenta} contact-mark pixels");
 }
+
+#[test]
+fn p_on_a_composite_robot_sends_its_mass_estimate_to_the_new_mass() {
+    let dir = temp_dir("composite-payload");
+    // The composite robot is selected first; at 4× it finds its mass, then the 10 kg of P, all
+    // before the scene's own payload at 60 s.
+    let state = drive_scene(
+        &dir,
+        include_str!("../assets/scenes/adaptation.ron"),
+        "sleep 1\nxdotool key equal equal\nsleep 2\nxdotool key p\nsleep 5",
+    );
+    let r = &state["robots"][0];
+    assert_eq!(r["name"], "composite", "{state}");
+    let mass = r["mass_kg"].as_f64().unwrap();
+    let m_hat = r["estimates"][0].as_f64().unwrap();
+    assert!((mass - 45.0).abs() < 1e-9, "true mass {mass} kg");
+    assert!(
+        (m_hat - mass).abs() < 0.05 * mass,
+        "m̂ = {m_hat} kg for {mass} kg at t = {}",
+        state["t_s"]
+    );
+}

@@ -72,7 +72,7 @@ pub struct DriveOptions {
 pub const PLAYGROUND: &str = include_str!("../../assets/scenes/playground.ron");
 
 /// Every shipped scene, for the panel's list; keys 1–9 load the first nine.
-const SCENES: [(&str, &str); 15] = [
+const SCENES: [(&str, &str); 16] = [
     (
         "paper-stabilize.ron",
         include_str!("../../assets/scenes/paper-stabilize.ron"),
@@ -102,6 +102,10 @@ const SCENES: [(&str, &str); 15] = [
         include_str!("../../assets/scenes/compare.ron"),
     ),
     ("fleet.ron", include_str!("../../assets/scenes/fleet.ron")),
+    (
+        "adaptation.ron",
+        include_str!("../../assets/scenes/adaptation.ron"),
+    ),
     ("push.ron", include_str!("../../assets/scenes/push.ron")),
     ("playground.ron", PLAYGROUND),
     (
@@ -244,4 +248,21 @@ pub fn drive(opts: DriveOptions) -> Result<(), AppError> {
         state["real_time_factor"].as_f64().unwrap_or(f64::NAN)
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn every_scene_file_is_in_the_panels_list() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/scenes");
+        for e in std::fs::read_dir(dir).unwrap() {
+            let name = e.unwrap().file_name().to_string_lossy().into_owned();
+            if name.ends_with(".ron") {
+                assert!(
+                    super::SCENES.iter().any(|(n, _)| *n == name),
+                    "{name} is not in SCENES"
+                );
+            }
+        }
+    }
 }

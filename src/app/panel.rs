@@ -3,7 +3,7 @@
 //!
 //! Holds the settings the user is editing and the recent telemetry; the session applies them.
 
-use crate::scene::{AdaptiveSpec, ControllerSpec, FixedSpec, SignSpec};
+use crate::scene::{AdaptiveSpec, ControllerSpec, EstimatorSpec, FixedSpec, SignSpec};
 use crate::sim::Row;
 use egui_plot::{Legend, Line, Plot, PlotPoints};
 use std::collections::VecDeque;
@@ -32,6 +32,8 @@ pub struct Settings {
     pub voltage_limit_v: f64,
     pub encoders: bool,
     pub rollers: bool,
+    /// The composite estimator (tracking + prediction error), else the paper's (12)–(13).
+    pub composite: bool,
 }
 
 impl Default for Settings {
@@ -50,6 +52,7 @@ impl Default for Settings {
             voltage_limit_v: 24.0,
             encoders: false,
             rollers: false,
+            composite: false,
         }
     }
 }
@@ -66,6 +69,11 @@ impl Settings {
                 lambda_j: self.lambda_j,
                 lambda_k: self.lambda_k,
                 tau: self.e_mod.then_some(self.tau),
+                estimator: if self.composite {
+                    EstimatorSpec::Composite(Default::default())
+                } else {
+                    EstimatorSpec::Paper
+                },
                 m_hat0: Some(est[0]),
                 j_hat0: Some(est[1]),
                 k_hat0: est[2],
@@ -222,6 +230,11 @@ impl Panel {
                         ui.radio_value(&mut s.adaptive, true, "adaptive");
                         ui.radio_value(&mut s.adaptive, false, "fixed gains");
                     });
+                    ui.horizontal(|ui| {
+                        ui.label("estimator:");
+                        ui.radio_value(&mut s.composite, false, "paper (12)–(13)");
+                        ui.radio_value(&mut s.composite, true, "composite");
+                    });
                     ui.add(egui::Slider::new(&mut s.k_p, 0.5..=20.0).text("K_p"));
                     ui.add(
                         egui::Slider::new(&mut s.k, 10.0..=1000.0)
@@ -309,5 +322,22 @@ impl Panel {
                 ("k est.", self.series(|s| s.est.map(|e| e[2]))),
             ],
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_panel_picks_the_estimator() {
+        let mut s = Settings::default();
+        let est = |s: &Settings| match s.controller([35.0, 10.0, 5.0]) {
+            ControllerSpec::Adaptive(a) => a.estimator,
+            other => panic!("{other:?}"),
+        };
+        assert_eq!(est(&s), EstimatorSpec::Paper);
+        s.composite = true;
+        assert!(matches!(est(&s), EstimatorSpec::Composite(_)));
     }
 }
