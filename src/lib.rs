@@ -1,6 +1,6 @@
 //! omnibot: a sandbox for a three-wheeled omnidirectional ("Kiwi drive") robot driven by the adaptive
 //! backstepping controller of Huang & Tsai (model (1)–(4), control law (8), update laws (12)–(14),
-//! e-modification (16)–(18); corrections in `shared/paper/NOTES.md`).
+//! e-modification (16)–(18); corrections in `docs/model.md`).
 //!
 //! Rooms, each owning one thing (see DESIGN.md):
 //! - [`robot`]: parameters, P(θ), the motor model;

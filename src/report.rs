@@ -647,7 +647,7 @@ fn reading<'a>(
             let r = &run.summary.robots[0];
             let _ = writeln!(
                 s,
-                "- *Estimates* on the line: m̂ ends at {} kg and Ĵ at {} kg·m² against the true 35 kg and 10 kg·m². With Z̈_r = 0 the update laws (12)–(13) can only raise m̂ and Ĵ (NOTES.md): they are not identified, and the paper claims no more than bounded estimates. k̂ ends at {} N.",
+                "- *Estimates* on the line: m̂ ends at {} kg and Ĵ at {} kg·m² against the true 35 kg and 10 kg·m². With Z̈_r = 0 the update laws (12)–(13) can only raise m̂ and Ĵ (docs/model.md): they are not identified, and the paper claims no more than bounded estimates. k̂ ends at {} N.",
                 opt(r.m_hat, 1.0, 2),
                 opt(r.j_hat, 1.0, 3),
                 opt(r.k_hat, 1.0, 2)

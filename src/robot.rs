@@ -1,6 +1,6 @@
 //! The robot: its physical parameters, the kinematic matrix P(θ) of eq. (1) and the motor model of eq. (2).
 //!
-//! Owns the geometry conventions every other room relies on (see `../shared/paper/NOTES.md`):
+//! Owns the geometry conventions every other room relies on (see `docs/model.md`):
 //! wheel i sits at body angle φ_i = (i−1)·120°, drives along the counter-clockwise tangent D_i and slides
 //! freely along the radial roller axis t_i. Pure math; it knows nothing of plants, scenes or rendering.
 
@@ -90,7 +90,7 @@ pub fn p_matrix(theta_rad: f64, base_radius_m: f64) -> Mat3 {
     Mat3::new(-s, c, l, -s_m, -c_m, l, s_p, -c_p, l)
 }
 
-/// P⁻¹(θ) = diag(2/3, 2/3, 1/(3L²))·Pᵀ(θ) (NOTES.md; matches the paper's printed inverse).
+/// P⁻¹(θ) = diag(2/3, 2/3, 1/(3L²))·Pᵀ(θ) (docs/model.md; matches the paper's printed inverse).
 pub fn p_inverse(theta_rad: f64, base_radius_m: f64) -> Mat3 {
     let l = base_radius_m;
     Mat3::from_diagonal(&Vec3::new(2.0 / 3.0, 2.0 / 3.0, 1.0 / (3.0 * l * l)))

@@ -75,6 +75,13 @@ fn run(scene: &Scene) -> Soak {
 fn an_hour_of_goals_and_payloads_keeps_k_hat_bounded_and_tracking_intact() {
     let shipped = run(&soak(3600.0, "Adaptive(k_hat0: 15.0)"));
     let paper = run(&soak(3600.0, "Adaptive(k_hat0: 15.0, tau_k: None)"));
+    eprintln!(
+        "max k̂: shipped {:.1} N, paper {:.1} N; last ten minutes' RMS {:.3} / {:.3} mm",
+        shipped.max_k_hat_n,
+        paper.max_k_hat_n,
+        1e3 * shipped.last_rms_m,
+        1e3 * paper.last_rms_m
+    );
     assert!(
         shipped.max_k_hat_n < 40.0,
         "k̂ reached {:.1} N",

@@ -1,4 +1,4 @@
-//! The geometry of eq. (1)–(3) as NOTES.md states it.
+//! The geometry of eq. (1)–(3) as docs/model.md states it.
 
 use nalgebra::Vector2;
 use omnibot::robot::{

@@ -1,7 +1,7 @@
 //! Adaptive backstepping: control law (8), update laws (12)–(14), e-modification (16)–(18).
 //!
 //! Errors (6)–(7): Z_e = Z₁ − Z_r (heading wrapped), η = Z₂ + K_p·Z_e − Ż_r.
-//! Law (8), as corrected in NOTES.md: U = (Pᵀ)⁻¹·α⁻¹·(B·Z₂ + M̂·Z̈_r − (K + M̂·K_p)·η − k̂·sgn(η)).
+//! Law (8), as corrected in docs/model.md: U = (Pᵀ)⁻¹·α⁻¹·(B·Z₂ + M̂·Z̈_r − (K + M̂·K_p)·η − k̂·sgn(η)).
 //! Additions the paper's proof does not cover, each optional: a boundary layer for sgn, saturation of U,
 //! anti-windup of the adaptation while saturated, and projection of the estimates into a stated range.
 

@@ -25,7 +25,7 @@ pub struct RobotState {
     pub twist: Vec3,
 }
 
-/// Wheel–ground friction of the analytic model (NOTES.md): f̄ = Pᵀ·F_W + [Σ F_Ti·t_i ; 0].
+/// Wheel–ground friction of the analytic model (docs/model.md): f̄ = Pᵀ·F_W + [Σ F_Ti·t_i ; 0].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Friction {
     /// No friction.

@@ -1,7 +1,7 @@
 //! The Rapier plant: each robot is a chassis body and three wheel bodies on revolute hubs, on a
 //! ground plane at z = 0 (z up), stepped by rapier3d.
 //!
-//! Wheel i sits at L·(cos φ_i, sin φ_i) (NOTES.md). Its hub axis points inward (−t_i), so a positive
+//! Wheel i sits at L·(cos φ_i, sin φ_i) (docs/model.md). Its hub axis points inward (−t_i), so a positive
 //! hub spin ω drives the robot along +D_i and the rim speed is V_i = r·ω, as in eq. (1). The motor
 //! model (2) becomes a hub torque r·(α·U − β·r·ω), applied to the wheel and, reversed, to the chassis;
 //! the rolling friction F_W of the analytic model is a Coulomb torque r·F_W·tanh(r·ω/v_s) on the hub.
