@@ -6,6 +6,8 @@
 //! Owns the experiment list and the report's wording; runs scenes through `sim`, draws with `plots`
 //! and `render`. The scenes are compiled in, so the command works from any directory.
 
+mod adaptation;
+
 use crate::metrics::{RobotSummary, Summary};
 use crate::plots::{ChartLine, PlotError, RunPlots, line_chart};
 use crate::render::{CameraView, RenderError, RenderOptions, Renderer, write_png};
@@ -68,10 +70,11 @@ enum Experiment {
     EllipseFaithful,
     Payload,
     NoPayload,
+    Adaptation,
 }
 
 impl Experiment {
-    const ALL: [Experiment; 8] = [
+    const ALL: [Experiment; 9] = [
         Experiment::Stabilize,
         Experiment::Line,
         Experiment::Ellipse,
@@ -80,36 +83,40 @@ impl Experiment {
         Experiment::EllipseFaithful,
         Experiment::Payload,
         Experiment::NoPayload,
+        Experiment::Adaptation,
     ];
 
     fn scene(self) -> Result<Scene, SceneError> {
+        if self == Experiment::Adaptation {
+            return adaptation::scene();
+        }
         let (text, name) = match self {
             Experiment::Stabilize => (
-                include_str!("../assets/scenes/paper-stabilize.ron"),
+                include_str!("../../assets/scenes/paper-stabilize.ron"),
                 "paper-stabilize.ron",
             ),
             Experiment::Line => (
-                include_str!("../assets/scenes/paper-line.ron"),
+                include_str!("../../assets/scenes/paper-line.ron"),
                 "paper-line.ron",
             ),
             Experiment::Ellipse => (
-                include_str!("../assets/scenes/paper-ellipse.ron"),
+                include_str!("../../assets/scenes/paper-ellipse.ron"),
                 "paper-ellipse.ron",
             ),
             Experiment::StabilizeFaithful => (
-                include_str!("../assets/scenes/paper-stabilize-faithful.ron"),
+                include_str!("../../assets/scenes/paper-stabilize-faithful.ron"),
                 "paper-stabilize-faithful.ron",
             ),
             Experiment::LineFaithful => (
-                include_str!("../assets/scenes/paper-line-faithful.ron"),
+                include_str!("../../assets/scenes/paper-line-faithful.ron"),
                 "paper-line-faithful.ron",
             ),
             Experiment::EllipseFaithful => (
-                include_str!("../assets/scenes/paper-ellipse-faithful.ron"),
+                include_str!("../../assets/scenes/paper-ellipse-faithful.ron"),
                 "paper-ellipse-faithful.ron",
             ),
-            Experiment::Payload | Experiment::NoPayload => (
-                include_str!("../assets/scenes/payload-change.ron"),
+            Experiment::Payload | Experiment::NoPayload | Experiment::Adaptation => (
+                include_str!("../../assets/scenes/payload-change.ron"),
                 "payload-change.ron",
             ),
         };
@@ -134,6 +141,7 @@ impl Experiment {
             Experiment::EllipseFaithful => "ellipse, law as printed",
             Experiment::Payload => "ellipse, 35 → 55 kg at 10 s",
             Experiment::NoPayload => "ellipse, no payload",
+            Experiment::Adaptation => "adaptation, 35 → 55 kg at 60 s",
         }
     }
 }
@@ -145,6 +153,8 @@ struct Run {
     /// (t, θ, θ_r) of the robot heading for π/2 (stabilization only).
     heading: Vec<(f64, f64, f64)>,
     snapshot: Snapshot,
+    /// Each robot's estimates and error (the adaptation experiment only).
+    traces: Vec<adaptation::Trace>,
 }
 
 struct Outcome {
@@ -170,11 +180,15 @@ fn run_one(exp: Experiment, kind: PlantKind, scene: &Scene) -> Outcome {
         let world = sim.framing_snapshot();
         plots.set_world(scene.event_marks(), world.zones, world.obstacles);
         let mut heading = Vec::new();
+        let mut traces = Vec::new();
         let start = std::time::Instant::now();
         sim.run(&mut |row| {
             plots.record(row);
             if exp == Experiment::Stabilize && row.robot == HEADING_ROBOT {
                 heading.push((row.t_s, row.state.pose.z, row.reference.z.z));
+            }
+            if exp == Experiment::Adaptation {
+                adaptation::Trace::record(&mut traces, &names, row);
             }
         })?;
         Ok(Run {
@@ -182,6 +196,7 @@ fn run_one(exp: Experiment, kind: PlantKind, scene: &Scene) -> Outcome {
             plots,
             heading,
             snapshot: sim.snapshot(),
+            traces,
         })
     })()
     .map_err(|e| e.to_string());
@@ -287,6 +302,31 @@ pub fn write_report(
             run.plots.write_png(
                 &format!("payload 35 → 55 kg at 10 s on the {k} plant: adaptive and fixed"),
                 &dir.join(format!("payload-{k}.png")),
+            )?;
+        }
+        if let Some(Ok(run)) = get(Experiment::Adaptation, kind) {
+            let lines: Vec<ChartLine> = run
+                .traces
+                .iter()
+                .enumerate()
+                .filter(|(_, t)| t.name != "fixed")
+                .map(|(i, t)| ChartLine {
+                    label: format!("{}: m̂ error", t.name),
+                    points: t.mass_error_pct(),
+                    color: i,
+                    dashed: false,
+                })
+                .collect();
+            line_chart(
+                &dir.join(format!("adaptation-{k}.png")),
+                &format!("mass estimate error (m̂ − m)/m on the {k} plant; 35 → 55 kg at 60 s"),
+                "t (s)",
+                "m̂ error (%)",
+                &lines,
+            )?;
+            run.plots.write_png(
+                &format!("adaptation on the {k} plant: composite, paper, fixed (told m/2)"),
+                &dir.join(format!("adaptation-plots-{k}.png")),
             )?;
         }
     }
@@ -526,7 +566,43 @@ fn markdown<'a>(
         }
     }
 
+    // Adaptation.
+    let _ = writeln!(
+        s,
+        "## Adaptation: finding the mass, then a payload\n\n\
+         The laws of `assets/scenes/adaptation.ron` on a path where the payload matters: three robots on\n\
+         ellipses of their own (0.5 × 0.3 m at 0.8 rad/s, heading along the path; a 48 V supply and 1 N of\n\
+         friction per wheel, so that inertia, not friction, carries the tracking), all told half the true\n\
+         mass and inertia (m̂₀ = 17.5 kg, Ĵ₀ = 5 kg·m²): the composite law (tracking + prediction error,\n\
+         docs/model.md), the paper's laws (12)–(13), and fixed gains that keep the wrong values. At 60 s a\n\
+         20 kg payload goes on (35 → 55 kg). Estimate errors are relative, (m̂ − m)/m.\n\n{}",
+        adaptation::TABLE_HEAD
+    );
+    let mut adapt_figs = Vec::new();
+    for &kind in kinds {
+        match get(Experiment::Adaptation, kind) {
+            Some(Ok(run)) => {
+                let figs: Vec<adaptation::Figures> =
+                    run.traces.iter().map(adaptation::Figures::of).collect();
+                s.push_str(&adaptation::table_rows(kind.label(), &figs));
+                adapt_figs.push((kind, figs));
+            }
+            Some(Err(e)) => {
+                let _ = writeln!(s, "| {} | failed: {e} | | | | | |", kind.label());
+            }
+            None => {}
+        }
+    }
+    s.push('\n');
+    for (kind, _) in &adapt_figs {
+        let k = kind.label();
+        let _ = writeln!(s, "![mass estimate error on {k}](adaptation-{k}.png)\n");
+    }
+
     s.push_str(&reading(kinds, get));
+    for (kind, figs) in &adapt_figs {
+        s.push_str(&adaptation::reading(kind.label(), figs));
+    }
     s
 }
 
