@@ -27,6 +27,7 @@ pub mod files;
 pub mod metrics;
 pub mod plant;
 pub mod plots;
+pub mod realism;
 pub mod reference;
 #[cfg(feature = "render")]
 pub mod render;

@@ -47,6 +47,11 @@ pub struct Odometry {
 }
 
 impl Odometry {
+    /// One count of these encoders (rad of hub).
+    pub fn rad_per_count(&self) -> f64 {
+        self.rad_per_count
+    }
+
     /// `counts_per_rev` counts per hub revolution (pulses × 4 with quadrature decoding), starting from
     /// the known pose `start`.
     pub fn new(

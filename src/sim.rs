@@ -107,6 +107,8 @@ struct Name(String);
 struct Drive {
     controller: Box<dyn Controller>,
     output: ControlOutput,
+    /// The robot's supply (V), for PWM quantisation.
+    voltage_limit_v: f64,
 }
 
 /// What the robot follows: its reference, and for pose goals the goal (settling) and the start–goal
@@ -128,6 +130,8 @@ struct Sensed {
     measured: RobotState,
     reference: RefSample,
     height_m: Option<f64>,
+    /// Seeded imperfections between the plant and the controller, if the scene asks for any.
+    realism: Option<crate::realism::Realism>,
 }
 
 /// What the run leaves behind: the figures, and the points the robot (and its estimate) passed,
@@ -314,10 +318,11 @@ impl Sim {
         }
         let names = scene.robot_names();
         let friction = scene.plant.friction().to_friction();
-        let starts = scene.robots.iter().map(|r| {
+        let starts = scene.robots.iter().enumerate().map(|(i, r)| {
+            let k = crate::realism::Realism::friction_factor(&r.realism, scene.seed, i);
             (
                 r.params.to_params(),
-                friction,
+                friction.scaled(k),
                 RobotState {
                     pose: r.start.to_vec(),
                     twist: Vec3::zeros(),
@@ -380,6 +385,7 @@ impl Sim {
                 Drive {
                     controller: build_controller(&spec.controller, &params),
                     output: ControlOutput::default(),
+                    voltage_limit_v: params.voltage_limit_v,
                 },
                 Tracking {
                     scene_reference: reference.clone(),
@@ -393,6 +399,7 @@ impl Sim {
                     measured: at_rest,
                     reference: reference_now,
                     height_m: None,
+                    realism: crate::realism::Realism::new(spec.realism, scene.seed, i),
                 },
                 params,
                 Log {
@@ -931,9 +938,19 @@ fn new_path(
 /// What the controllers see: the plant's state (ground truth for now) and the chassis height.
 fn sense_system(id: &RobotId, sensed: &mut Sensed, plant: &dyn Plant, t: f64) {
     sensed.state = plant.state(id.0);
-    sensed.measured = match &mut sensed.sensor {
+    let measured = match &mut sensed.sensor {
         Sensor::Truth => sensed.state,
-        Sensor::Encoders(o) => o.update(t, plant.wheel_angles_rad(id.0)),
+        Sensor::Encoders(o) => {
+            let mut angles = plant.wheel_angles_rad(id.0);
+            if let Some(r) = &mut sensed.realism {
+                angles = r.encoder_angles(angles, o.rad_per_count());
+            }
+            o.update(t, angles)
+        }
+    };
+    sensed.measured = match &mut sensed.realism {
+        Some(r) => r.sense(measured),
+        None => measured,
     };
     sensed.height_m = plant.chassis_height_m(id.0);
 }
@@ -960,9 +977,13 @@ fn control_system(drive: &mut Drive, sensed: &Sensed, log: &mut Log, t: f64, con
     );
 }
 
-/// The voltages onto the plant's motors.
-fn actuate_system(id: &RobotId, drive: &Drive, plant: &mut dyn Plant) {
-    plant.set_voltages(id.0, drive.output.applied_v);
+/// The voltages onto the plant's motors (late, quantised or sagged, if the robot's realism says so).
+fn actuate_system(id: &RobotId, drive: &Drive, sensed: &mut Sensed, plant: &mut dyn Plant, t: f64) {
+    let u = match &mut sensed.realism {
+        Some(r) => r.actuate(drive.output.applied_v, drive.voltage_limit_v, t),
+        None => drive.output.applied_v,
+    };
+    plant.set_voltages(id.0, u);
 }
 
 /// Runs sense → reference → (on control ticks) control → actuate for every robot. The robots do
@@ -980,7 +1001,7 @@ fn before_step(
         reference_system(tracking, sensed, t);
         if let Some(control_dt) = control {
             control_system(drive, sensed, log, t, control_dt);
-            actuate_system(id, drive, plant);
+            actuate_system(id, drive, sensed, plant, t);
         }
     }
 }

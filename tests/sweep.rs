@@ -464,3 +464,48 @@ fn swept_values_that_break_a_rule_fail_their_run_with_the_reason_not_the_sweep()
         "{reason}"
     );
 }
+
+#[test]
+fn runs_per_point_give_different_runs_when_the_scene_has_seeded_realism() {
+    let dir = temp_dir("realism-reps");
+    let scene = dir.join("noisy.ron");
+    std::fs::write(
+        &scene,
+        r#"Scene(name: "noisy", duration_s: 2.0,
+            robots: [(start: (x: 0.2), reference: Ellipse(radii_m: (0.2, 0.3), omega_rad_s: 0.3),
+                realism: (pose_noise_m: 0.002, friction_scale: (0.5, 1.5)))])"#,
+    )
+    .unwrap();
+    let rms_of = |out: &Path| -> Vec<f64> {
+        let o = omnibot(&[
+            "sweep",
+            scene.to_str().unwrap(),
+            "--param",
+            "mass=35..35:1",
+            "--runs-per-point",
+            "3",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let mut lines: Vec<serde_json::Value> = std::fs::read_to_string(out.join("runs.jsonl"))
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        lines.sort_by_key(|l| l["run"].as_u64());
+        lines
+            .iter()
+            .map(|l| {
+                l["summary"]["robots"][0]["rms_position_error_m"]
+                    .as_f64()
+                    .unwrap()
+            })
+            .collect()
+    };
+    let a = rms_of(&dir.join("a"));
+    assert_eq!(a.len(), 3);
+    assert!(a[0] != a[1] && a[1] != a[2] && a[0] != a[2], "{a:?}");
+    // And the same sweep again gives the same three, bit for bit.
+    assert_eq!(a, rms_of(&dir.join("b")));
+}

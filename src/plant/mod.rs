@@ -42,6 +42,27 @@ pub enum Friction {
     },
 }
 
+impl Friction {
+    /// Every force `k` times as large.
+    pub fn scaled(self, k: f64) -> Friction {
+        match self {
+            Friction::None => Friction::None,
+            Friction::Constant { force_n } => Friction::Constant {
+                force_n: force_n * k,
+            },
+            Friction::Coulomb {
+                wheel_n,
+                transverse_n,
+                smoothing_mps,
+            } => Friction::Coulomb {
+                wheel_n: wheel_n * k,
+                transverse_n: transverse_n * k,
+                smoothing_mps,
+            },
+        }
+    }
+}
+
 /// A force a robot gets from what it touches (the ground, an obstacle, another robot), for drawing:
 /// where it acts (m, world frame) and the force on the robot (N, world frame).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -25,6 +25,9 @@ pub struct RobotSpec {
     /// Defaults to holding the start pose.
     #[serde(default)]
     pub reference: Option<ReferenceSpec>,
+    /// Seeded sensor, actuator and friction imperfections (`crate::realism`); all off by default.
+    #[serde(default)]
+    pub realism: crate::realism::RealismSpec,
 }
 
 /// How a robot senses itself.

@@ -177,6 +177,9 @@ impl Scene {
                     .build(r.start.to_vec())
                     .map_err(|e| self.invalid(format!("robots[{i}].reference"), e.to_string()))?;
             }
+            r.realism.check().map_err(|(field, why)| {
+                self.invalid(format!("robots[{i}].realism.{field}"), why)
+            })?;
         }
         Ok(())
     }
