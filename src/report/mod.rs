@@ -729,23 +729,67 @@ fn reading<'a>(
                 opt(r.k_hat, 1.0, 2)
             );
         }
-        if let Some(run) = ok(Experiment::Payload, kind) {
-            let rs = &run.summary.robots;
-            if let (Some(a), Some(f)) = (
-                rs.iter().find(|r| r.controller == "adaptive"),
-                rs.iter().find(|r| r.controller == "fixed"),
+        if let (Some(with), Some(without)) = (
+            ok(Experiment::Payload, kind),
+            ok(Experiment::NoPayload, kind),
+        ) {
+            let pick = |run: &Run, c: &str| {
+                run.summary
+                    .robots
+                    .iter()
+                    .find(|r| r.controller == c)
+                    .map(|r| (r.figures.rms_position_error_last_half_m, r.m_hat))
+            };
+            if let (Some(aw), Some(fw), Some(a0), Some(f0)) = (
+                pick(with, "adaptive"),
+                pick(with, "fixed"),
+                pick(without, "adaptive"),
+                pick(without, "fixed"),
             ) {
-                let _ = writeln!(
-                    s,
-                    "- *Adaptation to a payload*: after the mass goes to 55 kg the adaptive robot's RMS error is {} mm against {} mm with fixed gains; its m̂ ends at {} kg, far from 55 kg: the ellipse accelerates too gently to identify the mass, and most of the gain comes from k̂ ({} N against the fixed 15 N) absorbing the extra load as if it were friction.",
-                    opt(a.figures.rms_position_error_after_event_m, 1e3, 3),
-                    opt(f.figures.rms_position_error_after_event_m, 1e3, 3),
-                    opt(a.m_hat, 1.0, 2),
-                    opt(a.k_hat, 1.0, 2)
-                );
+                let _ = writeln!(s, "{}", payload_reading(aw, fw, a0.0, f0.0));
             }
         }
         s.push('\n');
     }
     s
+}
+
+/// The payload run's reading: whether the payload changed anything, from the last-half RMS errors
+/// (m) of the adaptive and fixed robots with the payload (`(rms, m̂)`) and without it.
+fn payload_reading(
+    adaptive_with: (f64, Option<f64>),
+    fixed_with: (f64, Option<f64>),
+    adaptive_without: f64,
+    fixed_without: f64,
+) -> String {
+    let (aw, fw) = (adaptive_with.0, fixed_with.0);
+    let m_hat = opt(adaptive_with.1, 1.0, 2);
+    if fw < 1.25 * fixed_without && fw > 0.8 * fixed_without {
+        format!(
+            "- *Adaptation to a payload*: on this ellipse the payload makes no measurable difference: with fixed gains the last-half RMS error is {} mm with it and {} mm without, and the adaptive robot's {} mm with it ({} mm without) is no adaptation to the payload (its m̂ ends at {m_hat} kg). The adaptation section runs a path where the payload matters.",
+            mm3(fw),
+            mm3(fixed_without),
+            mm3(aw),
+            mm3(adaptive_without)
+        )
+    } else {
+        format!(
+            "- *Adaptation to a payload*: the payload changes the fixed-gain robot's last-half RMS error from {} to {} mm; the adaptive robot's goes from {} to {} mm, and its m̂ ends at {m_hat} kg against the true 55 kg.",
+            mm3(fixed_without),
+            mm3(fw),
+            mm3(adaptive_without),
+            mm3(aw)
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_payload_reading_says_when_the_payload_changes_nothing() {
+        let text = super::payload_reading((0.0016, Some(35.2)), (0.00198, None), 0.0016, 0.00198);
+        assert!(text.contains("makes no measurable difference"), "{text}");
+        let text = super::payload_reading((0.0016, Some(50.0)), (0.004, None), 0.0015, 0.002);
+        assert!(text.contains("from 2.000 to 4.000 mm"), "{text}");
+    }
 }
