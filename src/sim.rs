@@ -109,6 +109,8 @@ struct Drive {
     output: ControlOutput,
     /// The robot's supply (V), for PWM quantisation.
     voltage_limit_v: f64,
+    /// Its friction factor drawn from `realism.friction_scale`, for friction set by events too.
+    friction_scale: f64,
 }
 
 /// What the robot follows: its reference, and for pose goals the goal (settling) and the start–goal
@@ -386,6 +388,11 @@ impl Sim {
                     controller: build_controller(&spec.controller, &params),
                     output: ControlOutput::default(),
                     voltage_limit_v: params.voltage_limit_v,
+                    friction_scale: crate::realism::Realism::friction_factor(
+                        &spec.realism,
+                        scene.seed,
+                        i,
+                    ),
                 },
                 Tracking {
                     scene_reference: reference.clone(),
@@ -880,7 +887,9 @@ fn events_system(
                     mass_kg,
                     inertia_kg_m2,
                 } => plant.add_payload(i, *mass_kg, *inertia_kg_m2),
-                ActionSpec::SetFriction(f) => plant.set_friction(i, f.to_friction()),
+                ActionSpec::SetFriction(f) => {
+                    plant.set_friction(i, f.to_friction().scaled(drive.friction_scale))
+                }
                 ActionSpec::Push { impulse_n_s } => {
                     plant.apply_impulse(i, [impulse_n_s.0, impulse_n_s.1])
                 }

@@ -108,3 +108,25 @@ fn bad_realism_is_refused_with_its_place() {
         "{e}"
     );
 }
+
+#[test]
+fn a_robots_drawn_friction_factor_holds_for_friction_set_by_events_too() {
+    use omnibot::plant::Friction;
+    let text = r#"Scene(duration_s: 1.0, seed: 3,
+        plant: Analytic(friction: Coulomb(wheel_n: 2.0, transverse_n: 2.0, smoothing_mps: 0.005)),
+        robots: [(realism: (friction_scale: (2.5, 2.5)))],
+        events: [(at_s: 0.5, action: SetFriction(Coulomb(wheel_n: 4.0, transverse_n: 1.0, smoothing_mps: 0.005)))])"#;
+    let scene = Scene::parse(text, "f.ron").unwrap();
+    let mut sim = Sim::new(&scene, PlantChoice::Scene, None).unwrap();
+    let coulomb = |f: Friction| match f {
+        Friction::Coulomb {
+            wheel_n,
+            transverse_n,
+            ..
+        } => (wheel_n, transverse_n),
+        other => panic!("{other:?}"),
+    };
+    assert_eq!(coulomb(sim.plant().friction(0)), (5.0, 5.0));
+    sim.run(&mut |_| {}).unwrap();
+    assert_eq!(coulomb(sim.plant().friction(0)), (10.0, 2.5));
+}
