@@ -1,0 +1,184 @@
+//! What a run shows while it goes and when it ends: snapshots for the renderer (whole, light, or
+//! framed over the whole run), a quick brief of one robot, and the run's summary.
+
+use super::*;
+
+impl Sim {
+    /// A quick look at one robot, without copying its trails as `snapshot` does.
+    pub fn snapshot_robot(&self, name: &str) -> Option<RobotBrief> {
+        let t = self.time_s();
+        let mut q = self
+            .world
+            .query::<(&RobotId, &Name, &Sensed, &Tracking, &Drive)>();
+        q.iter()
+            .find(|(_, n, ..)| n.0 == name)
+            .map(|(id, _, sensed, tracking, drive)| {
+                let r = tracking.reference.sample(t);
+                RobotBrief {
+                    pose: sensed.state.pose.into(),
+                    reference_speed: r.dz.norm(),
+                    reference_pose: r.z.into(),
+                    twist: sensed.state.twist.into(),
+                    mass_kg: self.plant.mass_properties(id.0).0,
+                    estimates: drive.controller.estimates(),
+                }
+            })
+    }
+
+    /// A plain-data picture of the scene now, for renderers.
+    pub fn snapshot(&self) -> Snapshot {
+        self.snapshot_of(true)
+    }
+
+    /// A snapshot without trails and reference paths: what an instant is, cheap enough to keep
+    /// many of (the sandbox's timeline).
+    pub fn snapshot_light(&self) -> Snapshot {
+        self.snapshot_of(false)
+    }
+
+    fn snapshot_of(&self, paths: bool) -> Snapshot {
+        let duration_s = self.clock.total_steps as f64 * self.clock.dt_s;
+        // The reference 90 s either side of now (the whole run for runs up to 90 s), so
+        // that long interactive sessions keep a fine path near the robot.
+        let now = self.time_s();
+        let window = (
+            (now - REFERENCE_WINDOW_S).max(0.0),
+            (now + REFERENCE_WINDOW_S).min(duration_s),
+        );
+        let mut robots: Vec<(usize, RobotSnapshot)> = self
+            .world
+            .query::<(
+                &RobotId,
+                &Name,
+                &Drive,
+                &Tracking,
+                &Sensed,
+                &Log,
+                &RobotParams,
+            )>()
+            .iter()
+            .map(|(id, name, drive, tracking, sensed, log, params)| {
+                let (state, measured) = (sensed.state, sensed.measured);
+                let differs = paths && log.measured_trail != log.trail;
+                let snap = RobotSnapshot {
+                    name: name.0.clone(),
+                    pose: state.pose.into(),
+                    measured_pose: measured.pose.into(),
+                    chassis_height_m: sensed.height_m,
+                    base_radius_m: params.base_radius_m,
+                    wheel_radius_m: params.wheel_radius_m,
+                    wheel_angles_rad: self.plant.wheel_angles_rad(id.0),
+                    roller_angles_rad: self.plant.roller_angles_rad(id.0),
+                    roller_layout: self.plant.roller_layout(id.0),
+                    reference_pose: sensed.reference.z.into(),
+                    goal: tracking.goal.map(Into::into),
+                    trail: if paths { log.trail.clone() } else { Vec::new() },
+                    measured_trail: if differs {
+                        log.measured_trail.clone()
+                    } else {
+                        Vec::new()
+                    },
+                    reference_path: (0..=REFERENCE_PATH_POINTS)
+                        .take_while(|_| paths)
+                        .map(|k| {
+                            let z = tracking
+                                .reference
+                                .sample(
+                                    window.0
+                                        + (window.1 - window.0) * k as f64
+                                            / REFERENCE_PATH_POINTS as f64,
+                                )
+                                .z;
+                            [z.x, z.y]
+                        })
+                        .collect(),
+                    estimates: drive.controller.estimates(),
+                    mass_kg: self.plant.mass_properties(id.0).0,
+                    payloads: self.plant.payloads(id.0),
+                };
+                (id.0, snap)
+            })
+            .collect();
+        robots.sort_by_key(|(i, _)| *i);
+        Snapshot {
+            t_s: self.time_s(),
+            plant: self.plant.name().to_string(),
+            robots: robots.into_iter().map(|(_, r)| r).collect(),
+            zones: self.plant.zones(),
+            obstacles: self.plant.obstacles(),
+        }
+    }
+
+    /// What a fixed camera must show to follow the whole run: the snapshot now, with each robot's
+    /// reference sampled over the entire run and the poses its events send it to added to its
+    /// trail. For framing a series of pictures once (GIFs, frame sequences), not for drawing.
+    pub fn framing_snapshot(&self) -> Snapshot {
+        let mut snap = self.snapshot();
+        let duration_s = self.clock.total_steps as f64 * self.clock.dt_s;
+        let n = 4 * REFERENCE_PATH_POINTS;
+        let mut q = self.world.query::<(&RobotId, &Tracking)>();
+        for (id, tracking) in q.iter() {
+            let Some(r) = snap.robots.get_mut(id.0) else {
+                continue;
+            };
+            r.reference_path = (0..=n)
+                .map(|k| {
+                    let z = tracking
+                        .reference
+                        .sample(duration_s * k as f64 / n as f64)
+                        .z;
+                    [z.x, z.y]
+                })
+                .collect();
+            for e in &self.events {
+                if e.robot.is_some_and(|i| i != id.0) {
+                    continue;
+                }
+                match &e.action {
+                    ActionSpec::NewGoal { pose, .. } => r.trail.push([pose.x, pose.y]),
+                    ActionSpec::NewPath { poses, .. } => {
+                        r.trail.extend(poses.iter().map(|p| [p.x, p.y]));
+                    }
+                    _ => {}
+                }
+            }
+        }
+        snap
+    }
+
+    /// The figures so far; `wall_time_s` is the caller's measurement.
+    pub fn summary(&self, wall_time_s: f64) -> Summary {
+        let mut robots: Vec<(usize, RobotSummary)> = self
+            .world
+            .query::<(&RobotId, &Name, &Drive, &Log)>()
+            .iter()
+            .map(|(id, name, drive, log)| {
+                let est = drive.controller.estimates();
+                let (mass_kg, inertia_kg_m2) = self.plant.mass_properties(id.0);
+                let summary = RobotSummary {
+                    name: name.0.clone(),
+                    controller: drive.controller.kind().to_string(),
+                    figures: log.metrics.figures(),
+                    m_hat: est.map(|e| e.m_hat_kg),
+                    j_hat: est.map(|e| e.j_hat_kg_m2),
+                    k_hat: est.map(|e| e.k_hat_n),
+                    mass_kg,
+                    inertia_kg_m2,
+                };
+                (id.0, summary)
+            })
+            .collect();
+        robots.sort_by_key(|(i, _)| *i);
+        Summary {
+            scene: self.scene_name.clone(),
+            plant: self.plant.name().to_string(),
+            sim_time_s: self.time_s(),
+            steps: self.clock.step,
+            wall_time_s,
+            seed: self.seed,
+            dt_s: self.clock.dt_s,
+            control_rate_hz: self.clock.control_rate_hz,
+            robots: robots.into_iter().map(|(_, r)| r).collect(),
+        }
+    }
+}
