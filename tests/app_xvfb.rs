@@ -218,6 +218,16 @@ fn pose(state: &serde_json::Value) -> [f64; 3] {
     [0, 1, 2].map(|i| p[i].as_f64().unwrap())
 }
 
+/// The whole-window screenshot (shift+F12) the session saved.
+fn window_shot(dir: &Path) -> image::RgbaImage {
+    let shot = std::fs::read_dir(dir.join("shots"))
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .find(|p| p.to_string_lossy().contains("omnibot-window-"))
+        .expect("no window screenshot");
+    image::open(&shot).unwrap().to_rgba8()
+}
+
 fn screenshot(dir: &Path) -> image::RgbaImage {
     let shots: Vec<_> = std::fs::read_dir(dir.join("shots"))
         .unwrap()
@@ -512,12 +522,7 @@ fn ctrl_drag_pulls_the_robot_with_a_spring() {
 fn shift_f12_captures_the_whole_window_with_the_panel() {
     let dir = temp_dir("window-shot");
     drive(&dir, "sleep 1\nxdotool key shift+F12\nsleep 1");
-    let shot = std::fs::read_dir(dir.join("shots"))
-        .unwrap()
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .find(|p| p.to_string_lossy().contains("omnibot-window-"))
-        .expect("no window screenshot");
-    let img = image::open(&shot).unwrap().to_rgba8();
+    let img = window_shot(&dir);
     assert_eq!(img.dimensions(), SIZE);
     // The panel's strip on the right is egui's, not the 3D view's light ground: many dark or
     // text pixels there, and the 3D view's robot blue on the left.
@@ -564,12 +569,7 @@ fn k_shows_the_contacts_their_forces_and_the_zones_friction() {
         (load - 35.0 * 9.81).abs() < 10.0,
         "the wheels carry {load} N"
     );
-    let shot = std::fs::read_dir(dir.join("shots"))
-        .unwrap()
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .find(|p| p.to_string_lossy().contains("omnibot-window-"))
-        .expect("no window screenshot");
-    let img = image::open(&shot).unwrap().to_rgba8();
+    let img = window_shot(&dir);
     // The contact dots' magenta, and the zone's label on its light box.
     let magenta = img
         .pixels()

@@ -277,13 +277,7 @@ fn exercise(name: &str, text: &str, plots: bool) -> Outcome {
             Err(e) => return Err(format!("unexpected refusal: {e}")),
             Ok(s) => s,
         };
-        let names: Vec<String> = sim.robot_names().into_iter().map(String::from).collect();
-        let limits: Vec<f64> = sim
-            .robot_params()
-            .iter()
-            .map(|p| p.voltage_limit_v)
-            .collect();
-        let mut rp = RunPlots::new(&names, &limits);
+        let mut rp = RunPlots::of_sim(&sim, &scene);
         let outcome = match sim.run(&mut |row| rp.record(row)) {
             Ok(()) => Outcome::Ran,
             Err(SimError::Diverged { .. } | SimError::Event { .. }) => Outcome::Failed,

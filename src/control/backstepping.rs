@@ -198,7 +198,7 @@ impl Backstepping {
                 - self.est.k_hat_n * sgn[i];
         }
         if let Some(c) = &self.composite {
-            f += c.friction_force(&self.model, input.pose[2], &input.twist);
+            f += c.friction_force();
         }
         f
     }

@@ -60,6 +60,8 @@ pub struct Composite {
     friction_n: [f64; 2],
     /// The voltages applied since the last tick.
     last_u: Vec3,
+    /// g_W, g_T of the newest sample, for the feed-forward of the same tick.
+    last_g: (Vec3, Vec3),
     started: bool,
 }
 
@@ -79,6 +81,7 @@ impl Composite {
             p,
             friction_n: [0.0; 2],
             last_u: Vec3::zeros(),
+            last_g: (Vec3::zeros(), Vec3::zeros()),
             started: false,
         }
     }
@@ -105,12 +108,13 @@ impl Composite {
         (gw, gt)
     }
 
-    /// f̂̄ at heading `theta` and twist `z2`: the friction the law feeds forward (N, N, N·m).
-    pub fn friction_force(&self, model: &RobotParams, theta: f64, z2: &Vec3) -> Vec3 {
+    /// f̂̄ at the newest sample (`observe`'s heading and twist): the friction the law feeds
+    /// forward (N, N, N·m).
+    pub fn friction_force(&self) -> Vec3 {
         if !self.opts.friction {
             return Vec3::zeros();
         }
-        let (gw, gt) = self.regressors(model, theta, z2);
+        let (gw, gt) = self.last_g;
         gw * self.friction_n[0] + gt * self.friction_n[1]
     }
 
@@ -131,6 +135,7 @@ impl Composite {
         m_j: (f64, f64),
     ) -> (f64, f64) {
         let (gw, gt) = self.regressors(model, theta, z2);
+        self.last_g = (gw, gt);
         let q = p_matrix(theta, model.base_radius_m).transpose()
             * (self.last_u * model.alpha_n_per_v)
             - model.damping_diag().component_mul(z2);

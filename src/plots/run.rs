@@ -83,6 +83,21 @@ impl RunPlots {
         }
     }
 
+    /// Plots for every robot of `sim` (names, supply limits), marking `scene`'s events and the
+    /// run's zones and obstacles.
+    pub fn of_sim(sim: &crate::sim::Sim, scene: &crate::scene::Scene) -> Self {
+        let names: Vec<String> = sim.robot_names().into_iter().map(String::from).collect();
+        let limits: Vec<f64> = sim
+            .robot_params()
+            .iter()
+            .map(|p| p.voltage_limit_v)
+            .collect();
+        let mut plots = Self::new(&names, &limits);
+        let world = sim.framing_snapshot();
+        plots.set_world(scene.event_marks(), world.zones, world.obstacles);
+        plots
+    }
+
     /// What the plots mark besides the rows: the scene's events (time, label) on the time axes,
     /// its friction zones and obstacles in the path plot.
     pub fn set_world(

@@ -171,14 +171,7 @@ fn run_one(exp: Experiment, kind: PlantKind, scene: &Scene) -> Outcome {
     let run = (|| -> Result<Run, SimError> {
         let mut sim = Sim::new(&scene, choice, None)?;
         let names: Vec<String> = sim.robot_names().into_iter().map(String::from).collect();
-        let limits: Vec<f64> = sim
-            .robot_params()
-            .iter()
-            .map(|p| p.voltage_limit_v)
-            .collect();
-        let mut plots = RunPlots::new(&names, &limits);
-        let world = sim.framing_snapshot();
-        plots.set_world(scene.event_marks(), world.zones, world.obstacles);
+        let mut plots = RunPlots::of_sim(&sim, &scene);
         let mut heading = Vec::new();
         let mut traces = Vec::new();
         let start = std::time::Instant::now();

@@ -117,17 +117,7 @@ pub fn run(
         Some(dir) => Some(OutDir::create(dir, names.clone())?),
         None => None,
     };
-    let limits: Vec<f64> = sim
-        .robot_params()
-        .iter()
-        .map(|p| p.voltage_limit_v)
-        .collect();
-    let mut plots = out.map(|_| {
-        let mut p = RunPlots::new(&names, &limits);
-        let world = sim.framing_snapshot();
-        p.set_world(scene.event_marks(), world.zones, world.obstacles);
-        p
-    });
+    let mut plots = out.map(|_| RunPlots::of_sim(&sim, &scene));
     // The renderer comes up before the run, so that a missing adapter fails at once.
     let mut pictures = match out {
         Some(dir) if !pics.no_render => {
