@@ -11,6 +11,7 @@
 //! - [`sim`]: the fixed-step loop tying them together;
 //! - [`metrics`], [`telemetry`]: what a run reports;
 //! - `app` (feature `app`): `omnibot drive`, the interactive window;
+//! - [`env`]: learning environments (episodes, observations, rewards; vectorised on every core);
 //! - [`bench`]: the speed benchmark behind `omnibot bench`;
 //! - `render` (feature `render`): the wgpu renderer drawing [`snapshot::Snapshot`]s offscreen;
 //! - `report` (feature `render`): `omnibot paper`, the paper's experiments written up;
@@ -22,6 +23,7 @@
 pub mod app;
 pub mod bench;
 pub mod control;
+pub mod env;
 pub mod fastmath;
 pub mod files;
 pub mod metrics;

@@ -72,7 +72,7 @@ pub struct DriveOptions {
 pub const PLAYGROUND: &str = include_str!("../../assets/scenes/playground.ron");
 
 /// Every shipped scene, for the panel's list; keys 1–9 load the first nine.
-const SCENES: [(&str, &str); 16] = [
+const SCENES: [(&str, &str); 17] = [
     (
         "paper-stabilize.ron",
         include_str!("../../assets/scenes/paper-stabilize.ron"),
@@ -127,6 +127,10 @@ const SCENES: [(&str, &str); 16] = [
     (
         "paper-ellipse-faithful.ron",
         include_str!("../../assets/scenes/paper-ellipse-faithful.ron"),
+    ),
+    (
+        "kiwi-env.ron",
+        include_str!("../../assets/scenes/kiwi-env.ron"),
     ),
 ];
 

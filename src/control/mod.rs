@@ -2,15 +2,17 @@
 //!
 //! Owns the `Controller` trait, the paper's adaptive backstepping law (8) with update laws (12)–(14)
 //! and e-modification (16)–(18) (`backstepping`), its fixed-gain twin, and open-loop voltage scripts
-//! (`script`). Saturation of the voltage vector lives here too, because the adaptation must know about it.
+//! (`script`), and model-free baselines: PD and voltages held from outside (`pd`). Saturation of the voltage vector lives here too, because the adaptation must know about it.
 //! Knows nothing of plants: it sees only poses, twists and references.
 
 mod backstepping;
 mod composite;
+mod pd;
 mod script;
 
 pub use backstepping::{AdaptOptions, AntiWindup, Backstepping, Gains, SignMode};
 pub use composite::{Composite, CompositeOptions};
+pub use pd::{Held, HeldVoltages, Pd, effort_to_wheels, limited};
 pub use script::{Sine, VoltageScript};
 
 use crate::reference::RefSample;

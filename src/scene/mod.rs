@@ -42,7 +42,7 @@ pub const MAX_SCENE_BYTES: u64 = 10_000_000;
 pub enum SceneError {
     #[error("{file}: cannot read the scene: {reason}")]
     Io { file: String, reason: String },
-    #[error("{file}:{line}:{column}: {reason}")]
+    #[error("{}: {reason}", located(file, Some((*line, *column))))]
     Parse {
         file: String,
         line: usize,
@@ -59,10 +59,13 @@ pub enum SceneError {
     },
 }
 
+/// `file:line:column`; text parsed without a file name (`file` empty) is `line:column`.
 fn located(file: &str, at: Option<(usize, usize)>) -> String {
-    match at {
-        Some((line, column)) => format!("{file}:{line}:{column}"),
-        None => file.to_string(),
+    match (at, file.is_empty()) {
+        (Some((line, column)), false) => format!("{file}:{line}:{column}"),
+        (Some((line, column)), true) => format!("{line}:{column}"),
+        (None, false) => file.to_string(),
+        (None, true) => "the scene".to_string(),
     }
 }
 

@@ -82,6 +82,22 @@ pub struct RobotBrief {
     pub estimates: Option<Estimates>,
 }
 
+/// What [`Sim::robot_view`] tells: one robot now.
+#[derive(Debug, Clone, Copy)]
+pub struct RobotView {
+    /// The plant's state now.
+    pub state: RobotState,
+    /// What the controller saw at the last tick.
+    pub measured: RobotState,
+    /// (Z_r, Ż_r, Z̈_r) now.
+    pub reference: RefSample,
+    /// The voltages held until the next control tick.
+    pub output: ControlOutput,
+    pub estimates: Option<Estimates>,
+    pub mass_kg: f64,
+    pub inertia_kg_m2: f64,
+}
+
 /// One telemetry row: what robot `robot` sensed, was asked and did at `t_s`.
 #[derive(Debug, Clone, Copy)]
 pub struct Row {
@@ -181,6 +197,13 @@ struct Queries {
     tick: TickQuery,
     record: RecordQuery,
 }
+
+// SAFETY: hecs leaves `PreparedQuery` !Send only because it caches raw pointers into the archetypes
+// of the world it last ran on. Here that world is the `Sim`'s own, moved with it, and a prepared
+// query revalidates its cache against the world it is given (id and archetype generation) before
+// use; nothing in it is tied to a thread. Without this a `Sim` could not step on a worker thread
+// (vectorised environments, the Python bindings releasing the interpreter).
+unsafe impl Send for Queries {}
 
 type TickQuery = PreparedQuery<(
     &'static RobotId,

@@ -4,6 +4,32 @@
 use super::*;
 
 impl Sim {
+    /// Robot `index` now (after the last step): its true state, its reference at this time, the
+    /// voltages it holds and its estimates. What bindings and learning environments read each tick.
+    pub fn robot_view(&self, index: usize) -> Option<RobotView> {
+        let t = self.time_s();
+        let mut q = self.world.query::<(&RobotId, &Sensed, &Tracking, &Drive)>();
+        q.iter()
+            .find(|(id, ..)| id.0 == index)
+            .map(|(id, sensed, tracking, drive)| {
+                let (mass_kg, inertia_kg_m2) = self.plant.mass_properties(id.0);
+                RobotView {
+                    state: self.plant.state(id.0),
+                    measured: sensed.measured,
+                    reference: tracking.reference.sample(t),
+                    output: drive.output,
+                    estimates: drive.controller.estimates(),
+                    mass_kg,
+                    inertia_kg_m2,
+                }
+            })
+    }
+
+    /// The index of the robot named `name` (its column in telemetry, its place in the plant).
+    pub fn robot_index(&self, name: &str) -> Option<usize> {
+        self.names.iter().position(|n| n == name)
+    }
+
     /// A quick look at one robot, without copying its trails as `snapshot` does.
     pub fn snapshot_robot(&self, name: &str) -> Option<RobotBrief> {
         let t = self.time_s();

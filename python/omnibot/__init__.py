@@ -1,0 +1,44 @@
+"""omnibot: a Kiwi-drive (three omni wheels, 120 degrees apart) robot simulator.
+
+The adaptive backstepping controller of Huang & Tsai on an analytic model and on Rapier rigid-body
+physics, driven from Python:
+
+* ``Scene.load(path)`` / ``Scene.from_str(text)``: scenes (RON), errors as ``SceneError`` with
+  ``file:line:column``;
+* ``Sim(scene, plant=None)``: a run; ``step``, ``run``, ``state``, ``telemetry``, ``render``;
+  ``set_controller(name, fn)`` for a Python law, ``set_voltages`` for open loop;
+* ``gymnasium.make("omnibot/Kiwi-v0")`` and ``gymnasium.make_vec(..., vectorization_mode=
+  "vector_entry_point")``: a learning environment whose vector form steps in Rust on all cores;
+* ``sweep(scene, params, executor=None)``: parameter sweeps, on any ``concurrent.futures``
+  executor (Dask, Ray, a process pool) or on all local cores.
+"""
+
+from ._native import (  # noqa: F401
+    OBS_DIM,
+    PD,
+    TELEMETRY_COLUMNS,
+    Scene,
+    SceneError,
+    Sim,
+    SimError,
+    __version__,
+)
+from ._sweep import SweepError, sweep  # noqa: F401
+from .env import KiwiEnv, KiwiVectorEnv, register_envs  # noqa: F401
+
+register_envs()
+
+__all__ = [
+    "KiwiEnv",
+    "KiwiVectorEnv",
+    "OBS_DIM",
+    "PD",
+    "Scene",
+    "SceneError",
+    "Sim",
+    "SimError",
+    "SweepError",
+    "TELEMETRY_COLUMNS",
+    "sweep",
+    "__version__",
+]

@@ -1,0 +1,593 @@
+//! Learning environments: episodes of one robot driven by its wheel voltages, with an observation,
+//! a reward and the ends of an episode, one by one ([`KiwiEnv`]) or many stepped together on every
+//! core ([`VecEnv`], Gymnasium's "next step" autoreset). The Python package's `omnibot/Kiwi-v0` is
+//! a thin layer over these.
+//!
+//! Owns episodes (seeded starts and goals, the tick count, termination) and what an agent sees;
+//! the run itself is a [`Sim`] of the scene with the agent's robot under a [`Held`] controller.
+
+use crate::control::{Held, HeldVoltages};
+use crate::robot::wrap_angle;
+use crate::scene::{PoseSpec, ReferenceSpec, Scene, SceneError};
+use crate::sim::{PlantChoice, Sim, SimError};
+use rayon::prelude::*;
+
+/// The most environments one [`VecEnv`] steps (each holds a whole run).
+pub const MAX_ENVS: usize = 65_536;
+
+/// Length of an observation (see [`KiwiEnv::observe`]).
+pub const OBS_DIM: usize = 12;
+
+/// The default scene of the environment (assets/scenes/kiwi-env.ron).
+pub const DEFAULT_SCENE: &str = include_str!("../assets/scenes/kiwi-env.ron");
+
+/// Why an environment could not be made or reset.
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error("{0}")]
+    Config(String),
+}
+
+/// What each episode asks of the robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Task {
+    /// Reach a goal pose drawn at each reset, along the scene's smooth-goal path (C², limited).
+    Goal,
+    /// Follow the scene's own reference (an ellipse, a path) from a start drawn near the scene's.
+    Track,
+}
+
+/// How episodes are drawn and scored.
+#[derive(Debug, Clone)]
+pub struct EnvConfig {
+    /// Robot 0 is the agent; the others keep their controllers.
+    pub scene: Scene,
+    pub plant: PlantChoice,
+    pub task: Task,
+    /// Starts are drawn uniformly within ± this of the scene's start, in x and y (m).
+    pub start_range_m: f64,
+    /// ... and within ± this of its heading (rad).
+    pub heading_range_rad: f64,
+    /// Goals (`Task::Goal`) are drawn within ± this of the origin in x and y (m), any heading.
+    pub goal_range_m: f64,
+    /// The episode ends (`terminated`) when the robot leaves |x|, |y| ≤ this (m).
+    pub arena_half_m: f64,
+    /// Weight of the voltage term of the reward.
+    pub voltage_weight: f64,
+}
+
+impl EnvConfig {
+    /// The default scene and a goal task.
+    pub fn new(scene: Scene, plant: PlantChoice, task: Task) -> Self {
+        Self {
+            scene,
+            plant,
+            task,
+            start_range_m: 0.5,
+            heading_range_rad: std::f64::consts::PI,
+            goal_range_m: 1.0,
+            arena_half_m: 3.0,
+            voltage_weight: 0.01,
+        }
+    }
+
+    fn check(&self) -> Result<(), EnvError> {
+        let bad = |what: &str, v: f64| {
+            EnvError::Config(format!("{what} must be a finite number >= 0, got {v}"))
+        };
+        for (what, v) in [
+            ("start_range_m", self.start_range_m),
+            ("heading_range_rad", self.heading_range_rad),
+            ("goal_range_m", self.goal_range_m),
+            ("voltage_weight", self.voltage_weight),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(what, v));
+            }
+        }
+        if !(self.arena_half_m.is_finite() && self.arena_half_m > 0.0) {
+            return Err(EnvError::Config(format!(
+                "arena_half_m must be a finite number > 0, got {}",
+                self.arena_half_m
+            )));
+        }
+        if self.task == Task::Goal && self.goal_range_m >= self.arena_half_m {
+            return Err(EnvError::Config(format!(
+                "goal_range_m ({}) must be smaller than arena_half_m ({}): goals outside the arena end every episode",
+                self.goal_range_m, self.arena_half_m
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// One step's outcome.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    pub obs: [f64; OBS_DIM],
+    pub reward: f64,
+    /// The robot left the arena or the plant diverged.
+    pub terminated: bool,
+    /// The scene's duration is up.
+    pub truncated: bool,
+}
+
+/// Episodes of one robot driven by wheel voltages, one control tick per step.
+pub struct KiwiEnv {
+    config: std::sync::Arc<EnvConfig>,
+    sim: Sim,
+    volts: HeldVoltages,
+    rng: fastrand::Rng,
+    voltage_limit_v: f64,
+    ticks: u64,
+    max_ticks: u64,
+    steps_per_tick: u64,
+    last_obs: [f64; OBS_DIM],
+    over: bool,
+}
+
+impl KiwiEnv {
+    /// An environment at the scene's start (call [`reset`](Self::reset) to draw an episode).
+    pub fn new(config: std::sync::Arc<EnvConfig>) -> Result<Self, EnvError> {
+        config.check()?;
+        config.scene.check()?;
+        let steps_per_tick = config.scene.steps_per_control();
+        let max_ticks = (config.scene.duration_s * config.scene.control_rate_hz)
+            .round()
+            .max(1.0) as u64;
+        let mut env = Self {
+            sim: Self::build(&config, &config.scene)?,
+            voltage_limit_v: config.scene.robots[0].params.to_params().voltage_limit_v,
+            config,
+            volts: HeldVoltages::default(),
+            rng: fastrand::Rng::with_seed(0),
+            ticks: 0,
+            max_ticks,
+            steps_per_tick,
+            last_obs: [0.0; OBS_DIM],
+            over: false,
+        };
+        env.install();
+        env.last_obs = env.observe();
+        Ok(env)
+    }
+
+    fn build(config: &EnvConfig, scene: &Scene) -> Result<Sim, EnvError> {
+        // A little past the duration, so that the last tick is never cut short by the Sim.
+        let duration = scene.duration_s + 2.0 / scene.control_rate_hz;
+        Ok(Sim::new(scene, config.plant, Some(duration))?)
+    }
+
+    fn install(&mut self) {
+        let name = self.sim.robot_names()[0].to_string();
+        let held = Held::new(self.volts.clone(), self.voltage_limit_v);
+        // Robot 0 exists: the scene has at least one robot.
+        let _ = self.sim.set_controller(&name, Box::new(held));
+    }
+
+    /// Starts an episode: a start near the scene's, and a goal (or the scene's reference), drawn
+    /// from `seed` or, without one, from where the environment's generator stands.
+    pub fn reset(&mut self, seed: Option<u64>) -> Result<[f64; OBS_DIM], EnvError> {
+        if let Some(s) = seed {
+            self.rng = fastrand::Rng::with_seed(s);
+        }
+        let c = &self.config;
+        let mut scene = c.scene.clone();
+        let mut draw = |range: f64| (2.0 * self.rng.f64() - 1.0) * range;
+        let robot = &mut scene.robots[0];
+        let start = PoseSpec {
+            x: robot.start.x + draw(c.start_range_m),
+            y: robot.start.y + draw(c.start_range_m),
+            theta: robot.start.theta + draw(c.heading_range_rad),
+        };
+        robot.start = start;
+        if c.task == Task::Goal {
+            let limits = match &robot.reference {
+                Some(ReferenceSpec::Goal { limits, .. }) => *limits,
+                _ => Default::default(),
+            };
+            robot.reference = Some(ReferenceSpec::Goal {
+                pose: PoseSpec {
+                    x: draw(c.goal_range_m),
+                    y: draw(c.goal_range_m),
+                    theta: draw(std::f64::consts::PI),
+                },
+                limits,
+                start_s: 0.0,
+            });
+        }
+        scene.seed = self.rng.u64(..);
+        self.sim = Self::build(c, &scene)?;
+        self.volts.set([0.0; 3]);
+        self.install();
+        self.ticks = 0;
+        self.over = false;
+        self.last_obs = self.observe();
+        Ok(self.last_obs)
+    }
+
+    /// Applies `action_v` (wheel voltages, scaled into the robot's limit) for one control tick.
+    /// After an episode's end it returns the last observation, zero reward and the same flags
+    /// until [`reset`](Self::reset).
+    pub fn step(&mut self, action_v: [f64; 3]) -> Step {
+        if self.over {
+            return Step {
+                obs: self.last_obs,
+                reward: 0.0,
+                terminated: self.ticks < self.max_ticks,
+                truncated: self.ticks >= self.max_ticks,
+            };
+        }
+        // A NaN action would poison the plant: it counts as no voltage.
+        let action_v = action_v.map(|u| if u.is_finite() { u } else { 0.0 });
+        self.volts.set(action_v);
+        let mut diverged = false;
+        for _ in 0..self.steps_per_tick {
+            if self.sim.advance(&mut |_| {}).is_err() {
+                diverged = true;
+                break;
+            }
+        }
+        self.ticks += 1;
+        let obs = self.observe();
+        let finite = obs.iter().all(|v| v.is_finite());
+        let pose = self.sim.robot_view(0).map(|v| v.state.pose);
+        let outside = pose.is_none_or(|p| {
+            !(p.x.abs() <= self.config.arena_half_m && p.y.abs() <= self.config.arena_half_m)
+        });
+        let terminated = diverged || !finite || outside;
+        let truncated = !terminated && self.ticks >= self.max_ticks;
+        if finite {
+            self.last_obs = obs;
+        }
+        self.over = terminated || truncated;
+        let applied = crate::control::limited(action_v, self.voltage_limit_v).applied_v;
+        Step {
+            obs: self.last_obs,
+            reward: self.reward(&self.last_obs, applied),
+            terminated,
+            truncated,
+        }
+    }
+
+    /// What the agent sees, in the robot's body frame (x forward at θ = 0, y to its left):
+    /// `[0..3]` the pose error Z − Z_r (x, y turned into the body frame; heading wrapped, rad),
+    /// `[3..6]` the twist (body-frame m/s, rad/s), `[6..9]` the reference velocity Ż_r and
+    /// `[9..12]` the reference acceleration Z̈_r (body frame).
+    pub fn observe(&self) -> [f64; OBS_DIM] {
+        let Some(v) = self.sim.robot_view(0) else {
+            return [0.0; OBS_DIM];
+        };
+        let (p, tw, r) = (v.state.pose, v.state.twist, v.reference);
+        let (s, c) = p.z.sin_cos();
+        let body = |x: f64, y: f64| [c * x + s * y, c * y - s * x];
+        let e = body(p.x - r.z.x, p.y - r.z.y);
+        let t = body(tw.x, tw.y);
+        let rv = body(r.dz.x, r.dz.y);
+        let ra = body(r.ddz.x, r.ddz.y);
+        [
+            e[0],
+            e[1],
+            wrap_angle(p.z - r.z.z),
+            t[0],
+            t[1],
+            tw.z,
+            rv[0],
+            rv[1],
+            r.dz.z,
+            ra[0],
+            ra[1],
+            r.ddz.z,
+        ]
+    }
+
+    /// 1 − tanh(‖e_xy‖ / 0.5 m) − 0.1·tanh(|e_θ| / 0.5 rad) − w·mean((U_i/U_max)²): up to 1 on the
+    /// reference, never below −0.1 − w, so that ending an episode early never pays.
+    pub fn reward(&self, obs: &[f64; OBS_DIM], applied_v: [f64; 3]) -> f64 {
+        let e_xy = obs[0].hypot(obs[1]);
+        let u2 = applied_v
+            .iter()
+            .map(|u| (u / self.voltage_limit_v).powi(2))
+            .sum::<f64>()
+            / 3.0;
+        1.0 - (e_xy / 0.5).tanh()
+            - 0.1 * (obs[2].abs() / 0.5).tanh()
+            - self.config.voltage_weight * u2
+    }
+
+    /// The run of the current episode (for pictures and inspection).
+    pub fn sim(&self) -> &Sim {
+        &self.sim
+    }
+
+    pub fn voltage_limit_v(&self) -> f64 {
+        self.voltage_limit_v
+    }
+
+    /// Control ticks of the episode so far, and the most it may take.
+    pub fn ticks(&self) -> (u64, u64) {
+        (self.ticks, self.max_ticks)
+    }
+}
+
+/// N environments stepped together on every core. Gymnasium 1.x "next step" autoreset: the step
+/// after an episode's end resets that environment and reports its first observation, with zero
+/// reward and neither flag.
+pub struct VecEnv {
+    envs: Vec<KiwiEnv>,
+    needs_reset: Vec<bool>,
+    /// How long one environment's step takes on one thread (ns, smoothed): when to go parallel.
+    step_ns: f64,
+}
+
+/// One vector step, in environment order.
+#[derive(Debug, Clone, Default)]
+pub struct VecStep {
+    /// N × OBS_DIM, row-major.
+    pub obs: Vec<f64>,
+    pub rewards: Vec<f64>,
+    pub terminated: Vec<bool>,
+    pub truncated: Vec<bool>,
+}
+
+impl VecEnv {
+    /// `n` (1 to [`MAX_ENVS`]) environments of `config`; [`reset`](Self::reset) seeds them.
+    pub fn new(config: EnvConfig, n: usize) -> Result<Self, EnvError> {
+        if n == 0 || n > MAX_ENVS {
+            return Err(EnvError::Config(format!(
+                "num_envs must be from 1 to {MAX_ENVS}, got {n}"
+            )));
+        }
+        let config = std::sync::Arc::new(config);
+        let envs = (0..n)
+            .map(|_| KiwiEnv::new(config.clone()))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self {
+            needs_reset: vec![false; n],
+            envs,
+            step_ns: 0.0,
+        })
+    }
+
+    pub fn len(&self) -> usize {
+        self.envs.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.envs.is_empty()
+    }
+
+    pub fn envs(&self) -> &[KiwiEnv] {
+        &self.envs
+    }
+
+    /// Resets every environment; with a seed, environment i is seeded `seed + i`. Writes the
+    /// observations into `obs` (N × OBS_DIM).
+    pub fn reset(&mut self, seed: Option<u64>, obs: &mut [f64]) -> Result<(), EnvError> {
+        let results: Vec<Result<(), EnvError>> = self
+            .envs
+            .par_iter_mut()
+            .zip(obs.par_chunks_mut(OBS_DIM))
+            .enumerate()
+            .map(|(i, (env, o))| {
+                let first = env.reset(seed.map(|s| s.wrapping_add(i as u64)))?;
+                o.copy_from_slice(&first);
+                Ok(())
+            })
+            .collect();
+        self.needs_reset.iter_mut().for_each(|r| *r = false);
+        results.into_iter().collect()
+    }
+
+    /// One control tick of every environment with `actions` (N × 3 volts); results go into `out`.
+    pub fn step(&mut self, actions: &[f64], out: &mut VecStep) -> Result<(), EnvError> {
+        let n = self.envs.len();
+        if actions.len() != 3 * n {
+            return Err(EnvError::Config(format!(
+                "actions hold {} values, expected {n} × 3",
+                actions.len()
+            )));
+        }
+        out.obs.resize(n * OBS_DIM, 0.0);
+        out.rewards.resize(n, 0.0);
+        out.terminated.resize(n, false);
+        out.truncated.resize(n, false);
+        let threads = rayon::current_num_threads().max(1);
+        // In parallel only when a step of them all outweighs handing work to other threads
+        // (tens of µs here): two analytic environments are quicker on this thread alone. Each
+        // environment is stepped alike either way, so the choice never changes a result.
+        let parallel = threads > 1 && self.step_ns * n as f64 > PARALLEL_ABOVE_NS;
+        let start = std::time::Instant::now();
+        // One chunk per thread: the fewer hand-overs the better.
+        let chunk = if parallel { n.div_ceil(threads) } else { n };
+        let step_chunk = |((((((envs, resets), acts), obs), rew), term), trunc): (
+            (
+                (
+                    (((&mut [KiwiEnv], &mut [bool]), &[f64]), &mut [f64]),
+                    &mut [f64],
+                ),
+                &mut [bool],
+            ),
+            &mut [bool],
+        )|
+         -> Result<(), EnvError> {
+            for (k, env) in envs.iter_mut().enumerate() {
+                let o = &mut obs[k * OBS_DIM..(k + 1) * OBS_DIM];
+                if resets[k] {
+                    o.copy_from_slice(&env.reset(None)?);
+                    rew[k] = 0.0;
+                    term[k] = false;
+                    trunc[k] = false;
+                    resets[k] = false;
+                    continue;
+                }
+                let a = [acts[3 * k], acts[3 * k + 1], acts[3 * k + 2]];
+                let s = env.step(a);
+                o.copy_from_slice(&s.obs);
+                rew[k] = s.reward;
+                term[k] = s.terminated;
+                trunc[k] = s.truncated;
+                resets[k] = s.terminated || s.truncated;
+            }
+            Ok(())
+        };
+        let result = if parallel {
+            let results: Vec<Result<(), EnvError>> = self
+                .envs
+                .par_chunks_mut(chunk)
+                .zip(self.needs_reset.par_chunks_mut(chunk))
+                .zip(actions.par_chunks(3 * chunk))
+                .zip(out.obs.par_chunks_mut(OBS_DIM * chunk))
+                .zip(out.rewards.par_chunks_mut(chunk))
+                .zip(out.terminated.par_chunks_mut(chunk))
+                .zip(out.truncated.par_chunks_mut(chunk))
+                .map(step_chunk)
+                .collect();
+            results.into_iter().collect()
+        } else {
+            step_chunk((
+                (
+                    (
+                        (
+                            ((&mut self.envs[..], &mut self.needs_reset[..]), actions),
+                            &mut out.obs[..],
+                        ),
+                        &mut out.rewards[..],
+                    ),
+                    &mut out.terminated[..],
+                ),
+                &mut out.truncated[..],
+            ))
+        };
+        // The time one environment's step takes on one thread, smoothed over steps.
+        let per_env_ns = start.elapsed().as_nanos() as f64
+            * if parallel { threads as f64 } else { 1.0 }
+            / n as f64;
+        self.step_ns = if self.step_ns == 0.0 {
+            per_env_ns
+        } else {
+            0.9 * self.step_ns + 0.1 * per_env_ns
+        };
+        result
+    }
+}
+
+/// A vector step goes to other threads above this much work (ns on one thread).
+const PARALLEL_ABOVE_NS: f64 = 30_000.0;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn config() -> EnvConfig {
+        let scene = Scene::parse(DEFAULT_SCENE, "kiwi-env.ron").expect("the default scene parses");
+        EnvConfig::new(scene, PlantChoice::Scene, Task::Goal)
+    }
+
+    #[test]
+    fn seeded_resets_repeat_and_differ_between_seeds() {
+        let c = std::sync::Arc::new(config());
+        let mut a = KiwiEnv::new(c.clone()).unwrap();
+        let mut b = KiwiEnv::new(c).unwrap();
+        // The observation at a reset is zero (the path sets off from the start, at rest): the
+        // episode's draw shows in the start and the goal.
+        let start = |e: &KiwiEnv| e.sim().robot_view(0).unwrap().state.pose;
+        a.reset(Some(7)).unwrap();
+        b.reset(Some(7)).unwrap();
+        assert_eq!(start(&a), start(&b));
+        for k in 0..200 {
+            let u = [3.0, -2.0 + 0.01 * k as f64, 1.0];
+            assert_eq!(a.step(u), b.step(u));
+        }
+        let after = a.step([0.0; 3]).obs;
+        assert_ne!(after, [0.0; OBS_DIM]);
+        b.reset(Some(8)).unwrap();
+        a.reset(Some(7)).unwrap();
+        assert_ne!(start(&a), start(&b));
+        // Unseeded resets go on from the generator: a second episode starts elsewhere.
+        let first = start(&a);
+        a.reset(None).unwrap();
+        assert_ne!(start(&a), first);
+    }
+
+    #[test]
+    fn an_episode_is_truncated_at_the_scene_duration() {
+        let mut c = config();
+        c.scene.duration_s = 0.05;
+        let mut env = KiwiEnv::new(std::sync::Arc::new(c)).unwrap();
+        env.reset(Some(1)).unwrap();
+        for tick in 1..=50 {
+            let s = env.step([0.0; 3]);
+            assert!(!s.terminated);
+            assert_eq!(s.truncated, tick == 50, "tick {tick}");
+        }
+        assert_eq!(env.ticks(), (50, 50));
+    }
+
+    #[test]
+    fn leaving_the_arena_terminates_the_episode() {
+        let mut c = config();
+        c.arena_half_m = 0.6;
+        c.goal_range_m = 0.5;
+        c.start_range_m = 0.0;
+        c.heading_range_rad = 0.0;
+        let mut env = KiwiEnv::new(std::sync::Arc::new(c)).unwrap();
+        env.reset(Some(3)).unwrap();
+        // Full voltage on wheels 2 and 3 in opposition: a straight run along +x.
+        let mut ended = None;
+        for tick in 0..10_000 {
+            let s = env.step([0.0, -24.0, 24.0]);
+            if s.terminated || s.truncated {
+                ended = Some((tick, s));
+                break;
+            }
+        }
+        let (tick, s) = ended.expect("the episode ends");
+        assert!(s.terminated && !s.truncated);
+        assert!(tick < 5_000, "left the arena after {tick} ticks");
+        assert!(env.sim().robot_view(0).unwrap().state.pose.x > 0.6);
+        assert!(s.reward < 1.0 && s.reward > -0.2);
+    }
+
+    #[test]
+    fn the_vector_env_resets_an_ended_episode_on_the_next_step() {
+        let mut c = config();
+        c.scene.duration_s = 0.01;
+        let mut v = VecEnv::new(c, 3).unwrap();
+        let mut first = vec![0.0; 3 * OBS_DIM];
+        v.reset(Some(11), &mut first).unwrap();
+        let mut out = VecStep::default();
+        let actions = vec![1.0; 9];
+        for _ in 0..10 {
+            v.step(&actions, &mut out).unwrap();
+        }
+        assert!(out.truncated.iter().all(|t| *t));
+        v.step(&actions, &mut out).unwrap();
+        assert!(out.truncated.iter().all(|t| !*t) && out.terminated.iter().all(|t| !*t));
+        assert!(out.rewards.iter().all(|r| *r == 0.0));
+        // A fresh episode: at rest at its start, the clock back at zero.
+        assert!(out.obs.iter().all(|o| *o == 0.0));
+        assert!(
+            v.envs
+                .iter()
+                .all(|e| e.ticks().0 == 0 && e.sim().time_s() == 0.0)
+        );
+        // The same seeds give the same vector run.
+        let starts = |v: &VecEnv| -> Vec<_> {
+            v.envs
+                .iter()
+                .map(|e| e.sim().robot_view(0).unwrap().state.pose)
+                .collect()
+        };
+        let mut w = VecEnv::new(v.envs[0].config.as_ref().clone(), 3).unwrap();
+        let mut again = vec![0.0; 3 * OBS_DIM];
+        w.reset(Some(11), &mut again).unwrap();
+        v.reset(Some(11), &mut first).unwrap();
+        assert_eq!(starts(&v), starts(&w));
+        assert_ne!(starts(&v)[0], starts(&v)[1]);
+    }
+}
