@@ -146,7 +146,7 @@ def test_bad_environment_arguments_are_clear():
     with pytest.raises(ValueError, match="num_envs must be from 1"):
         gym.make_vec("omnibot/Kiwi-v0", num_envs=10**9, vectorization_mode="vector_entry_point")
     with pytest.raises(ValueError, match="render_mode"):
-        gym.make("omnibot/Kiwi-v0", render_mode="human")
+        omnibot.KiwiEnv(render_mode="ansi")
     venv = gym.make_vec("omnibot/Kiwi-v0", num_envs=2, vectorization_mode="vector_entry_point")
     venv.reset(seed=0)
     with pytest.raises(ValueError):
