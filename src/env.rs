@@ -285,7 +285,7 @@ impl KiwiEnv {
         ]
     }
 
-    /// 1 − tanh(‖e_xy‖ / 0.5 m) − 0.1·tanh(|e_θ| / 0.5 rad) − w·mean((U_i/U_max)²): up to 1 on the
+    /// 1 − tanh(‖e_xy‖ / 0.1 m) − 0.1·tanh(|e_θ| / 0.2 rad) − w·mean((U_i/U_max)²): up to 1 on the
     /// reference, never below −0.1 − w, so that ending an episode early never pays.
     pub fn reward(&self, obs: &[f64; OBS_DIM], applied_v: [f64; 3]) -> f64 {
         let e_xy = obs[0].hypot(obs[1]);
@@ -294,8 +294,8 @@ impl KiwiEnv {
             .map(|u| (u / self.voltage_limit_v).powi(2))
             .sum::<f64>()
             / 3.0;
-        1.0 - (e_xy / 0.5).tanh()
-            - 0.1 * (obs[2].abs() / 0.5).tanh()
+        1.0 - (e_xy / 0.1).tanh()
+            - 0.1 * (obs[2].abs() / 0.2).tanh()
             - self.config.voltage_weight * u2
     }
 
@@ -368,14 +368,28 @@ impl VecEnv {
     /// Resets every environment; with a seed, environment i is seeded `seed + i`. Writes the
     /// observations into `obs` (N × OBS_DIM).
     pub fn reset(&mut self, seed: Option<u64>, obs: &mut [f64]) -> Result<(), EnvError> {
+        let seeds: Vec<Option<u64>> = (0..self.envs.len())
+            .map(|i| seed.map(|s| s.wrapping_add(i as u64)))
+            .collect();
+        self.reset_each(&seeds, obs)
+    }
+
+    /// Resets environment i with `seeds[i]` (None: from its own generator), one seed each.
+    pub fn reset_each(&mut self, seeds: &[Option<u64>], obs: &mut [f64]) -> Result<(), EnvError> {
+        if seeds.len() != self.envs.len() {
+            return Err(EnvError::Config(format!(
+                "{} seeds for {} environments: give one each",
+                seeds.len(),
+                self.envs.len()
+            )));
+        }
         let results: Vec<Result<(), EnvError>> = self
             .envs
             .par_iter_mut()
             .zip(obs.par_chunks_mut(OBS_DIM))
-            .enumerate()
-            .map(|(i, (env, o))| {
-                let first = env.reset(seed.map(|s| s.wrapping_add(i as u64)))?;
-                o.copy_from_slice(&first);
+            .zip(seeds.par_iter())
+            .map(|((env, o), seed)| {
+                o.copy_from_slice(&env.reset(*seed)?);
                 Ok(())
             })
             .collect();

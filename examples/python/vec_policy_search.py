@@ -23,6 +23,8 @@ Scene(
 """
 SIN_60 = np.sqrt(3.0) / 2.0
 CANDIDATES, EPISODES_EACH = 8, 8
+# Gains beyond these only saturate the motors harder (V/m, V/(m/s), V/rad, V/(rad/s)).
+LIMITS = np.array([3000.0, 300.0, 800.0, 150.0])
 
 
 def act(gains: np.ndarray, obs: np.ndarray) -> np.ndarray:
@@ -36,9 +38,11 @@ def act(gains: np.ndarray, obs: np.ndarray) -> np.ndarray:
 
 
 def evaluate(venv, gains: np.ndarray, seed: int, ticks: int) -> np.ndarray:
-    """Mean return of each candidate (rows of `gains`) over its EPISODES_EACH episodes."""
+    """Mean return of each candidate (rows of `gains`) over the same EPISODES_EACH episodes."""
     per_env = np.repeat(gains, EPISODES_EACH, axis=0)
-    obs, _ = venv.reset(seed=seed)
+    # Every candidate meets the same starts and goals: only the policy differs.
+    episodes = [1000 * seed + e for _ in range(len(gains)) for e in range(EPISODES_EACH)]
+    obs, _ = venv.reset(seed=episodes)
     total = np.zeros(len(per_env))
     for _ in range(ticks):
         obs, reward, terminated, truncated, _ = venv.step(act(per_env, obs))
@@ -61,13 +65,15 @@ def main() -> None:
     )
     ticks = 3000  # one whole episode (3 s at 1 kHz)
     rng = np.random.default_rng(0)
-    best = np.array([20.0, 5.0, 5.0, 1.0])
-    best_return = evaluate(venv, best[None, :], 0, ticks)[0]
+    start = np.array([20.0, 5.0, 5.0, 1.0])  # weak: the robot lags its path
+    best = start
+    best_return = evaluate(venv, np.tile(best, (CANDIDATES, 1)), 0, ticks).mean()
     print(f"start   gains {np.round(best, 1)}  return {best_return:8.1f} (of at most {ticks})")
     started, steps = time.perf_counter(), 0
     for it in range(1, args.iterations + 1):
         # Multiplicative perturbations: gains stay positive and explore their scale.
-        trial = best * np.exp(rng.normal(0.0, 0.4, size=(CANDIDATES, 4)))
+        trial = best * np.exp(rng.normal(0.0, 0.5, size=(CANDIDATES, 4)))
+        trial = np.clip(trial, 0.1, LIMITS)
         trial[0] = best  # the incumbent is re-scored on the new seeds
         returns = evaluate(venv, trial, it, ticks)
         steps += n * ticks
@@ -75,6 +81,9 @@ def main() -> None:
         best, best_return = trial[k], returns[k]
         print(f"iter {it:2d} gains {np.round(best, 1)}  return {best_return:8.1f}")
     rate = steps / (time.perf_counter() - started)
+    # Start and result on the same held-out episodes.
+    held_out = evaluate(venv, np.array([start, best] * (CANDIDATES // 2)), 999, ticks)[:2]
+    print(f"held-out episodes: start {held_out[0]:.1f}, found {held_out[1]:.1f}")
     print(f"{steps:,} environment steps at {rate:,.0f} steps/s (policy in numpy, physics in Rust)")
 
 

@@ -148,7 +148,9 @@ class _VecEnv:
     ) -> None: ...
     num_envs: int
     voltage_limit_v: float
-    def reset(self, seed: int | None = None) -> npt.NDArray[np.float64]: ...
+    def reset(
+        self, seed: int | None = None, seeds: list[int] | None = None
+    ) -> npt.NDArray[np.float64]: ...
     def step(
         self, actions: npt.NDArray[np.float64]
     ) -> tuple[

@@ -8,7 +8,7 @@ pose drawn at each reset (``task="goal"``), or follow the scene's own reference
   a request beyond it is scaled back, keeping its direction.
 * Observation (12, float64), in the robot's body frame (x forward, y left): the pose error
   Z - Z_r (x, y, heading wrapped), the twist, the reference velocity and acceleration.
-* Reward: ``1 - tanh(|e_xy| / 0.5 m) - 0.1 tanh(|e_theta| / 0.5 rad) - w mean((U_i/U)^2)``, at
+* Reward: ``1 - tanh(|e_xy| / 0.1 m) - 0.1 tanh(|e_theta| / 0.2 rad) - w mean((U_i/U)^2)``, at
   most 1 on the reference and never below ``-0.1 - w``, so ending early never pays.
 * ``terminated``: the robot left the arena (``|x|, |y| > arena_half_m``) or the plant diverged.
   ``truncated``: the scene's ``duration_s`` is up (10 s, 10,000 steps, by default).
@@ -111,7 +111,8 @@ class KiwiVectorEnv(VectorEnv):
     environment), with Gymnasium's next-step autoreset: the step after an episode's end returns
     the first observation of a new one, with zero reward and neither flag set.
 
-    ``reset(seed=s)`` seeds environment i with ``s + i``.
+    ``reset(seed=s)`` seeds environment i with ``s + i``; ``reset(seed=[s0, s1, ...])`` gives each
+    its own (the same seed twice: the same episode, e.g. to compare policies on equal terms).
     """
 
     metadata = {
@@ -162,16 +163,20 @@ class KiwiVectorEnv(VectorEnv):
         self._size = (int(width), int(height), camera)
 
     def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+        self,
+        *,
+        seed: int | list[int] | None = None,
+        options: dict[str, Any] | None = None,
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        if seed is not None and not isinstance(seed, (int, np.integer)):
-            raise TypeError(
-                "seed must be one int (environment i gets seed + i) or None, "
-                f"not {type(seed).__name__}"
-            )
-        super().reset(seed=seed)
-        first = int(seed) if seed is not None else int(self.np_random.integers(2**62))
-        return self._v.reset(first), {}
+        if seed is None or isinstance(seed, (int, np.integer)):
+            super().reset(seed=None if seed is None else int(seed))
+            first = int(seed) if seed is not None else int(self.np_random.integers(2**62))
+            return self._v.reset(first), {}
+        seeds = [int(s) for s in seed]
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"{len(seeds)} seeds for {self.num_envs} environments: give one each")
+        super().reset(seed=seeds[0])
+        return self._v.reset(None, seeds), {}
 
     def step(
         self, actions: Any

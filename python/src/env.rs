@@ -251,18 +251,26 @@ impl PyVecEnv {
         Ok(g.env.envs().first().map_or(0.0, |e| e.voltage_limit_v()))
     }
 
-    #[pyo3(signature = (seed = None))]
+    /// With one seed, environment i is seeded `seed + i`; with a list, one seed each.
+    #[pyo3(signature = (seed = None, seeds = None))]
     fn reset<'py>(
         &self,
         py: Python<'py>,
         seed: Option<u64>,
+        seeds: Option<Vec<u64>>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let mut g = lock(&self.inner)?;
         let n = g.env.len();
         let mut obs = vec![0.0; n * OBS_DIM];
         let m = &mut *g;
-        py.detach(|| m.env.reset(seed, &mut obs))
-            .map_err(env_error)?;
+        py.detach(|| match seeds {
+            Some(list) => {
+                let each: Vec<Option<u64>> = list.into_iter().map(Some).collect();
+                m.env.reset_each(&each, &mut obs)
+            }
+            None => m.env.reset(seed, &mut obs),
+        })
+        .map_err(env_error)?;
         Ok(PyArray1::from_vec(py, obs).reshape([n, OBS_DIM])?)
     }
 

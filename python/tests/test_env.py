@@ -61,13 +61,16 @@ def test_a_pd_like_policy_earns_more_than_doing_nothing():
         return total
 
     def pd(obs):
-        g = -120.0 * obs[:3] - 40.0 * (obs[3:6] - obs[6:9])
+        kp, kd = np.array([800.0, 800.0, 200.0]), np.array([60.0, 60.0, 40.0])
+        g = -kp * obs[:3] - kd * (obs[3:6] - obs[6:9])
         bx, by, gt = g
         s = 0.8660254037844386
         return np.array([by + gt, -s * bx - 0.5 * by + gt, s * bx - 0.5 * by + gt])
 
     idle, driven = episode(lambda o: np.zeros(3)), episode(pd)
-    assert driven > idle + 1000.0, (idle, driven)
+    # 10,000 ticks, at most 1 each: the PD keeps within a few cm of the path (its static error
+    # against friction costs it); idle scores only while the path is still near the start.
+    assert driven > 7000.0 and idle < 4000.0, (idle, driven)
 
 
 def test_episodes_truncate_at_the_duration_and_terminate_outside_the_arena():
@@ -111,12 +114,24 @@ def test_make_vec_steps_in_rust_with_next_step_autoreset():
     assert not np.array_equal(obs2, obs)
 
 
+def test_one_seed_per_env_gives_equal_episodes_to_equal_seeds():
+    venv = gym.make_vec("omnibot/Kiwi-v0", num_envs=3, vectorization_mode="vector_entry_point")
+    venv.reset(seed=[7, 7, 9])
+    a = np.array([[5.0, -3.0, 1.0]] * 3)
+    for _ in range(100):
+        obs, *_ = venv.step(a)
+    assert np.array_equal(obs[0], obs[1]) and not np.array_equal(obs[0], obs[2])
+
+
 def test_the_vector_env_equals_single_envs_seeded_alike():
     venv = gym.make_vec("omnibot/Kiwi-v0", num_envs=3, vectorization_mode="vector_entry_point")
     envs = [gym.make("omnibot/Kiwi-v0") for _ in range(3)]
     vobs, _ = venv.reset(seed=40)
     for i, e in enumerate(envs):
         assert np.array_equal(e.reset(seed=40 + i)[0], vobs[i])
+    with pytest.raises(ValueError, match="2 seeds for 3"):
+        venv.reset(seed=[1, 2])
+    vobs, _ = venv.reset(seed=40)
     rng = np.random.default_rng(0)
     for _ in range(300):
         a = rng.uniform(-24, 24, size=(3, 3))
