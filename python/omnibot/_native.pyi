@@ -92,10 +92,10 @@ class Sim:
         """Runs to the end (or ``duration_s`` more seconds); returns the summary.json content."""
     def summary(self) -> dict[str, Any]:
         """The summary so far."""
-    def state(self, name: str) -> dict[str, Any]:
+    def state(self, name: str) -> dict[str, npt.NDArray[np.float64]]:
         """``pose``, ``twist``, ``reference``, ``reference_velocity``,
         ``reference_acceleration``, ``voltages``, ``requested_voltages``, ``estimates`` (numpy
-        arrays of 3), ``mass_kg``, ``inertia_kg_m2``."""
+        arrays of 3) and ``mass`` (true mass kg and inertia kg m^2 now): every value an array."""
     def telemetry(self) -> dict[str, npt.NDArray[Any]]:
         """One array per telemetry.csv column (``TELEMETRY_COLUMNS``)."""
     def render(

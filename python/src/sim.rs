@@ -195,6 +195,10 @@ fn vec3<'py>(py: Python<'py>, v: [f64; 3]) -> Bound<'py, PyArray1<f64>> {
     PyArray1::from_slice(py, &v)
 }
 
+fn vec2<'py>(py: Python<'py>, v: [f64; 2]) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_slice(py, &v)
+}
+
 fn json_to_py<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
     py.import("json")?.call_method1("loads", (text,))
 }
@@ -329,7 +333,8 @@ impl PySim {
 
     /// Robot `name` now: `pose`, `twist`, `reference` (pose), `reference_velocity`,
     /// `reference_acceleration`, `voltages` (applied), `requested_voltages`, `estimates`
-    /// (m_hat kg, J_hat kg m^2, k_hat N; NaN without adaptation), as numpy arrays.
+    /// (m_hat kg, J_hat kg m^2, k_hat N; NaN without adaptation) and `mass` (the true mass kg
+    /// and inertia kg m^2 now), every one a numpy array.
     fn state<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
         let g = self.lock()?;
         let i = g.index(name)?;
@@ -350,8 +355,8 @@ impl PySim {
             .estimates
             .map_or([f64::NAN; 3], |e| [e.m_hat_kg, e.j_hat_kg_m2, e.k_hat_n]);
         d.set_item("estimates", vec3(py, e))?;
-        d.set_item("mass_kg", v.mass_kg)?;
-        d.set_item("inertia_kg_m2", v.inertia_kg_m2)?;
+        // The true mass and inertia now (payloads included), as arrays like the rest.
+        d.set_item("mass", vec2(py, [v.mass_kg, v.inertia_kg_m2]))?;
         Ok(d)
     }
 

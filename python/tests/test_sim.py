@@ -52,6 +52,8 @@ def test_run_returns_the_summary_and_the_robot_converges():
     st = sim.state("robot")
     for k in ("pose", "twist", "reference", "voltages", "estimates"):
         assert st[k].shape == (3,), k
+    assert all(isinstance(v, np.ndarray) for v in st.values())
+    assert list(st["mass"]) == [35.0, 10.0]
     assert np.all(np.abs(st["voltages"]) <= 24.0)
     assert np.hypot(*(st["pose"][:2] - st["reference"][:2])) < 0.01
     assert st["estimates"][0] > 0  # m_hat moves from its start
