@@ -92,3 +92,36 @@ fn geometry_draws_the_paths_that_exist_and_eight_rollers_per_wheel() {
         3 * 8 * (10 * 6 * 2 + 2 * 10)
     );
 }
+
+#[test]
+fn a_series_framed_at_the_start_holds_the_whole_body_wherever_the_run_takes_it() {
+    // GIFs and frame sequences fix their camera from `framing_snapshot` before the run.
+    for scene in ["paper-ellipse.ron", "figure-eight.ron", "paper-line.ron"] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("assets/scenes")
+            .join(scene);
+        let scene = Scene::load(&path).unwrap();
+        let mut sim = Sim::new(&scene, PlantChoice::Analytic, Some(30.0)).unwrap();
+        let bounds = Bounds::of(&sim.framing_snapshot());
+        sim.run(&mut |_| {}).unwrap();
+        for r in &sim.snapshot().robots {
+            let pad = (r.base_radius_m + r.wheel_radius_m) as f32;
+            // Every place the body was, with a millimetre for the robot's tracking error.
+            for p in r.trail.iter().skip(r.trail.len() / 4) {
+                let (x, y) = (p[0] as f32, p[1] as f32);
+                assert!(
+                    x - pad >= bounds.min[0] - 0.01 && x + pad <= bounds.max[0] + 0.01,
+                    "{}: x {x} ± {pad} outside {:?}",
+                    scene.display_name(),
+                    bounds
+                );
+                assert!(
+                    y - pad >= bounds.min[1] - 0.01 && y + pad <= bounds.max[1] + 0.01,
+                    "{}: y {y} ± {pad} outside {:?}",
+                    scene.display_name(),
+                    bounds
+                );
+            }
+        }
+    }
+}

@@ -250,69 +250,151 @@ impl Drop for CheckedFile {
 }
 
 /// An animated GIF written frame by frame (through `path.partial`, renamed by `finish`).
+///
+/// Palette quantisation (NeuQuant) and LZW compression, nearly all of a GIF's cost, run on the
+/// worker threads while the caller renders the next frames; frames are written in the order they were added, and at most
+/// a few wait at once (memory stays bounded on long runs).
 pub struct GifWriter {
-    encoder: image::codecs::gif::GifEncoder<CheckedFile>,
+    /// Made with the first frame, which fixes the size.
+    encoder: Option<gif::Encoder<CheckedFile>>,
+    file: Option<CheckedFile>,
+    /// Frames being quantised, oldest first.
+    pending: std::collections::VecDeque<std::sync::mpsc::Receiver<gif::Frame<'static>>>,
     error: std::sync::Arc<std::sync::Mutex<Option<String>>>,
     path: PathBuf,
     delay_ms: u32,
 }
 
+/// NeuQuant's sampling factor, 30 of 1..=30 (its fastest): a rendered frame is flat colour and thin
+/// lines, which one pixel in thirty samples well enough.
+const GIF_SPEED: i32 = 30;
+
+/// An opaque RGBA frame as a GIF frame with its own 256-colour palette (NeuQuant). Pixels are
+/// mapped through a table of 15-bit colours filled as they are met: a rendered frame holds a few
+/// thousand distinct colours, so this is far quicker than searching the palette per pixel.
+fn quantise(width: u16, height: u16, rgba: &[u8]) -> gif::Frame<'static> {
+    let nq = color_quant::NeuQuant::new(GIF_SPEED, 256, rgba);
+    const UNSET: u16 = u16::MAX;
+    let mut table = vec![UNSET; 1 << 15];
+    let indices: Vec<u8> = rgba
+        .chunks_exact(4)
+        .map(|p| {
+            let key = (usize::from(p[0] >> 3) << 10)
+                | (usize::from(p[1] >> 3) << 5)
+                | usize::from(p[2] >> 3);
+            if table[key] == UNSET {
+                // The bucket's centre, so that the table does not depend on which pixel came first.
+                let centre = [p[0] | 4, p[1] | 4, p[2] | 4, 255];
+                table[key] = nq.index_of(&centre) as u16;
+            }
+            table[key] as u8
+        })
+        .collect();
+    gif::Frame {
+        width,
+        height,
+        buffer: std::borrow::Cow::Owned(indices),
+        palette: Some(nq.color_map_rgb()),
+        ..Default::default()
+    }
+}
+
 impl GifWriter {
     /// A GIF at `path` showing each frame for `delay_ms`; it loops forever.
     pub fn create(path: &Path, delay_ms: u32) -> Result<Self, RenderError> {
-        let err = |e: &dyn std::fmt::Display| RenderError::Write {
+        let file = std::fs::File::create(partial_path(path)).map_err(|e| RenderError::Write {
             path: path.to_path_buf(),
             reason: e.to_string(),
-        };
-        let file = std::fs::File::create(partial_path(path)).map_err(|e| err(&e))?;
+        })?;
         let error = std::sync::Arc::new(std::sync::Mutex::new(None));
-        let out = CheckedFile {
-            out: std::io::BufWriter::new(file),
-            error: error.clone(),
-        };
-        // Speed 10 of 1..=30: a fair palette at a few frames a second on one core.
-        let mut encoder = image::codecs::gif::GifEncoder::new_with_speed(out, 10);
-        encoder
-            .set_repeat(image::codecs::gif::Repeat::Infinite)
-            .map_err(|e| err(&e))?;
         Ok(Self {
-            encoder,
+            encoder: None,
+            file: Some(CheckedFile {
+                out: std::io::BufWriter::new(file),
+                error: error.clone(),
+            }),
+            pending: Default::default(),
             error,
             path: path.to_path_buf(),
             delay_ms,
         })
     }
 
-    pub fn add(&mut self, img: RgbaImage) -> Result<(), RenderError> {
-        let frame = image::Frame::from_parts(
-            img,
-            0,
-            0,
-            image::Delay::from_numer_denom_ms(self.delay_ms, 1),
-        );
-        self.encoder
-            .encode_frame(frame)
-            .map_err(|e| RenderError::Write {
-                path: self.path.clone(),
-                reason: e.to_string(),
-            })
+    fn failed(&self, e: &dyn std::fmt::Display) -> RenderError {
+        RenderError::Write {
+            path: self.path.clone(),
+            reason: e.to_string(),
+        }
     }
 
-    /// Writes the trailer and renames the file into place.
-    pub fn finish(self) -> Result<(), RenderError> {
-        let Self {
-            encoder,
-            error,
-            path,
-            ..
-        } = self;
+    /// Queues `img`; writes the frames ahead of it that are ready, waiting when many are queued.
+    pub fn add(&mut self, img: RgbaImage) -> Result<(), RenderError> {
+        let (w, h) = (img.width(), img.height());
+        let (Ok(w16), Ok(h16)) = (u16::try_from(w), u16::try_from(h)) else {
+            return Err(self.failed(&format!("{w}x{h} is larger than a GIF holds (65535)")));
+        };
+        if self.encoder.is_none() {
+            let file = self
+                .file
+                .take()
+                .ok_or_else(|| self.failed(&"the GIF was already finished"))?;
+            let mut encoder =
+                gif::Encoder::new(file, w16, h16, &[]).map_err(|e| self.failed(&e))?;
+            encoder
+                .set_repeat(gif::Repeat::Infinite)
+                .map_err(|e| self.failed(&e))?;
+            self.encoder = Some(encoder);
+        }
+        let delay_cs = u16::try_from(self.delay_ms / 10).unwrap_or(u16::MAX);
+        let (tx, rx) = std::sync::mpsc::sync_channel(1);
+        rayon::spawn(move || {
+            let mut frame = quantise(w16, h16, img.as_raw());
+            frame.delay = delay_cs;
+            frame.dispose = gif::DisposalMethod::Background;
+            // LZW compression here too, off the writing thread.
+            frame.make_lzw_pre_encoded();
+            let _ = tx.send(frame);
+        });
+        self.pending.push_back(rx);
+        let most = 2 * rayon::current_num_threads().max(1);
+        while self.pending.len() > most {
+            self.write_oldest()?;
+        }
+        Ok(())
+    }
+
+    fn write_oldest(&mut self) -> Result<(), RenderError> {
+        let Some(rx) = self.pending.pop_front() else {
+            return Ok(());
+        };
+        let frame = rx
+            .recv()
+            .map_err(|_| self.failed(&"a frame's quantisation failed"))?;
+        match self.encoder.as_mut() {
+            Some(enc) => enc
+                .write_lzw_pre_encoded_frame(&frame)
+                .map_err(|e| RenderError::Write {
+                    path: self.path.clone(),
+                    reason: e.to_string(),
+                }),
+            None => Err(self.failed(&"no encoder")),
+        }
+    }
+
+    /// Writes the frames still queued and the trailer, and renames the file into place.
+    pub fn finish(mut self) -> Result<(), RenderError> {
+        while !self.pending.is_empty() {
+            self.write_oldest()?;
+        }
         // Dropping the encoder writes the trailer and flushes the file.
-        drop(encoder);
+        drop(self.encoder.take());
+        drop(self.file.take());
+        let path = self.path.clone();
         let err = |reason: String| RenderError::Write {
             path: path.clone(),
             reason,
         };
-        if let Some(e) = error.lock().ok().and_then(|mut e| e.take()) {
+        if let Some(e) = self.error.lock().ok().and_then(|mut e| e.take()) {
             return Err(err(e));
         }
         std::fs::rename(partial_path(&path), &path).map_err(|e| err(e.to_string()))

@@ -136,8 +136,8 @@ impl Sim {
     }
 
     /// What a fixed camera must show to follow the whole run: the snapshot now, with each robot's
-    /// reference sampled over the entire run and the poses its events send it to added to its
-    /// trail. For framing a series of pictures once (GIFs, frame sequences), not for drawing.
+    /// reference sampled over the entire run, a body's reach around it and the poses its events
+    /// send it to added to its trail. For framing a series of pictures once (GIFs, frame sequences), not for drawing.
     pub fn framing_snapshot(&self) -> Snapshot {
         let mut snap = self.snapshot();
         let duration_s = self.clock.total_steps as f64 * self.clock.dt_s;
@@ -156,6 +156,22 @@ impl Sim {
                     [z.x, z.y]
                 })
                 .collect();
+            // The body follows the reference: whatever of it is within a body's reach of the
+            // path is in the frame too (a robot at the top of an ellipse is not cut in half).
+            let pad = r.base_radius_m + r.wheel_radius_m;
+            let reach: Vec<[f64; 2]> = r
+                .reference_path
+                .iter()
+                .flat_map(|p| {
+                    [
+                        [p[0] - pad, p[1]],
+                        [p[0] + pad, p[1]],
+                        [p[0], p[1] - pad],
+                        [p[0], p[1] + pad],
+                    ]
+                })
+                .collect();
+            r.trail.extend(reach);
             for e in &self.events {
                 if e.robot.is_some_and(|i| i != id.0) {
                     continue;
