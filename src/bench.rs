@@ -1,5 +1,7 @@
-//! `omnibot bench`: simulation speed on the paper's ellipse (60 s) per plant, median of several timed
-//! runs after a warm-up. Build with `--release` for figures worth reporting.
+//! `omnibot bench`: simulation speed on the paper's ellipse (60 s) per plant, and of fleets of
+//! robots on it side by side, median of several timed runs after a warm-up, with the CPU time the
+//! runs took per wall second (how many cores they kept busy). Build with `--release` for figures
+//! worth reporting.
 
 use crate::scene::Scene;
 use crate::sim::{PlantChoice, Sim, SimError};
@@ -25,6 +27,57 @@ pub struct BenchResult {
     pub real_time_factor: f64,
     pub min_steps_per_s: f64,
     pub max_steps_per_s: f64,
+    pub robots: usize,
+    /// Plant steps times robots, per second (median).
+    pub robot_steps_per_s: f64,
+    /// CPU time per wall-clock second over the timed runs: the cores kept busy (None where the
+    /// process's CPU time cannot be read).
+    pub cpu_cores_used: Option<f64>,
+}
+
+/// This process's CPU time so far (s), user and system, all threads.
+pub fn process_cpu_s() -> Option<f64> {
+    #[cfg(unix)]
+    {
+        // SAFETY: getrusage only writes the struct it is given.
+        let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+        if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut usage) } != 0 {
+            return None;
+        }
+        let s = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+        Some(s(usage.ru_utime) + s(usage.ru_stime))
+    }
+    #[cfg(not(unix))]
+    {
+        None
+    }
+}
+
+/// `n` copies of `scene`'s first robot, 3 m apart on a grid (they never meet), with references
+/// moved along, robots not colliding, for `duration_s`.
+pub fn fleet(scene: &Scene, n: usize, duration_s: f64) -> Scene {
+    use crate::scene::ReferenceSpec;
+    let mut s = scene.clone();
+    s.duration_s = duration_s;
+    s.robots_collide = false;
+    let side = (n as f64).sqrt().ceil() as usize;
+    let first = scene.robots[0].clone();
+    s.robots = (0..n)
+        .map(|i| {
+            let (dx, dy) = (3.0 * (i % side) as f64, 3.0 * (i / side) as f64);
+            let mut r = first.clone();
+            r.name = Some(format!("robot-{}", i + 1));
+            r.start.x += dx;
+            r.start.y += dy;
+            if let Some(ReferenceSpec::Ellipse { center_m, .. }) = &mut r.reference {
+                center_m.0 += dx;
+                center_m.1 += dy;
+            }
+            r
+        })
+        .collect();
+    s.events.clear();
+    s
 }
 
 /// Times `runs` runs of `scene` on `plant` after one warm-up run; `label` names the plant in the result.
@@ -38,13 +91,20 @@ pub fn bench(
     let mut rates = Vec::with_capacity(runs);
     let mut steps = 0;
     let mut sim_time_s = 0.0;
+    let (mut cpu_s, mut wall_s) = (Some(0.0), 0.0);
     for i in 0..=runs {
         let mut sim = Sim::new(scene, plant, None)?;
+        let cpu0 = process_cpu_s();
         let start = Instant::now();
         sim.run(&mut |_| {})?;
         let wall = start.elapsed().as_secs_f64();
         if i > 0 {
             rates.push(sim.progress().0 as f64 / wall);
+            wall_s += wall;
+            cpu_s = match (cpu_s, cpu0, process_cpu_s()) {
+                (Some(c), Some(a), Some(b)) => Some(c + (b - a)),
+                _ => None,
+            };
         }
         steps = sim.progress().0;
         sim_time_s = sim.time_s();
@@ -67,5 +127,8 @@ pub fn bench(
         real_time_factor: median * scene.dt_s,
         min_steps_per_s: rates[0],
         max_steps_per_s: rates[runs - 1],
+        robots: scene.robots.len(),
+        robot_steps_per_s: median * scene.robots.len() as f64,
+        cpu_cores_used: cpu_s.map(|c| c / wall_s.max(1e-9)),
     })
 }

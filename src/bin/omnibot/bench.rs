@@ -63,10 +63,21 @@ pub fn bench(json: bool, runs: usize) -> Result<(), Failure> {
     }
     let mut stdout = std::io::stdout().lock();
     let rollers = scene.on_roller_wheels();
+    // Fleets far apart (3 m, not colliding): what a multi-robot scene costs per robot, and how
+    // many cores it keeps busy. Shorter runs, the rollers' above all, keep the bench quick.
+    let fleet = |s: &Scene, n, t| omnibot::bench::fleet(s, n, t);
+    let (analytic8, contact8, rollers4) = (
+        fleet(&scene, 8, 60.0),
+        fleet(&scene, 8, 20.0),
+        fleet(&rollers, 4, 5.0),
+    );
     for (label, scene, plant) in [
         ("analytic", &scene, PlantChoice::Analytic),
         ("rapier/contact", &scene, PlantChoice::Rapier),
         ("rapier/rollers", &rollers, PlantChoice::Scene),
+        ("analytic x8", &analytic8, PlantChoice::Analytic),
+        ("rapier/contact x8", &contact8, PlantChoice::Rapier),
+        ("rapier/rollers x4", &rollers4, PlantChoice::Scene),
     ] {
         let r = omnibot::bench::bench(scene, plant, label, runs).map_err(sim_failure)?;
         if json {
@@ -74,8 +85,10 @@ pub fn bench(json: bool, runs: usize) -> Result<(), Failure> {
         } else {
             writeln!(
                 stdout,
-                "{:<15} {:>4} s sim, dt {} s, control {} Hz: {:>10.0} steps/s median of {} (min {:.0}, max {:.0}), {:.0}× real time",
-                r.plant, r.sim_time_s, r.dt_s, r.control_rate_hz, r.steps_per_s, r.runs, r.min_steps_per_s, r.max_steps_per_s, r.real_time_factor
+                "{:<18} {:>4} s sim, dt {} s, control {} Hz: {:>10.0} steps/s median of {} (min {:.0}, max {:.0}), {:.0}× real time, {:.0} robot-steps/s, {} cores busy",
+                r.plant, r.sim_time_s, r.dt_s, r.control_rate_hz, r.steps_per_s, r.runs, r.min_steps_per_s, r.max_steps_per_s, r.real_time_factor,
+                r.robot_steps_per_s,
+                r.cpu_cores_used.map_or("?".to_string(), |c| format!("{c:.2}"))
             )
             .map_err(failed)?;
         }

@@ -19,10 +19,22 @@
 //! real Rapier contacts with the ground's (or the zone's) μ; a contact hook keeps only the roller
 //! under the hub on the ground, as on a rigid wheel (see `RollerGroundContacts`).
 //!
-//! Everything Rapier stays in this file: the rest of the crate sees poses and twists in f64.
+//! Everything Rapier stays in this module: the rest of the crate sees poses and twists in f64.
+//! Here: the world, its robots, payloads and the `Plant` interface; `drive` the motors before a
+//! step; `contact_wheels` and `roller_wheels` the two wheel models; `hook` the rollers' ground
+//! contacts; `contacts` what the robots touch, for drawing.
 
 use super::barrel::Barrel;
+mod contact_wheels;
 mod contacts;
+mod drive;
+mod hook;
+mod roller_wheels;
+
+use contact_wheels::*;
+use hook::*;
+pub use roller_wheels::ROLLERS_DT_S;
+use roller_wheels::*;
 
 use super::{ContactMark, Friction, PayloadBox, Plant, PlantError, RobotState, RollerLayout};
 use crate::robot::{RobotParams, Vec3, WHEEL_ANGLES_RAD, wrap_angle};
@@ -120,36 +132,10 @@ impl Default for RapierSettings {
     }
 }
 
-/// The damping of the friction motors (N·s/m): large enough that they act as velocity constraints.
-const MOTOR_DAMPING: f32 = 1.0e6;
 /// Contact penetration Rapier tolerates (m), with `length_unit` = 1 m.
 const ALLOWED_PENETRATION_M: f32 = 1.0e-4;
 /// Half height of the chassis collider (m); it rides at the wheel centres' height.
 const CHASSIS_HALF_HEIGHT_M: f32 = 0.03;
-/// The plant step of the `rollers` model (s). The kinematics and closed-loop figures hold at 1 ms
-/// and at 0.5 ms alike; at 2 ms the robot bounces off the ground.
-pub const ROLLERS_DT_S: f64 = 1e-3;
-/// Rollers per row (two rows per wheel).
-const ROLLERS_PER_ROW: usize = 4;
-const ROLLER_MASS_KG: f64 = 0.01;
-/// Reflected inertia added to each roller's spin (kg·m²; Rapier's multibody `armature`, as the
-/// roller's axle and bearing would add). A bare 10 g roller spins with 4.2e-6 kg·m²; against the
-/// 35 kg chassis Rapier's solver then overshoots the roller's friction impulse and the spin
-/// oscillates with period two steps, doubling each step until the contact slides at μ·N (seen at
-/// 0.5 ms). With 5e-6 commanded twists were still off by up to 57 %; 1e-5 held the translations
-/// within 0.2 % at 0.5 and 1 ms; 2e-5 leaves a margin. Spinning a roller up from rest to a 0.2 m/s
-/// strafe then takes ½·I·ω² ≈ 0.6 mJ, which the motors hardly notice.
-const ROLLER_ARMATURE_KG_M2: f64 = 2e-5;
-/// Distance of the roller axes from the hub axis, as a share of the wheel radius.
-const ROLLER_CENTRE_RADIUS: f64 = 0.5;
-/// Each roller spans ±43° about its centre; the rollers of one row are 90° apart and the other row
-/// is turned by 45°, so every direction is covered twice except at the roller ends. On the ground
-/// only the middle ±23° of each roller is used (see `RollerGroundContacts`).
-const ROLLER_HALF_ANGLE_RAD: f64 = 43.0 * std::f64::consts::PI / 180.0;
-/// The two rows sit this far either side of the wheel's mid-plane (m).
-const ROLLER_ROW_OFFSET_M: f64 = 0.0;
-/// Roller surface friction; combined by `Min`, the ground's μ decides.
-const ROLLER_SURFACE_MU: f32 = 100.0;
 /// Payload boxes: side of their square footprint (m) and density (kg/m³), which sets their height.
 const PAYLOAD_SIDE_M: f64 = 0.25;
 const PAYLOAD_DENSITY_KG_M3: f64 = 800.0;
@@ -158,15 +144,6 @@ const OBSTACLE_MU: f32 = 0.5;
 const GROUND_GROUP: Group = Group::GROUP_1;
 const CHASSIS_GROUP: Group = Group::GROUP_2;
 const WHEEL_GROUP: Group = Group::GROUP_3;
-
-/// The parts of a `contact` wheel: its ball collider and its friction joint to the ground.
-#[derive(Debug)]
-struct ContactWheel {
-    collider: ColliderHandle,
-    grip: ImpulseJointHandle,
-    /// Normal force of the last step (N).
-    normal_n: f32,
-}
 
 #[derive(Debug)]
 struct Wheel {
@@ -487,347 +464,8 @@ impl RapierPlant {
         p.params.inertia_kg_m2 += j_own;
     }
 
-    /// A ball collider on the hub and its friction joint to the ground (see the module docs).
-    fn add_contact_wheel(&mut self, body: RigidBodyHandle, params: &RobotParams) -> ContactWheel {
-        let collider = self.world.insert_collider(
-            ColliderBuilder::ball(params.wheel_radius_m as f32)
-                .density(0.0)
-                .friction(0.0)
-                .friction_combine_rule(CoefficientCombineRule::Min)
-                .collision_groups(InteractionGroups::new(
-                    WHEEL_GROUP,
-                    GROUND_GROUP,
-                    InteractionTestMode::And,
-                )),
-            Some(body),
-        );
-        let grip = GenericJointBuilder::new(JointAxesMask::empty())
-            .motor_velocity(JointAxis::LinX, 0.0, MOTOR_DAMPING)
-            .motor_velocity(JointAxis::LinY, 0.0, MOTOR_DAMPING)
-            .motor_max_force(JointAxis::LinX, 0.0)
-            .motor_max_force(JointAxis::LinY, 0.0)
-            // A joint's two bodies stop colliding unless told otherwise: keep the wheel on the ground.
-            .contacts_enabled(true)
-            .build();
-        let grip = self.world.insert_impulse_joint(self.ground, body, grip);
-        ContactWheel {
-            collider,
-            grip,
-            normal_n: (params.mass_kg * 9.81 / 3.0) as f32,
-        }
-    }
-
-    /// Two staggered rows of barrel rollers on the hub, each on a revolute multibody joint about its
-    /// own axis (the wheel's tangent there), with dry joint friction standing for F_T. A roller's
-    /// surface is the part of the sphere of radius r around the hub centre that its sector covers,
-    /// ρ(s) = √(r² − s²) − R_c at distance s along its axis, so the wheel's envelope stays round.
-    fn add_rollers(&mut self, wheel: &mut Wheel, wheel_pose: Pose, params: &RobotParams) {
-        let r = params.wheel_radius_m;
-        let rc = ROLLER_CENTRE_RADIUS * r;
-        let half_angle = ROLLER_HALF_ANGLE_RAD;
-        let s_max = r * half_angle.sin();
-        let rho0 = r - rc;
-        let shape = SharedShape::new(Barrel {
-            envelope_radius: r as f32,
-            axis_offset: rc as f32,
-            half_length: s_max as f32,
-        });
-        let m = ROLLER_MASS_KG;
-        let props = MassProperties::new(
-            Vector::ZERO,
-            m as f32,
-            v3(
-                0.5 * m * rho0 * rho0,
-                m * (3.0 * rho0 * rho0 + 4.0 * s_max * s_max) / 12.0,
-                m * (3.0 * rho0 * rho0 + 4.0 * s_max * s_max) / 12.0,
-            ),
-        );
-        let groups = InteractionGroups::new(WHEEL_GROUP, GROUND_GROUP, InteractionTestMode::And);
-        for row in 0..2 {
-            let axial = if row == 0 {
-                ROLLER_ROW_OFFSET_M
-            } else {
-                -ROLLER_ROW_OFFSET_M
-            };
-            for j in 0..ROLLERS_PER_ROW {
-                let beta =
-                    std::f64::consts::TAU * (j as f64 + 0.5 * row as f64) / ROLLERS_PER_ROW as f64;
-                // In the hub frame (x = hub axis): centre, outward normal n, roller axis t = x̂ × n.
-                let n = Vector::new(0.0, beta.cos() as f32, beta.sin() as f32);
-                let t = Vector::X.cross(n);
-                let frame = Pose::from_parts(
-                    Vector::X * axial as f32 + n * rc as f32,
-                    Rotation::from_mat3(&Mat3::from_cols(t, n, t.cross(n))),
-                );
-                let body = self.world.insert_body(
-                    RigidBodyBuilder::dynamic()
-                        .pose(wheel_pose * frame)
-                        .additional_mass_properties(props)
-                        .can_sleep(false)
-                        .allow_fast_rotation(true),
-                );
-                let (hub_index, hub_generation) = wheel.body.into_raw_parts();
-                self.world.insert_collider(
-                    ColliderBuilder::new(shape.clone())
-                        .density(0.0)
-                        // The hub this roller turns on, for the ground-contact hook.
-                        .user_data(u128::from(hub_index) | (u128::from(hub_generation) << 32))
-                        .active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS)
-                        .friction(ROLLER_SURFACE_MU)
-                        .friction_combine_rule(CoefficientCombineRule::Min)
-                        .collision_groups(groups),
-                    Some(body),
-                );
-                let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
-                    .local_frame1(frame)
-                    .local_frame2(Pose::IDENTITY)
-                    .build();
-                if let Some(h) = self.world.insert_multibody_joint(wheel.body, body, joint) {
-                    wheel.roller_joint.get_or_insert(h);
-                }
-                wheel.rollers.push((body, frame.rotation, 0.0));
-            }
-        }
-        // Zero damping (Rapier gives multibody joints 0.1, which stops free rollers) and the spin
-        // armature; the joints' dry friction is set before every step (`set_roller_friction`).
-        let Some((mb, _)) = wheel
-            .roller_joint
-            .and_then(|h| self.world.multibody_joints.get_mut(h))
-        else {
-            return;
-        };
-        mb.damping_mut().fill(0.0);
-        wheel.roller_dofs = wheel
-            .rollers
-            .iter()
-            .map(|&(b, _, _)| {
-                mb.links()
-                    .find(|l| l.rigid_body_handle() == b)
-                    .map_or(0, |l| l.assembly_id())
-            })
-            .collect();
-        for &dof in &wheel.roller_dofs {
-            mb.armature_mut()[dof] = ROLLER_ARMATURE_KG_M2 as f32;
-        }
-    }
-
-    /// The rollers' joint friction of robot `ri`: F_T at the roller's contact, so a torque
-    /// F_T·ρ(s) where ρ(s) = r·cos γ − R_c is the roller's radius at the point under the hub (γ is
-    /// the roller centre's angle from straight down). A fixed torque would give a transverse force
-    /// that grows by a fifth towards the ends of the part of the roller that touches (measured: the
-    /// figure-eight then saturated 28 % of ticks against 15 % on the `contact` wheels).
-    fn set_roller_friction(&mut self, ri: usize) {
-        let robot = &self.robots[ri];
-        let ft = transverse_friction_n(robot.friction);
-        let r = robot.params.wheel_radius_m;
-        let rc = ROLLER_CENTRE_RADIUS * r;
-        let rho_end = r * ROLLER_HALF_ANGLE_RAD.cos() - rc;
-        for w in &robot.wheels {
-            let Some((mb, _)) = w
-                .roller_joint
-                .and_then(|h| self.world.multibody_joints.get_mut(h))
-            else {
-                continue;
-            };
-            let hub = &self.world.bodies[w.body];
-            for (&(b, _, _), &dof) in w.rollers.iter().zip(&w.roller_dofs) {
-                let cos_gamma = f64::from(cos_from_straight_down(hub, &self.world.bodies[b]));
-                let rho = (r * cos_gamma - rc).max(rho_end);
-                mb.frictions_mut()[dof] = (ft * rho) as f32;
-            }
-        }
-    }
-
     fn ground_mu(&self, x: f64, y: f64) -> f64 {
         ground_mu_at(&self.settings.zones, self.settings.ground_mu, x, y)
-    }
-
-    /// Motor torques on the hubs and the friction motors' frames and limits, before a step.
-    fn actuate(&mut self) {
-        for ri in 0..self.robots.len() {
-            if self.settings.wheels == WheelModel::Rollers {
-                self.set_roller_friction(ri);
-            }
-            let (chassis_rot, chassis_angvel) = {
-                let c = &self.world.bodies[self.robots[ri].chassis];
-                (*c.rotation(), c.angvel())
-            };
-            let robot = &self.robots[ri];
-            let p = robot.params;
-            let (fw, vs) = match robot.friction {
-                Friction::None => (0.0, 1.0),
-                Friction::Constant { force_n } => (force_n, 0.005),
-                Friction::Coulomb {
-                    wheel_n,
-                    smoothing_mps,
-                    ..
-                } => (wheel_n, smoothing_mps),
-            };
-            let ft = transverse_friction_n(robot.friction);
-            let mut chassis_torque = Vector::ZERO;
-            let mut torques = Vec::with_capacity(3);
-            let mut grips = Vec::with_capacity(3);
-            for (i, w) in robot.wheels.iter().enumerate() {
-                let axis = chassis_rot * w.axis_local;
-                let wheel = &self.world.bodies[w.body];
-                let omega = f64::from((wheel.angvel() - chassis_angvel).dot(axis));
-                let rim_v = p.wheel_radius_m * omega;
-                // Hub torque of the motor model (2) less the Coulomb rolling friction F_W.
-                let force = p.motor_force_n(robot.u_v[i], rim_v) - fw * (rim_v / vs).tanh();
-                let torque = axis * (p.wheel_radius_m * force) as f32;
-                chassis_torque -= torque;
-                torques.push((w.body, torque));
-                let Some(cw) = &w.contact else { continue };
-                let centre = wheel.translation();
-                let contact = Vector::new(
-                    centre.x,
-                    centre.y,
-                    (centre.z - p.wheel_radius_m as f32).max(0.0),
-                );
-                // Friction frame: x along the roller axis t_i = −axis, y along the rolling direction.
-                let t_axis = Vector::new(-axis.x, -axis.y, 0.0).normalize_or_zero();
-                let roll = Vector::Z.cross(t_axis);
-                let frame_world = Pose::from_parts(
-                    contact,
-                    Rotation::from_mat3(&Mat3::from_cols(t_axis, roll, Vector::Z)),
-                );
-                let frame_wheel = wheel.position().inverse() * frame_world;
-                let mu = self.ground_mu(f64::from(contact.x), f64::from(contact.y));
-                let n = f64::from(cw.normal_n.max(0.0));
-                grips.push((
-                    cw.grip,
-                    frame_world,
-                    frame_wheel,
-                    (ft.min(mu * n)) as f32,
-                    (mu * n) as f32,
-                ));
-            }
-            let chassis = robot.chassis;
-            for (body, torque) in torques {
-                if let Some(b) = self.world.bodies.get_mut(body) {
-                    b.reset_torques(true);
-                    b.add_torque(torque, true);
-                }
-            }
-            for (grip, frame_world, frame_wheel, transverse_max, grip_max) in grips {
-                if let Some(j) = self.world.impulse_joints.get_mut(grip, true) {
-                    j.data.set_local_frame1(frame_world);
-                    j.data.set_local_frame2(frame_wheel);
-                    j.data.set_motor_max_force(JointAxis::LinX, transverse_max);
-                    j.data.set_motor_max_force(JointAxis::LinY, grip_max);
-                }
-            }
-            if let Some(c) = self.world.bodies.get_mut(chassis) {
-                c.reset_torques(true);
-                c.add_torque(chassis_torque, true);
-            }
-        }
-    }
-
-    /// Normal forces of `contact` wheels from this step's contact impulses, for the next step's
-    /// friction limits.
-    fn read_normals(&mut self, dt: f32) {
-        for robot in &mut self.robots {
-            for cw in robot.wheels.iter_mut().filter_map(|w| w.contact.as_mut()) {
-                cw.normal_n = self
-                    .world
-                    .narrow_phase
-                    .contact_pair(cw.collider, self.ground_collider)
-                    .filter(|c| c.has_any_active_contact())
-                    .map_or(0.0, |c| c.total_impulse().z.abs() / dt);
-            }
-        }
-    }
-}
-
-/// The ground friction coefficient at (x, y): the last zone that contains the point wins, so
-/// scenes can layer patches.
-fn ground_mu_at(zones: &[Zone], ground_mu: f64, x: f64, y: f64) -> f64 {
-    zones
-        .iter()
-        .rev()
-        .find(|z| x >= z.min_m[0] && x <= z.max_m[0] && y >= z.min_m[1] && y <= z.max_m[1])
-        .map_or(ground_mu, |z| z.mu)
-}
-
-/// cos of the angle between a roller's centre and straight down, seen along its hub's axis (both
-/// directions taken in the wheel's plane).
-fn cos_from_straight_down(hub: &RigidBody, roller: &RigidBody) -> f32 {
-    let axis = *hub.rotation() * Vector::X;
-    let centre = roller.translation() - hub.translation();
-    let centre = (centre - axis * centre.dot(axis)).normalize_or_zero();
-    let down = (-Vector::Z + axis * axis.z).normalize_or_zero();
-    centre.dot(down)
-}
-
-/// A roller keeps its ground contact while its centre is within this angle of straight down: half
-/// the 45° pitch of the two staggered rows, and 0.5° more so that the two rollers share the
-/// hand-over instead of leaving the wheel unsupported for a step.
-const KEEP_ANGLE_RAD: f64 = (22.5 + 0.5) * std::f64::consts::PI / 180.0;
-
-/// The contact hook of roller wheels on the ground. Rapier's contacts are soft: a loaded roller
-/// sinks 0.05–0.1 mm, so the ends of the neighbouring rollers, a degree or two from the bottom,
-/// touch too — ahead of and behind the real contact along the rolling direction. A rigid wheel
-/// cannot roll on two points along its rolling direction without slipping, so it jammed: a slow
-/// turn in place ran 29 % slow and its centre wandered 17 cm in 25 s. A rigid wheel touches the
-/// ground on the roller under its hub only, so only that roller keeps its ground contact (both
-/// rollers there are on the round envelope, so the hand-over is smooth), and that contact gets
-/// the friction of the ground zone it lies in. Obstacles are not filtered: they see every roller.
-struct RollerGroundContacts<'a> {
-    ground: ColliderHandle,
-    ground_mu: f64,
-    zones: &'a [Zone],
-    /// cos of `KEEP_ANGLE_RAD`.
-    cos_keep: f32,
-}
-
-impl PhysicsHooks for RollerGroundContacts<'_> {
-    fn modify_solver_contacts(&self, ctx: &mut ContactModificationContext) {
-        let (roller_collider, roller_body) = if ctx.collider1 == self.ground {
-            (ctx.collider2, ctx.rigid_body2)
-        } else if ctx.collider2 == self.ground {
-            (ctx.collider1, ctx.rigid_body1)
-        } else {
-            return;
-        };
-        let (Some(collider), Some(roller)) = (
-            ctx.colliders.get(roller_collider),
-            roller_body.and_then(|h| ctx.bodies.get(h)),
-        ) else {
-            return;
-        };
-        let data = collider.user_data;
-        let hub = RigidBodyHandle::from_raw_parts(data as u32, (data >> 32) as u32);
-        let Some(hub) = ctx.bodies.get(hub) else {
-            return;
-        };
-        let keep = cos_from_straight_down(hub, roller) >= self.cos_keep;
-        let Some(rigid) = ctx.rigid_mut() else {
-            return;
-        };
-        if !keep {
-            rigid.solver_contacts.clear();
-        } else if let Some(c) = rigid.solver_contacts.first() {
-            // Hooks see world-space anchors.
-            let (x, y) = (f64::from(c.anchor1.x), f64::from(c.anchor1.y));
-            *rigid.friction = ground_mu_at(self.zones, self.ground_mu, x, y) as f32;
-        }
-    }
-}
-
-impl RapierPlant {
-    /// Spin rates (rad/s) of wheel `wheel`'s rollers about their own axes, relative to the hub;
-    /// empty for `contact` wheels.
-    pub fn roller_rates_rad_s(&self, robot: usize, wheel: usize) -> Vec<f64> {
-        let w = &self.robots[robot].wheels[wheel];
-        let hub = &self.world.bodies[w.body];
-        w.rollers
-            .iter()
-            .map(|&(b, _, _)| {
-                let rb = &self.world.bodies[b];
-                f64::from((rb.angvel() - hub.angvel()).dot(*rb.rotation() * Vector::X))
-            })
-            .collect()
     }
 }
 
