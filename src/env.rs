@@ -37,7 +37,8 @@ pub enum EnvError {
 pub enum Task {
     /// Reach a goal pose drawn at each reset, along the scene's smooth-goal path (C², limited).
     Goal,
-    /// Follow the scene's own reference (an ellipse, a path) from a start drawn near the scene's.
+    /// Follow the scene's own reference from a start drawn near where it begins; an ellipse or a
+    /// figure-eight is drawn at a random phase each episode.
     Track,
 }
 
@@ -179,27 +180,50 @@ impl KiwiEnv {
         let mut scene = c.scene.clone();
         let mut draw = |range: f64| (2.0 * self.rng.f64() - 1.0) * range;
         let robot = &mut scene.robots[0];
-        let start = PoseSpec {
-            x: robot.start.x + draw(c.start_range_m),
-            y: robot.start.y + draw(c.start_range_m),
-            theta: robot.start.theta + draw(c.heading_range_rad),
-        };
-        robot.start = start;
-        if c.task == Task::Goal {
-            let limits = match &robot.reference {
-                Some(ReferenceSpec::Goal { limits, .. }) => *limits,
-                _ => Default::default(),
-            };
-            robot.reference = Some(ReferenceSpec::Goal {
-                pose: PoseSpec {
-                    x: draw(c.goal_range_m),
-                    y: draw(c.goal_range_m),
-                    theta: draw(std::f64::consts::PI),
-                },
-                limits,
-                start_s: 0.0,
-            });
+        // Where the episode's start is drawn around: the scene's start, or for a periodic
+        // reference (ellipse, figure-eight) drawn at a random phase, where it begins.
+        let mut base = robot.start;
+        match (&c.task, &mut robot.reference) {
+            (
+                Task::Track,
+                Some(r @ (ReferenceSpec::Ellipse { .. } | ReferenceSpec::FigureEight { .. })),
+            ) => {
+                if let ReferenceSpec::Ellipse { phase_rad, .. }
+                | ReferenceSpec::FigureEight { phase_rad, .. } = r
+                {
+                    *phase_rad = draw(std::f64::consts::PI);
+                }
+                if let Ok(built) = r.build(robot.start.to_vec()) {
+                    let z = built.sample(0.0).z;
+                    base = PoseSpec {
+                        x: z.x,
+                        y: z.y,
+                        theta: z.z,
+                    };
+                }
+            }
+            (Task::Goal, reference) => {
+                let limits = match reference {
+                    Some(ReferenceSpec::Goal { limits, .. }) => *limits,
+                    _ => Default::default(),
+                };
+                *reference = Some(ReferenceSpec::Goal {
+                    pose: PoseSpec {
+                        x: draw(c.goal_range_m),
+                        y: draw(c.goal_range_m),
+                        theta: draw(std::f64::consts::PI),
+                    },
+                    limits,
+                    start_s: 0.0,
+                });
+            }
+            _ => {}
         }
+        robot.start = PoseSpec {
+            x: base.x + draw(c.start_range_m),
+            y: base.y + draw(c.start_range_m),
+            theta: base.theta + draw(c.heading_range_rad),
+        };
         scene.seed = self.rng.u64(..);
         self.sim = Self::build(c, &scene)?;
         self.volts.set([0.0; 3]);
@@ -526,6 +550,27 @@ mod tests {
         let first = start(&a);
         a.reset(None).unwrap();
         assert_ne!(start(&a), first);
+    }
+
+    #[test]
+    fn tracking_episodes_start_on_the_ellipse_at_a_drawn_phase() {
+        let text = include_str!("../assets/scenes/paper-ellipse.ron");
+        let scene = Scene::parse(text, "paper-ellipse.ron").unwrap();
+        let mut c = EnvConfig::new(scene, PlantChoice::Scene, Task::Track);
+        c.start_range_m = 0.0;
+        c.heading_range_rad = 0.0;
+        let mut env = KiwiEnv::new(std::sync::Arc::new(c)).unwrap();
+        let mut starts = Vec::new();
+        for seed in 0..4 {
+            let obs = env.reset(Some(seed)).unwrap();
+            // On the reference at t = 0: no pose error.
+            assert!(obs[..3].iter().all(|e| e.abs() < 1e-12), "{obs:?}");
+            let p = env.sim().robot_view(0).unwrap().state.pose;
+            // On the ellipse x²/0.2² + y²/0.3² = 1.
+            assert!(((p.x / 0.2).powi(2) + (p.y / 0.3).powi(2) - 1.0).abs() < 1e-9);
+            starts.push(p);
+        }
+        assert!(starts.windows(2).all(|w| (w[0] - w[1]).norm() > 1e-3));
     }
 
     #[test]

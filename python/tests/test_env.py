@@ -90,6 +90,21 @@ def test_episodes_truncate_at_the_duration_and_terminate_outside_the_arena():
     assert term and not trunc and i < 5000
 
 
+def test_track_episodes_follow_the_scene_reference_from_drawn_phases(scenes):
+    env = gym.make(
+        "omnibot/Kiwi-v0", scene=scenes / "paper-ellipse.ron", task="track", start_range_m=0.0,
+        heading_range_rad=0.0,
+    )
+    poses = []
+    for seed in range(3):
+        obs, info = env.reset(seed=seed)
+        assert np.allclose(obs[:3], 0.0, atol=1e-12)
+        x, y, _ = info["pose"]
+        assert abs((x / 0.2) ** 2 + (y / 0.3) ** 2 - 1.0) < 1e-9
+        poses.append(info["pose"])
+    assert not np.allclose(poses[0], poses[1])
+
+
 def test_render_rgb_array():
     env = gym.make("omnibot/Kiwi-v0", render_mode="rgb_array", width=200, height=100)
     env.reset(seed=0)
