@@ -109,7 +109,7 @@ class Sim:
     def set_voltages(self, name: str, u: Sequence[float]) -> None:
         """Holds wheel voltages ``u`` on robot ``name`` (open loop), within its limit."""
 
-class _KiwiEnv:
+class _EnvConfig:
     def __init__(
         self,
         scene: Scene | str | PathLike[str] | None = None,
@@ -121,6 +121,9 @@ class _KiwiEnv:
         arena_half_m: float = ...,
         voltage_weight: float = ...,
     ) -> None: ...
+
+class _KiwiEnv:
+    def __init__(self, config: _EnvConfig) -> None: ...
     voltage_limit_v: float
     ticks: tuple[int, int]
     t_s: float
@@ -129,23 +132,14 @@ class _KiwiEnv:
         self, a0: float, a1: float, a2: float
     ) -> tuple[npt.NDArray[np.float64], float, bool, bool]: ...
     def pose(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    def _time_rust_steps(self, n: int, a0: float, a1: float, a2: float) -> float:
+        """Wall seconds of n steps run inside Rust alone (for overhead benchmarks)."""
     def render(
         self, width: int = 640, height: int = 480, camera: str = "top"
     ) -> npt.NDArray[np.uint8]: ...
 
 class _VecEnv:
-    def __init__(
-        self,
-        num_envs: int,
-        scene: Scene | str | PathLike[str] | None = None,
-        plant: str | None = None,
-        task: str = "goal",
-        start_range_m: float = ...,
-        heading_range_rad: float = ...,
-        goal_range_m: float = ...,
-        arena_half_m: float = ...,
-        voltage_weight: float = ...,
-    ) -> None: ...
+    def __init__(self, num_envs: int, config: _EnvConfig) -> None: ...
     num_envs: int
     voltage_limit_v: float
     def reset(

@@ -67,14 +67,16 @@ class KiwiEnv(gym.Env):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f'render_mode must be None or "rgb_array", not {render_mode!r}')
         self._env = _native._KiwiEnv(
-            scene,
-            plant,
-            task,
-            start_range_m,
-            heading_range_rad,
-            goal_range_m,
-            arena_half_m,
-            voltage_weight,
+            _native._EnvConfig(
+                scene,
+                plant,
+                task,
+                start_range_m,
+                heading_range_rad,
+                goal_range_m,
+                arena_half_m,
+                voltage_weight,
+            )
         )
         self.action_space, self.observation_space = _spaces(self._env.voltage_limit_v)
         self.render_mode = render_mode
@@ -144,14 +146,16 @@ class KiwiVectorEnv(VectorEnv):
             raise ValueError(f"num_envs must be from 1 to 65536, got {num_envs}")
         self._v = _native._VecEnv(
             int(num_envs),
-            scene,
-            plant,
-            task,
-            start_range_m,
-            heading_range_rad,
-            goal_range_m,
-            arena_half_m,
-            voltage_weight,
+            _native._EnvConfig(
+                scene,
+                plant,
+                task,
+                start_range_m,
+                heading_range_rad,
+                goal_range_m,
+                arena_half_m,
+                voltage_weight,
+            ),
         )
         self.num_envs = int(num_envs)
         self.single_action_space, self.single_observation_space = _spaces(

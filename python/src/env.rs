@@ -11,34 +11,47 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use std::sync::Mutex;
 
-#[allow(clippy::too_many_arguments)]
-fn config(
-    scene: Option<&Bound<'_, PyAny>>,
-    plant: Option<&str>,
-    task: &str,
-    start_range_m: f64,
-    heading_range_rad: f64,
-    goal_range_m: f64,
-    arena_half_m: f64,
-    voltage_weight: f64,
-) -> PyResult<EnvConfig> {
-    let scene = crate::scene::scene_arg(scene, Some(DEFAULT_SCENE))?;
-    let task = match task {
-        "goal" => Task::Goal,
-        "track" => Task::Track,
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "task must be \"goal\" (a random goal pose each episode) or \"track\" (the scene's reference), not {other:?}"
-            )));
-        }
-    };
-    let mut c = EnvConfig::new(scene, plant_choice(plant)?, task);
-    c.start_range_m = start_range_m;
-    c.heading_range_rad = heading_range_rad;
-    c.goal_range_m = goal_range_m;
-    c.arena_half_m = arena_half_m;
-    c.voltage_weight = voltage_weight;
-    Ok(c)
+/// What episodes are drawn from and how they are scored, checked once (`omnibot.env` builds it).
+#[pyclass(name = "_EnvConfig", module = "omnibot", frozen)]
+pub struct PyEnvConfig {
+    config: EnvConfig,
+}
+
+#[pymethods]
+impl PyEnvConfig {
+    #[new]
+    #[pyo3(signature = (scene = None, plant = None, task = "goal", start_range_m = 0.5,
+        heading_range_rad = std::f64::consts::PI, goal_range_m = 1.0, arena_half_m = 3.0,
+        voltage_weight = 0.01))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        scene: Option<&Bound<'_, PyAny>>,
+        plant: Option<&str>,
+        task: &str,
+        start_range_m: f64,
+        heading_range_rad: f64,
+        goal_range_m: f64,
+        arena_half_m: f64,
+        voltage_weight: f64,
+    ) -> PyResult<Self> {
+        let scene = crate::scene::scene_arg(scene, Some(DEFAULT_SCENE))?;
+        let task = match task {
+            "goal" => Task::Goal,
+            "track" => Task::Track,
+            other => {
+                return Err(PyValueError::new_err(format!(
+                    "task must be \"goal\" (a random goal pose each episode) or \"track\" (the scene's reference), not {other:?}"
+                )));
+            }
+        };
+        let mut config = EnvConfig::new(scene, plant_choice(plant)?, task);
+        config.start_range_m = start_range_m;
+        config.heading_range_rad = heading_range_rad;
+        config.goal_range_m = goal_range_m;
+        config.arena_half_m = arena_half_m;
+        config.voltage_weight = voltage_weight;
+        Ok(Self { config })
+    }
 }
 
 fn lock<T>(m: &Mutex<T>) -> PyResult<std::sync::MutexGuard<'_, T>> {
@@ -60,30 +73,8 @@ pub struct PyKiwiEnv {
 #[pymethods]
 impl PyKiwiEnv {
     #[new]
-    #[pyo3(signature = (scene = None, plant = None, task = "goal", start_range_m = 0.5,
-        heading_range_rad = std::f64::consts::PI, goal_range_m = 1.0, arena_half_m = 3.0,
-        voltage_weight = 0.01))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        scene: Option<&Bound<'_, PyAny>>,
-        plant: Option<&str>,
-        task: &str,
-        start_range_m: f64,
-        heading_range_rad: f64,
-        goal_range_m: f64,
-        arena_half_m: f64,
-        voltage_weight: f64,
-    ) -> PyResult<Self> {
-        let c = config(
-            scene,
-            plant,
-            task,
-            start_range_m,
-            heading_range_rad,
-            goal_range_m,
-            arena_half_m,
-            voltage_weight,
-        )?;
+    fn new(config: &Bound<'_, PyEnvConfig>) -> PyResult<Self> {
+        let c = config.get().config.clone();
         let env = KiwiEnv::new(std::sync::Arc::new(c)).map_err(env_error)?;
         Ok(Self {
             inner: Mutex::new(Single {
@@ -204,31 +195,8 @@ pub struct PyVecEnv {
 #[pymethods]
 impl PyVecEnv {
     #[new]
-    #[pyo3(signature = (num_envs, scene = None, plant = None, task = "goal", start_range_m = 0.5,
-        heading_range_rad = std::f64::consts::PI, goal_range_m = 1.0, arena_half_m = 3.0,
-        voltage_weight = 0.01))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        num_envs: usize,
-        scene: Option<&Bound<'_, PyAny>>,
-        plant: Option<&str>,
-        task: &str,
-        start_range_m: f64,
-        heading_range_rad: f64,
-        goal_range_m: f64,
-        arena_half_m: f64,
-        voltage_weight: f64,
-    ) -> PyResult<Self> {
-        let c = config(
-            scene,
-            plant,
-            task,
-            start_range_m,
-            heading_range_rad,
-            goal_range_m,
-            arena_half_m,
-            voltage_weight,
-        )?;
+    fn new(num_envs: usize, config: &Bound<'_, PyEnvConfig>) -> PyResult<Self> {
+        let c = config.get().config.clone();
         let env = VecEnv::new(c, num_envs).map_err(env_error)?;
         Ok(Self {
             inner: Mutex::new(Many {

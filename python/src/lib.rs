@@ -22,6 +22,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<scene::PyScene>()?;
     m.add_class::<sim::PySim>()?;
     m.add_class::<controller::PyPd>()?;
+    m.add_class::<env::PyEnvConfig>()?;
     m.add_class::<env::PyKiwiEnv>()?;
     m.add_class::<env::PyVecEnv>()?;
     m.add_function(wrap_pyfunction!(sweep::sweep_run, m)?)?;
