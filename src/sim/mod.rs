@@ -9,10 +9,13 @@
 
 mod snapshots;
 mod systems;
+mod views;
+
+pub use views::{RobotBrief, RobotView, Row};
 
 use systems::*;
 
-use crate::control::{ControlInput, ControlOutput, Controller, Estimates};
+use crate::control::{ControlInput, ControlOutput, Controller};
 use crate::metrics::{Accumulator, RobotSummary, Summary, distance_to_segment};
 use crate::plant::{AnalyticPlant, Plant, PlantError, RapierPlant, RobotState};
 use crate::reference::{Path, PathError, RefSample, Reference};
@@ -64,56 +67,6 @@ pub enum SimError {
         robot: String,
         source: PathError,
     },
-}
-
-/// What `Sim::snapshot_robot` tells.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RobotBrief {
-    /// True pose (x m, y m, θ rad).
-    pub pose: [f64; 3],
-    /// |Ż_r| now (mixed units: a "still" test).
-    pub reference_speed: f64,
-    /// Z_r now (x m, y m, θ rad).
-    pub reference_pose: [f64; 3],
-    /// True twist (m/s, m/s, rad/s).
-    pub twist: [f64; 3],
-    /// True mass now (kg).
-    pub mass_kg: f64,
-    pub estimates: Option<Estimates>,
-}
-
-/// What [`Sim::robot_view`] tells: one robot now.
-#[derive(Debug, Clone, Copy)]
-pub struct RobotView {
-    /// The plant's state now.
-    pub state: RobotState,
-    /// What the controller saw at the last tick.
-    pub measured: RobotState,
-    /// (Z_r, Ż_r, Z̈_r) now.
-    pub reference: RefSample,
-    /// The voltages held until the next control tick.
-    pub output: ControlOutput,
-    pub estimates: Option<Estimates>,
-    pub mass_kg: f64,
-    pub inertia_kg_m2: f64,
-}
-
-/// One telemetry row: what robot `robot` sensed, was asked and did at `t_s`.
-#[derive(Debug, Clone, Copy)]
-pub struct Row {
-    pub t_s: f64,
-    pub robot: usize,
-    /// The true state.
-    pub state: RobotState,
-    /// What the controller saw (the true state unless the robot uses encoders).
-    pub measured: RobotState,
-    pub reference: RefSample,
-    /// Pose error with the heading wrapped.
-    pub error: Vec3,
-    pub output: ControlOutput,
-    pub estimates: Option<Estimates>,
-    pub mass_kg: f64,
-    pub inertia_kg_m2: f64,
 }
 
 // Components of a robot entity. Every robot has all of them; `RobotId` is its index in the plant.

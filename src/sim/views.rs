@@ -1,0 +1,57 @@
+//! What a `Sim` hands out about its robots, as plain data: a telemetry row per recorded tick, a
+//! robot now (`Sim::robot_view`), a quick brief (`Sim::snapshot_robot`).
+
+use crate::control::{ControlOutput, Estimates};
+use crate::plant::RobotState;
+use crate::reference::RefSample;
+use crate::robot::Vec3;
+
+/// What `Sim::snapshot_robot` tells.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotBrief {
+    /// True pose (x m, y m, θ rad).
+    pub pose: [f64; 3],
+    /// |Ż_r| now (mixed units: a "still" test).
+    pub reference_speed: f64,
+    /// Z_r now (x m, y m, θ rad).
+    pub reference_pose: [f64; 3],
+    /// True twist (m/s, m/s, rad/s).
+    pub twist: [f64; 3],
+    /// True mass now (kg).
+    pub mass_kg: f64,
+    pub estimates: Option<Estimates>,
+}
+
+/// What [`Sim::robot_view`] tells: one robot now.
+#[derive(Debug, Clone, Copy)]
+pub struct RobotView {
+    /// The plant's state now.
+    pub state: RobotState,
+    /// What the controller saw at the last tick.
+    pub measured: RobotState,
+    /// (Z_r, Ż_r, Z̈_r) now.
+    pub reference: RefSample,
+    /// The voltages held until the next control tick.
+    pub output: ControlOutput,
+    pub estimates: Option<Estimates>,
+    pub mass_kg: f64,
+    pub inertia_kg_m2: f64,
+}
+
+/// One telemetry row: what robot `robot` sensed, was asked and did at `t_s`.
+#[derive(Debug, Clone, Copy)]
+pub struct Row {
+    pub t_s: f64,
+    pub robot: usize,
+    /// The true state.
+    pub state: RobotState,
+    /// What the controller saw (the true state unless the robot uses encoders).
+    pub measured: RobotState,
+    pub reference: RefSample,
+    /// Pose error with the heading wrapped.
+    pub error: Vec3,
+    pub output: ControlOutput,
+    pub estimates: Option<Estimates>,
+    pub mass_kg: f64,
+    pub inertia_kg_m2: f64,
+}
