@@ -1,6 +1,8 @@
 //! The window's pictures: the surface and the renderer on it, egui and its panel, screenshots;
 //! each frame draws the session's snapshot and the panel.
 
+use super::layers::{Layer, Output, PanelCache};
+use super::marks::{contact_overlay, name_tags, paint_contacts, paint_names};
 use super::*;
 
 pub(super) struct Gfx {
@@ -10,9 +12,11 @@ pub(super) struct Gfx {
     pub(super) config: wgpu::SurfaceConfiguration,
     pub(super) renderer: Renderer,
     pub(super) offscreen: Option<Renderer>,
-    pub(super) egui_ctx: egui::Context,
+    /// The side panel (with egui's input) and the marks over the 3D view.
+    pub(super) panel: Layer,
     pub(super) egui_state: egui_winit::State,
-    pub(super) egui_renderer: egui_wgpu::Renderer,
+    pub(super) marks: Layer,
+    pub(super) panel_cache: PanelCache,
 }
 
 impl App {
@@ -59,6 +63,11 @@ impl App {
             config.format = *f;
         }
         config.present_mode = wgpu::PresentMode::AutoVsync;
+        // The panel is copied onto frames while it is unchanged.
+        let can_copy = caps.usages.contains(wgpu::TextureUsages::COPY_DST);
+        if can_copy {
+            config.usage |= wgpu::TextureUsages::COPY_DST;
+        }
         let renderer = Renderer::for_window(&adapter, config.format)?;
         surface.configure(renderer.device(), &config);
         eprintln!(
@@ -74,20 +83,17 @@ impl App {
             / config.height.max(1) as f32;
         let top = self.session.camera.top;
         self.session.camera = OrbitCamera::framing(&self.session.sim.snapshot(), aspect, top);
-        let egui_ctx = egui::Context::default();
+        let panel = Layer::new(renderer.device(), config.format);
+        let marks = Layer::new(renderer.device(), config.format);
         let egui_state = egui_winit::State::new(
-            egui_ctx.clone(),
+            panel.ctx.clone(),
             egui::ViewportId::ROOT,
             &window,
             Some(window.scale_factor() as f32),
             None,
             Some(renderer.max_dimension() as usize),
         );
-        let egui_renderer = egui_wgpu::Renderer::new(
-            renderer.device(),
-            config.format,
-            egui_wgpu::RendererOptions::default(),
-        );
+        let panel_cache = PanelCache::new(config.format, can_copy);
         self.gfx = Some(Gfx {
             instance,
             window,
@@ -95,9 +101,10 @@ impl App {
             config,
             renderer,
             offscreen: None,
-            egui_ctx,
+            panel,
             egui_state,
-            egui_renderer,
+            marks,
+            panel_cache,
         });
         Ok(())
     }
@@ -177,11 +184,11 @@ impl App {
         // egui's input for this frame, sized from the surface we track rather than by asking the
         // window (`take_egui_input` does, and winit's X11 backend panics on that request when the
         // window was destroyed from outside an instant ago).
-        let raw = {
-            let native_ppp = g.window.scale_factor() as f32;
-            let ppp = native_ppp * g.egui_ctx.zoom_factor();
-            let input = g.egui_state.egui_input_mut();
-            input.time = Some(self.session.wall_start.elapsed().as_secs_f64());
+        let native_ppp = g.window.scale_factor() as f32;
+        let time_s = self.session.wall_start.elapsed().as_secs_f64();
+        let screen_input = |input: &mut egui::RawInput, zoom: f32| {
+            let ppp = native_ppp * zoom;
+            input.time = Some(time_s);
             let size = egui::vec2(w as f32, h as f32) / ppp;
             input.screen_rect = (size.x > 0.0 && size.y > 0.0)
                 .then(|| egui::Rect::from_min_size(egui::Pos2::ZERO, size));
@@ -191,6 +198,10 @@ impl App {
                 .entry(egui::ViewportId::ROOT)
                 .or_default()
                 .native_pixels_per_point = Some(native_ppp);
+        };
+        let raw = {
+            let input = g.egui_state.egui_input_mut();
+            screen_input(input, g.panel.ctx.zoom_factor());
             input.take()
         };
         let marks = self.session.show_contacts.then(|| {
@@ -209,50 +220,48 @@ impl App {
             self.session.timeline.span_s(),
         );
         let panel = &mut self.session.panel;
-        let mut out = g.egui_ctx.run_ui(raw, |ui| {
+        let mut out = g.panel.ctx.run_ui(raw, |ui| {
+            let names: Vec<&str> = SCENES.iter().map(|(n, _)| *n).collect();
+            requests = panel.ui(ui, &status, HELP, &names, timeline);
+        });
+        let panel_out = Output::take(&mut out);
+        g.egui_state
+            .handle_platform_output(&g.window, out.platform_output);
+        // The marks: no input, the same screen.
+        let mut marks_raw = egui::RawInput::default();
+        screen_input(&mut marks_raw, g.panel.ctx.zoom_factor());
+        g.marks.ctx.set_zoom_factor(g.panel.ctx.zoom_factor());
+        let mut out = g.marks.ctx.run_ui(marks_raw, |ui| {
             paint_names(ui.ctx(), &names);
             if let Some(m) = &marks {
                 paint_contacts(ui.ctx(), m);
             }
-            let names: Vec<&str> = SCENES.iter().map(|(n, _)| *n).collect();
-            requests = panel.ui(ui, &status, HELP, &names, timeline);
         });
-        // egui insists that every texture change is applied (it checks when they are dropped).
-        let texture_sets: Vec<_> = out.textures_delta.set.drain().collect();
-        let texture_frees: Vec<_> = out.textures_delta.free.drain().collect();
-        g.egui_state
-            .handle_platform_output(&g.window, out.platform_output);
-        let jobs = g.egui_ctx.tessellate(out.shapes, out.pixels_per_point);
-        let screen = egui_wgpu::ScreenDescriptor {
-            size_in_pixels: [w, h],
-            pixels_per_point: out.pixels_per_point,
-        };
-        for (id, deltas) in &texture_sets {
-            for delta in deltas {
-                g.egui_renderer
-                    .update_texture(g.renderer.device(), g.renderer.queue(), *id, delta);
-            }
-        }
-        let mut encoder = g
-            .renderer
-            .device()
-            .create_command_encoder(&Default::default());
-        let extra = g.egui_renderer.update_buffers(
-            g.renderer.device(),
-            g.renderer.queue(),
+        let marks_out = Output::take(&mut out);
+        let (device, queue) = (g.renderer.device(), g.renderer.queue());
+        let mut encoder = device.create_command_encoder(&Default::default());
+        let (marks_painted, mut extra) =
+            g.marks
+                .prepare(device, queue, &mut encoder, marks_out, [w, h]);
+        let (panel_painted, more) = g
+            .panel
+            .prepare(device, queue, &mut encoder, panel_out, [w, h]);
+        extra.extend(more);
+        g.marks.pass(&mut encoder, &view, &marks_painted, None);
+        g.panel_cache.draw(
+            device,
             &mut encoder,
-            &jobs,
-            &screen,
+            &g.panel,
+            &panel_painted,
+            requests.panel_rect,
+            &frame.texture,
+            &view,
         );
-        egui_pass(&mut encoder, &view, &g.egui_renderer, &jobs, &screen);
-        g.renderer
-            .queue()
-            .submit(extra.into_iter().chain([encoder.finish()]));
+        queue.submit(extra.into_iter().chain([encoder.finish()]));
         // Shift+F12: the whole window, panel included, drawn once more into a texture that can
         // be read back (a window's surface cannot).
         if self.session.window_shots > 0 {
             self.session.window_shots -= 1;
-            let device = g.renderer.device();
             let texture = device.create_texture(&wgpu::TextureDescriptor {
                 label: Some("window capture"),
                 size: wgpu::Extent3d {
@@ -274,15 +283,15 @@ impl App {
                 .renderer
                 .device()
                 .create_command_encoder(&Default::default());
-            egui_pass(&mut encoder, &target, &g.egui_renderer, &jobs, &screen);
+            g.marks.pass(&mut encoder, &target, &marks_painted, None);
+            g.panel.pass(&mut encoder, &target, &panel_painted, None);
             let img = g.renderer.read_texture(encoder, &texture)?;
             let path = self.session.shot_path("window")?;
             write_png(&img, &path)?;
             println!("saved {}", path.display());
         }
-        for id in &texture_frees {
-            g.egui_renderer.free_texture(id);
-        }
+        g.marks.finish(marks_painted);
+        g.panel.finish(panel_painted);
         g.renderer.queue().present(frame);
         if requests.apply_controller {
             self.session.apply_controller()?;
@@ -324,219 +333,4 @@ impl App {
         }
         Ok(())
     }
-}
-
-/// A robot's name and where to write it (egui points), and whether it is the selected one.
-pub(super) struct NameTag {
-    text: String,
-    at: egui::Pos2,
-    selected: bool,
-}
-
-/// Where each robot's name goes in the window: beside its chassis, in the scene's part of it.
-/// None for crowds (over 40 robots) but the selected robot's.
-pub(super) fn name_tags(
-    snap: &Snapshot,
-    view_proj: crate::render::glam::Mat4,
-    scene_w: u32,
-    h: u32,
-    scale: f64,
-    selected: &str,
-) -> Vec<NameTag> {
-    let crowd = snap.robots.len() > 40;
-    snap.robots
-        .iter()
-        .filter(|r| !crowd || r.name == selected)
-        .filter_map(|r| {
-            let z = r.chassis_height_m.unwrap_or(r.wheel_radius_m) as f32 + 0.05;
-            let p = view_proj
-                * crate::render::glam::Vec4::new(
-                    r.pose[0] as f32,
-                    r.pose[1] as f32 + r.base_radius_m as f32,
-                    z,
-                    1.0,
-                );
-            if p.w <= 0.0 {
-                return None;
-            }
-            let (x, y) = (p.x / p.w, p.y / p.w);
-            if !(x.abs() <= 1.2 && y.abs() <= 1.2) {
-                return None;
-            }
-            let px = (x + 1.0) * 0.5 * scene_w as f32;
-            let py = (1.0 - y) * 0.5 * h as f32;
-            Some(NameTag {
-                text: r.name.clone(),
-                at: egui::pos2(px / scale as f32, py / scale as f32),
-                selected: r.name == selected,
-            })
-        })
-        .collect()
-}
-
-/// World point `p` in egui points of a `scene_w`×`h`-pixel view at `scale` pixels a point; None
-/// behind the camera or well outside the view.
-fn project(
-    view_proj: crate::render::glam::Mat4,
-    p: [f64; 3],
-    scene_w: u32,
-    h: u32,
-    scale: f64,
-) -> Option<egui::Pos2> {
-    let c = view_proj * crate::render::glam::Vec4::new(p[0] as f32, p[1] as f32, p[2] as f32, 1.0);
-    if c.w <= 0.0 {
-        return None;
-    }
-    let (x, y) = (c.x / c.w, c.y / c.w);
-    if !(x.abs() <= 1.2 && y.abs() <= 1.2) {
-        return None;
-    }
-    let px = (x + 1.0) * 0.5 * scene_w as f32;
-    let py = (1.0 - y) * 0.5 * h as f32;
-    Some(egui::pos2(px / scale as f32, py / scale as f32))
-}
-
-/// Metres of arrow per newton of friction force (1 cm per N), and the longest arrow (m).
-const FORCE_M_PER_N: f64 = 0.01;
-const MAX_ARROW_M: f64 = 0.6;
-
-/// What the contacts toggle (K) draws: each contact point as a dot sized by its load and an arrow
-/// for the force along the ground, and each friction zone's μ at its centre.
-pub(super) struct ContactOverlay {
-    /// (point, dot radius in points, arrow tip).
-    pub(super) marks: Vec<(egui::Pos2, f32, Option<egui::Pos2>)>,
-    pub(super) zone_labels: Vec<(egui::Pos2, String)>,
-}
-
-pub(super) fn contact_overlay(
-    contacts: &[crate::plant::ContactMark],
-    zones: &[crate::plant::Zone],
-    view_proj: crate::render::glam::Mat4,
-    scene_w: u32,
-    h: u32,
-    scale: f64,
-) -> ContactOverlay {
-    let at = |p: [f64; 3]| project(view_proj, p, scene_w, h, scale);
-    let marks = contacts
-        .iter()
-        .filter_map(|c| {
-            let p = at(c.point_m)?;
-            let f = c.force_n;
-            let radius = 2.0 + 4.0 * (f[2].max(0.0) / 100.0).sqrt() as f32;
-            let along = (f[0] * f[0] + f[1] * f[1]).sqrt();
-            let len = (along * FORCE_M_PER_N).min(MAX_ARROW_M);
-            let tip = (along > 1e-3).then(|| {
-                let k = len / along;
-                at([
-                    c.point_m[0] + f[0] * k,
-                    c.point_m[1] + f[1] * k,
-                    c.point_m[2],
-                ])
-            });
-            Some((p, radius.min(12.0), tip.flatten()))
-        })
-        .collect();
-    let zone_labels = zones
-        .iter()
-        .filter_map(|z| {
-            let c = [
-                0.5 * (z.min_m[0] + z.max_m[0]),
-                0.5 * (z.min_m[1] + z.max_m[1]),
-                0.0,
-            ];
-            Some((at(c)?, format!("μ = {:.2}", z.mu)))
-        })
-        .collect();
-    ContactOverlay { marks, zone_labels }
-}
-
-fn paint_contacts(ctx: &egui::Context, o: &ContactOverlay) {
-    let painter = ctx.layer_painter(egui::LayerId::background());
-    let ink = egui::Color32::from_rgb(200, 40, 120);
-    for (p, r, tip) in &o.marks {
-        painter.circle_filled(*p, *r, ink.gamma_multiply(0.8));
-        if let Some(t) = tip {
-            painter.arrow(*p, *t - *p, egui::Stroke::new(2.0, ink));
-        }
-    }
-    for (p, text) in &o.zone_labels {
-        let galley = painter.layout_no_wrap(
-            text.clone(),
-            egui::FontId::proportional(13.0),
-            egui::Color32::from_rgb(30, 30, 30),
-        );
-        let rect = egui::Rect::from_center_size(*p, galley.size() + egui::vec2(8.0, 4.0));
-        painter.rect_filled(
-            rect,
-            3.0,
-            egui::Color32::from_rgba_unmultiplied(250, 250, 246, 210),
-        );
-        painter.galley(
-            rect.min + egui::vec2(4.0, 2.0),
-            galley,
-            egui::Color32::BLACK,
-        );
-    }
-}
-
-/// Writes the name tags behind the panel, the selected robot's marked.
-fn paint_names(ctx: &egui::Context, tags: &[NameTag]) {
-    let painter = ctx.layer_painter(egui::LayerId::background());
-    for t in tags {
-        let (text, fill) = if t.selected {
-            (
-                format!("» {}", t.text),
-                egui::Color32::from_rgb(255, 236, 140),
-            )
-        } else {
-            (
-                t.text.clone(),
-                egui::Color32::from_rgba_unmultiplied(250, 250, 246, 200),
-            )
-        };
-        let galley = painter.layout_no_wrap(
-            text,
-            egui::FontId::proportional(13.0),
-            egui::Color32::from_rgb(30, 30, 30),
-        );
-        let rect = egui::Rect::from_center_size(
-            t.at - egui::vec2(0.0, galley.size().y),
-            galley.size() + egui::vec2(8.0, 4.0),
-        );
-        painter.rect_filled(rect, 3.0, fill);
-        painter.galley(
-            rect.min + egui::vec2(4.0, 2.0),
-            galley,
-            egui::Color32::BLACK,
-        );
-    }
-}
-
-/// The panel drawn over what `view` holds.
-fn egui_pass(
-    encoder: &mut wgpu::CommandEncoder,
-    view: &wgpu::TextureView,
-    egui_renderer: &egui_wgpu::Renderer,
-    jobs: &[egui::ClippedPrimitive],
-    screen: &egui_wgpu::ScreenDescriptor,
-) {
-    let mut pass = encoder
-        .begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("egui"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Load,
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: None,
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        })
-        .forget_lifetime();
-    egui_renderer.render(&mut pass, jobs, screen);
 }

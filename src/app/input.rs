@@ -114,7 +114,7 @@ impl App {
         // the hotkeys.
         let key_event = matches!(event, WindowEvent::KeyboardInput { .. });
         if let Some(g) = &mut self.gfx
-            && (!key_event || g.egui_ctx.egui_wants_keyboard_input())
+            && (!key_event || g.panel.ctx.egui_wants_keyboard_input())
         {
             let used = g.egui_state.on_window_event(&g.window, &event).consumed;
             let always = matches!(

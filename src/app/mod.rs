@@ -9,6 +9,8 @@
 mod camera;
 mod draw;
 mod input;
+mod layers;
+mod marks;
 mod panel;
 mod session;
 mod timeline;
@@ -234,7 +236,15 @@ pub fn drive(opts: DriveOptions) -> Result<(), AppError> {
     if let Some(e) = app.session.error.take() {
         return Err(e);
     }
-    let state = app.session.state_json();
+    let mut state = app.session.state_json();
+    if let Some(g) = &app.gfx {
+        let c = g.panel_cache.counts;
+        state["panel_frames"] = serde_json::json!({
+            "drawn": c.drawn,
+            "copied": c.copied,
+            "direct": c.direct,
+        });
+    }
     if let Some(path) = &app.session.opts.state_file {
         let text = serde_json::to_string_pretty(&state).unwrap_or_default();
         let err = |e: std::io::Error| AppError::Write {

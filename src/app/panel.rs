@@ -7,6 +7,7 @@ use crate::scene::{AdaptiveSpec, ControllerSpec, EstimatorSpec, FixedSpec, SignS
 use crate::sim::Row;
 use egui_plot::{Legend, Line, Plot, PlotPoints};
 use std::collections::VecDeque;
+use std::time::{Duration, Instant};
 
 /// The panel's width (points).
 pub const WIDTH_POINTS: f32 = 300.0;
@@ -16,6 +17,11 @@ const PLOT_POINTS: usize = 400;
 
 /// Seconds of telemetry the plots show.
 const WINDOW_S: f64 = 30.0;
+
+/// How often the figures and plots take in new telemetry (wall time). Between refreshes the
+/// panel draws exactly what it drew before, so the window copies it instead of drawing it again
+/// (`layers`); a widget the user touches still answers at once.
+const REFRESH: Duration = Duration::from_millis(100);
 
 /// What the user edits in the panel.
 #[derive(Debug, Clone, PartialEq)]
@@ -114,6 +120,20 @@ pub struct Requests {
     pub load_scene: Option<usize>,
     /// The timeline slider moved: look this many seconds back (pausing).
     pub look_back_s: Option<f64>,
+    /// Where the panel is on screen (egui points); None when hidden.
+    pub panel_rect: Option<egui::Rect>,
+}
+
+/// One plot: its lines' names and points.
+type PlotLines = Vec<(&'static str, Vec<[f64; 2]>)>;
+
+/// What the panel shows until its next refresh.
+#[derive(Debug)]
+struct Shown {
+    at: Instant,
+    status: String,
+    span_s: f64,
+    plots: [PlotLines; 4],
 }
 
 #[derive(Debug, Default)]
@@ -123,6 +143,7 @@ pub struct Panel {
     /// G hides and shows the panel.
     pub hidden: bool,
     samples: VecDeque<Sample>,
+    shown: Option<Shown>,
 }
 
 impl Panel {
@@ -153,22 +174,43 @@ impl Panel {
 
     pub fn clear(&mut self) {
         self.samples.clear();
+        self.shown = None;
     }
 
     /// One line of a plot: at most PLOT_POINTS evenly spaced samples (the plot is ~300 points
     /// wide; tessellating all 3000 samples of 30 s at 100 Hz every frame cost the frame rate).
-    fn series(&self, f: impl Fn(&Sample) -> Option<f64>) -> PlotPoints<'static> {
+    fn series(&self, f: impl Fn(&Sample) -> Option<f64>) -> Vec<[f64; 2]> {
         let every = self.samples.len().div_ceil(PLOT_POINTS).max(1);
-        PlotPoints::from(
-            self.samples
-                .iter()
-                .step_by(every)
-                .filter_map(|s| f(s).map(|v| [s.t, v]))
-                .collect::<Vec<[f64; 2]>>(),
-        )
+        self.samples
+            .iter()
+            .step_by(every)
+            .filter_map(|s| f(s).map(|v| [s.t, v]))
+            .collect()
     }
 
-    fn plot(&self, ui: &mut egui::Ui, id: &str, lines: Vec<(&str, PlotPoints<'static>)>) {
+    /// The four plots' lines from the telemetry kept now.
+    fn plot_lines(&self) -> [PlotLines; 4] {
+        [
+            vec![
+                ("mm", self.series(|s| Some(s.err_mm))),
+                ("°", self.series(|s| Some(s.heading_deg))),
+            ],
+            (0..3)
+                .map(|k| (["U1", "U2", "U3"][k], self.series(move |s| Some(s.u[k]))))
+                .collect(),
+            vec![
+                ("m est.", self.series(|s| s.est.map(|e| e[0]))),
+                ("m true", self.series(|s| Some(s.m))),
+            ],
+            vec![
+                ("J est.", self.series(|s| s.est.map(|e| e[1]))),
+                ("J true", self.series(|s| Some(s.j))),
+                ("k est.", self.series(|s| s.est.map(|e| e[2]))),
+            ],
+        ]
+    }
+
+    fn plot(ui: &mut egui::Ui, id: &str, lines: &PlotLines) {
         Plot::new(id)
             .height(90.0)
             .legend(Legend::default())
@@ -177,7 +219,7 @@ impl Panel {
             .allow_scroll(false)
             .show(ui, |p| {
                 for (name, pts) in lines {
-                    p.line(Line::new(name, pts));
+                    p.line(Line::new(*name, PlotPoints::from(pts.clone())));
                 }
             });
     }
@@ -201,17 +243,22 @@ impl Panel {
                 ui.style_mut().wrap_mode = Some(egui::TextWrapMode::Extend);
                 ui.monospace(help);
             });
-        let samples = std::mem::take(&mut self.samples);
-        let view = Panel {
-            samples,
-            ..Panel::default()
-        };
         if self.hidden {
-            self.samples = view.samples;
             return req;
         }
+        let shown = match self.shown.take() {
+            Some(shown) if shown.at.elapsed() < REFRESH => shown,
+            _ => Shown {
+                at: Instant::now(),
+                status: status.to_owned(),
+                span_s,
+                plots: self.plot_lines(),
+            },
+        };
+        let status = shown.status.as_str();
+        let span_s = shown.span_s;
         let s = &mut self.settings;
-        egui::Panel::right("omnibot-panel")
+        let response = egui::Panel::right("omnibot-panel")
             .resizable(false)
             .exact_size(WIDTH_POINTS)
             .show(root, |ui| {
@@ -277,52 +324,25 @@ impl Panel {
                         }
                     });
                     ui.separator();
-                    view.plot_all(ui);
+                    plot_all(ui, &shown.plots);
                 });
             });
-        self.samples = view.samples;
+        req.panel_rect = Some(response.response.rect);
+        self.shown = Some(shown);
         req
     }
+}
 
-    fn plot_all(&self, ui: &mut egui::Ui) {
-        ui.label("position error (mm), heading error (°)");
-        self.plot(
-            ui,
-            "errors",
-            vec![
-                ("mm", self.series(|s| Some(s.err_mm))),
-                ("°", self.series(|s| Some(s.heading_deg))),
-            ],
-        );
-        ui.label("voltages (V)");
-        self.plot(
-            ui,
-            "voltages",
-            (0..3)
-                .map(|k| (["U1", "U2", "U3"][k], self.series(move |s| Some(s.u[k]))))
-                .collect(),
-        );
-        // egui's font has no combining circumflex: "est." for the hats.
-        ui.label("mass: estimate and truth (kg)");
-        self.plot(
-            ui,
-            "mass",
-            vec![
-                ("m est.", self.series(|s| s.est.map(|e| e[0]))),
-                ("m true", self.series(|s| Some(s.m))),
-            ],
-        );
-        ui.label("inertia (kg·m²): estimate and truth; k est. (N)");
-        self.plot(
-            ui,
-            "inertia",
-            vec![
-                ("J est.", self.series(|s| s.est.map(|e| e[1]))),
-                ("J true", self.series(|s| Some(s.j))),
-                ("k est.", self.series(|s| s.est.map(|e| e[2]))),
-            ],
-        );
-    }
+fn plot_all(ui: &mut egui::Ui, [errors, voltages, mass, inertia]: &[PlotLines; 4]) {
+    ui.label("position error (mm), heading error (°)");
+    Panel::plot(ui, "errors", errors);
+    ui.label("voltages (V)");
+    Panel::plot(ui, "voltages", voltages);
+    // egui's font has no combining circumflex: "est." for the hats.
+    ui.label("mass: estimate and truth (kg)");
+    Panel::plot(ui, "mass", mass);
+    ui.label("inertia (kg·m²): estimate and truth; k est. (N)");
+    Panel::plot(ui, "inertia", inertia);
 }
 
 #[cfg(test)]
