@@ -338,6 +338,22 @@ impl KiwiEnv {
     }
 }
 
+/// One worker's share of a vector step, as the zipped chunks give it: (((((((environments,
+/// reset flags), actions), observations), rewards), terminated), truncated).
+type Chunk<'a> = (
+    (
+        (
+            (
+                ((&'a mut [KiwiEnv], &'a mut [bool]), &'a [f64]),
+                &'a mut [f64],
+            ),
+            &'a mut [f64],
+        ),
+        &'a mut [bool],
+    ),
+    &'a mut [bool],
+);
+
 /// N environments stepped together on every core. Gymnasium 1.x "next step" autoreset: the step
 /// after an episode's end resets that environment and reports its first observation, with zero
 /// reward and neither flag.
@@ -442,16 +458,7 @@ impl VecEnv {
         let start = std::time::Instant::now();
         // One chunk per thread: the fewer hand-overs the better.
         let chunk = if parallel { n.div_ceil(threads) } else { n };
-        let step_chunk = |((((((envs, resets), acts), obs), rew), term), trunc): (
-            (
-                (
-                    (((&mut [KiwiEnv], &mut [bool]), &[f64]), &mut [f64]),
-                    &mut [f64],
-                ),
-                &mut [bool],
-            ),
-            &mut [bool],
-        )|
+        let step_chunk = |((((((envs, resets), acts), obs), rew), term), trunc): Chunk<'_>|
          -> Result<(), EnvError> {
             for (k, env) in envs.iter_mut().enumerate() {
                 let o = &mut obs[k * OBS_DIM..(k + 1) * OBS_DIM];

@@ -39,6 +39,17 @@ fn drive_scene(dir: &Path, text: &str, actions: &str) -> serde_json::Value {
 
 /// As `drive_scene`, ended by `finish` (by default a screenshot, then Escape).
 fn drive_until(dir: &Path, text: &str, actions: &str, finish: &str) -> serde_json::Value {
+    drive_with(dir, text, "", actions, finish)
+}
+
+/// As `drive_until`, with more command-line arguments `args` for `omnibot drive`.
+fn drive_with(
+    dir: &Path,
+    text: &str,
+    args: &str,
+    actions: &str,
+    finish: &str,
+) -> serde_json::Value {
     for tool in ["Xvfb", "xdotool"] {
         let found = Command::new("sh")
             .args(["-c", &format!("command -v {tool}")])
@@ -53,7 +64,7 @@ fn drive_until(dir: &Path, text: &str, actions: &str, finish: &str) -> serde_jso
     let state = dir.join("state.json");
     let script = format!(
         r#"
-"{bin}" drive "{scene}" --top --size {w}x{h} --state-file "{state}" --screenshot-dir "{shots}" > "{dir}/out.txt" 2> "{dir}/err.txt" &
+"{bin}" drive "{scene}" {args} --top --size {w}x{h} --state-file "{state}" --screenshot-dir "{shots}" > "{dir}/out.txt" 2> "{dir}/err.txt" &
 PID=$!
 for i in $(seq 1 150); do
   WID=$(xdotool search --name '^omnibot' 2>/dev/null | head -1)
@@ -75,6 +86,7 @@ wait $PID
         shots = dir.join("shots").display(),
         dir = dir.display(),
         finish = finish,
+        args = args,
     );
     // One X server at a time (two starting together can leave one client without its server),
     // and one more try when the window's process found no server at all.
@@ -360,6 +372,24 @@ fn a_shift_click_after_a_finished_path_starts_a_new_one_from_the_robot() {
         (p[0] - 0.0).hypot(p[1] - 0.3) < 0.05,
         "robot at {p:?}, not at the second click"
     );
+}
+
+#[test]
+fn the_idle_panel_is_copied_not_redrawn_and_quit_after_closes_the_window() {
+    let dir = temp_dir("panel-copies");
+    // No Escape: the window closes itself after 8 s. The help (H) lies over the 3D view for the
+    // last 3 s.
+    let state = drive_with(&dir, SCENE, "--quit-after 8", "sleep 3\nxdotool key h", "");
+    let frames = state["frames"].as_u64().unwrap();
+    let count = |k: &str| state["panel_frames"][k].as_u64().unwrap();
+    let (drawn, copied, blended) = (count("drawn"), count("copied"), count("blended"));
+    // Its figures refresh ten times a second: the rest of the frames reuse the last picture.
+    assert!(
+        drawn <= 8 * 11 + 5,
+        "panel drawn {drawn} times in 8 s: {state}"
+    );
+    assert!(copied > 0 && blended > 0, "{state}");
+    assert_eq!(copied + blended, frames, "{state}");
 }
 
 #[test]

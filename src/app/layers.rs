@@ -3,7 +3,8 @@
 //! side panel is thousands of blended, textured triangles (about 15 ms a frame on the software
 //! adapter, as much as the 3D view), and it changes only when its figures refresh or the user
 //! touches it: it is drawn into a texture of its own when what it shows changes, and that texture
-//! is copied onto the frame otherwise.
+//! goes onto every frame (copied when all of it lies in the opaque panel; blended when a window,
+//! the help say, lies over the 3D view).
 //!
 //! Owns the egui renderers and the panel's texture; knows nothing of the session.
 
@@ -131,42 +132,133 @@ impl Output {
     }
 }
 
-/// How the last frame's panel reached the screen (for the state file).
+/// How the panel layer reached the screen, frame by frame (for the state file).
 #[derive(Debug, Default, Clone, Copy)]
 pub(super) struct PanelCounts {
-    /// Frames the panel was drawn into its texture.
+    /// Frames it was drawn into its texture (it had changed).
     pub(super) drawn: u64,
-    /// Frames its texture was copied as it was.
+    /// Frames its texture was copied as it was (all of it within the opaque panel).
     pub(super) copied: u64,
-    /// Frames it was drawn straight onto the frame (something of it lay outside the panel).
-    pub(super) direct: u64,
+    /// Frames its texture was blended over the 3D view (a window or popup outside the panel).
+    pub(super) blended: u64,
 }
 
-/// The panel's texture and what is in it.
+/// How the layer's texture goes onto the frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Put {
+    /// Copied: everything lies in the opaque panel, this region of it (px).
+    Copy([u32; 4]),
+    /// Blended over the frame within this region (px): the texture holds premultiplied colour
+    /// over transparency.
+    Blend([u32; 4]),
+}
+
+/// The panel layer's texture and what is in it.
 pub(super) struct PanelCache {
-    texture: Option<(wgpu::Texture, wgpu::TextureView, [u32; 2])>,
-    /// The primitives the texture holds; None: nothing valid.
-    held: Option<Vec<egui::ClippedPrimitive>>,
+    texture: Option<Held>,
     /// Whether the window's frames can be copied into (the surface allows COPY_DST).
     can_copy: bool,
     format: wgpu::TextureFormat,
+    blend: Option<(wgpu::RenderPipeline, wgpu::BindGroupLayout)>,
     pub(super) counts: PanelCounts,
 }
+
+struct Held {
+    texture: wgpu::Texture,
+    view: wgpu::TextureView,
+    bind_group: wgpu::BindGroup,
+    size: [u32; 2],
+    /// The primitives it holds and how it was cleared for them (copy: the background; blend:
+    /// transparent); None: nothing valid.
+    jobs: Option<(Vec<egui::ClippedPrimitive>, bool)>,
+}
+
+/// Draws a texture's texels onto the same pixels of the frame, premultiplied-alpha blended.
+const BLEND_SHADER: &str = r"
+@group(0) @binding(0) var layer: texture_2d<f32>;
+
+@vertex
+fn vs(@builtin(vertex_index) i: u32) -> @builtin(position) vec4<f32> {
+    // One triangle over the whole frame; the scissor keeps it to the layer's region.
+    let x = f32((i << 1u) & 2u) * 2.0 - 1.0;
+    let y = f32(i & 2u) * 2.0 - 1.0;
+    return vec4<f32>(x, y, 0.0, 1.0);
+}
+
+@fragment
+fn fs(@builtin(position) p: vec4<f32>) -> @location(0) vec4<f32> {
+    return textureLoad(layer, vec2<i32>(p.xy), 0);
+}
+";
 
 impl PanelCache {
     pub(super) fn new(format: wgpu::TextureFormat, can_copy: bool) -> Self {
         Self {
             texture: None,
-            held: None,
             can_copy,
             format,
+            blend: None,
             counts: PanelCounts::default(),
         }
     }
 
-    /// Puts the panel layer `painted` onto the frame `target` (its `view`): copied from the
-    /// panel's texture, drawn into it first when it changed. Everything drawn must lie within
-    /// `panel_pt` (the opaque panel, egui points), else it is drawn straight onto the frame.
+    fn blend_pipeline(
+        device: &wgpu::Device,
+        format: wgpu::TextureFormat,
+    ) -> (wgpu::RenderPipeline, wgpu::BindGroupLayout) {
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("egui layer"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Float { filterable: false },
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            }],
+        });
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("egui layer"),
+            source: wgpu::ShaderSource::Wgsl(BLEND_SHADER.into()),
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("egui layer"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("egui layer"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some("fs"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format,
+                    blend: Some(wgpu::BlendState::PREMULTIPLIED_ALPHA_BLENDING),
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            primitive: Default::default(),
+            depth_stencil: None,
+            multisample: Default::default(),
+            multiview_mask: None,
+            cache: None,
+        });
+        (pipeline, layout)
+    }
+
+    /// Puts the panel layer `painted` onto the frame `target` (its `view`) from the layer's
+    /// texture, drawing it there first when it changed: copied when all of it lies within
+    /// `panel_pt` (the opaque panel, egui points), blended over the frame otherwise.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn draw(
         &mut self,
@@ -179,15 +271,24 @@ impl PanelCache {
         view: &wgpu::TextureView,
     ) {
         let size = [target.width(), target.height()];
-        let region = panel_pt.and_then(|r| pixel_region(r, painted.screen.pixels_per_point, size));
+        let ppp = painted.screen.pixels_per_point;
         let inside = panel_pt.is_some_and(|r| painted.jobs.iter().all(|j| within(j, r)));
-        let (Some(region), true, true) = (region, inside, self.can_copy) else {
-            layer.pass(encoder, view, painted, None);
-            self.held = None;
-            self.counts.direct += 1;
-            return;
+        let put = match panel_pt.and_then(|r| pixel_region(r, ppp, size)) {
+            Some(region) if inside && self.can_copy => Put::Copy(region),
+            _ => {
+                let drawn = painted
+                    .jobs
+                    .iter()
+                    .filter_map(drawn_rect)
+                    .reduce(|a, b| a.union(b));
+                match drawn.and_then(|r| pixel_region(r.expand(1.0), ppp, size)) {
+                    Some(region) => Put::Blend(region),
+                    None => return,
+                }
+            }
         };
-        if self.texture.as_ref().is_none_or(|t| t.2 != size) {
+        let copy = matches!(put, Put::Copy(_));
+        if self.texture.as_ref().is_none_or(|t| t.size != size) {
             let texture = device.create_texture(&wgpu::TextureDescriptor {
                 label: Some("panel"),
                 size: wgpu::Extent3d {
@@ -199,59 +300,112 @@ impl PanelCache {
                 sample_count: 1,
                 dimension: wgpu::TextureDimension::D2,
                 format: self.format,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                    | wgpu::TextureUsages::COPY_SRC
+                    | wgpu::TextureUsages::TEXTURE_BINDING,
                 view_formats: &[],
             });
             let tv = texture.create_view(&Default::default());
-            self.texture = Some((texture, tv, size));
-            self.held = None;
+            let format = self.format;
+            let (_, bind_layout) = self
+                .blend
+                .get_or_insert_with(|| Self::blend_pipeline(device, format));
+            let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("egui layer"),
+                layout: bind_layout,
+                entries: &[wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&tv),
+                }],
+            });
+            self.texture = Some(Held {
+                texture,
+                view: tv,
+                bind_group,
+                size,
+                jobs: None,
+            });
         }
-        let Some((texture, tv, _)) = &self.texture else {
+        let Some(held) = &mut self.texture else {
             return;
         };
         let same = !painted.textures_changed
-            && self
-                .held
+            && held
+                .jobs
                 .as_ref()
-                .is_some_and(|held| same_primitives(held, &painted.jobs));
-        if same {
-            self.counts.copied += 1;
-        } else {
-            let bg = crate::render::geometry::BACKGROUND.map(f64::from);
-            let clear = wgpu::Color {
-                r: bg[0],
-                g: bg[1],
-                b: bg[2],
-                a: 1.0,
+                .is_some_and(|(jobs, c)| *c == copy && same_primitives(jobs, &painted.jobs));
+        if !same {
+            let clear = if copy {
+                let bg = crate::render::geometry::BACKGROUND.map(f64::from);
+                wgpu::Color {
+                    r: bg[0],
+                    g: bg[1],
+                    b: bg[2],
+                    a: 1.0,
+                }
+            } else {
+                wgpu::Color::TRANSPARENT
             };
-            layer.pass(encoder, tv, painted, Some(clear));
-            self.held = Some(painted.jobs.clone());
+            layer.pass(encoder, &held.view, painted, Some(clear));
+            held.jobs = Some((painted.jobs.clone(), copy));
             self.counts.drawn += 1;
         }
-        let at = wgpu::Origin3d {
-            x: region[0],
-            y: region[1],
-            z: 0,
-        };
-        encoder.copy_texture_to_texture(
-            wgpu::TexelCopyTextureInfo {
-                texture,
-                mip_level: 0,
-                origin: at,
-                aspect: wgpu::TextureAspect::All,
-            },
-            wgpu::TexelCopyTextureInfo {
-                texture: target,
-                mip_level: 0,
-                origin: at,
-                aspect: wgpu::TextureAspect::All,
-            },
-            wgpu::Extent3d {
-                width: region[2] - region[0],
-                height: region[3] - region[1],
-                depth_or_array_layers: 1,
-            },
-        );
+        match put {
+            Put::Copy(region) => {
+                let at = wgpu::Origin3d {
+                    x: region[0],
+                    y: region[1],
+                    z: 0,
+                };
+                let copy_of = |texture| wgpu::TexelCopyTextureInfo {
+                    texture,
+                    mip_level: 0,
+                    origin: at,
+                    aspect: wgpu::TextureAspect::All,
+                };
+                encoder.copy_texture_to_texture(
+                    copy_of(&held.texture),
+                    copy_of(target),
+                    wgpu::Extent3d {
+                        width: region[2] - region[0],
+                        height: region[3] - region[1],
+                        depth_or_array_layers: 1,
+                    },
+                );
+                self.counts.copied += 1;
+            }
+            Put::Blend(region) => {
+                let Some((pipeline, _)) = &self.blend else {
+                    return;
+                };
+                let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("egui layer"),
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view,
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Load,
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })],
+                    depth_stencil_attachment: None,
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                });
+                pass.set_pipeline(pipeline);
+                pass.set_bind_group(0, &held.bind_group, &[]);
+                pass.set_scissor_rect(
+                    region[0],
+                    region[1],
+                    region[2] - region[0],
+                    region[3] - region[1],
+                );
+                pass.draw(0..3, 0..1);
+                self.counts.blended += 1;
+            }
+        }
     }
 }
 
@@ -265,22 +419,27 @@ fn pixel_region(r: egui::Rect, ppp: f32, size: [u32; 2]) -> Option<[u32; 4]> {
     (x1 > x0 && y1 > y0).then_some([x0, y0, x1, y1])
 }
 
+/// Where `job` draws (points): its mesh's bounds within its clip; None if nowhere. A paint
+/// callback counts as the whole clip.
+fn drawn_rect(job: &egui::ClippedPrimitive) -> Option<egui::Rect> {
+    let bounds = match &job.primitive {
+        egui::epaint::Primitive::Mesh(mesh) => {
+            let first = mesh.vertices.first()?;
+            mesh.vertices
+                .iter()
+                .fold(egui::Rect::from_min_max(first.pos, first.pos), |b, v| {
+                    b.union(egui::Rect::from_min_max(v.pos, v.pos))
+                })
+        }
+        egui::epaint::Primitive::Callback(_) => job.clip_rect,
+    };
+    let drawn = bounds.intersect(job.clip_rect);
+    drawn.is_positive().then_some(drawn)
+}
+
 /// Whether what `job` draws lies within `r` (a point of slack for anti-aliased edges).
 fn within(job: &egui::ClippedPrimitive, r: egui::Rect) -> bool {
-    let egui::epaint::Primitive::Mesh(mesh) = &job.primitive else {
-        return false;
-    };
-    let Some(first) = mesh.vertices.first() else {
-        return true;
-    };
-    let bounds = mesh
-        .vertices
-        .iter()
-        .fold(egui::Rect::from_min_max(first.pos, first.pos), |b, v| {
-            b.union(egui::Rect::from_min_max(v.pos, v.pos))
-        });
-    let drawn = bounds.intersect(job.clip_rect);
-    !drawn.is_positive() || r.expand(1.0).contains_rect(drawn)
+    drawn_rect(job).is_none_or(|d| r.expand(1.0).contains_rect(d))
 }
 
 fn same_primitives(a: &[egui::ClippedPrimitive], b: &[egui::ClippedPrimitive]) -> bool {

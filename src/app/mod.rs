@@ -68,6 +68,8 @@ pub struct DriveOptions {
     pub state_file: Option<PathBuf>,
     /// Where F12 saves screenshots.
     pub screenshot_dir: PathBuf,
+    /// Close after this many wall seconds (as Esc would).
+    pub quit_after_s: Option<f64>,
 }
 
 /// The playground: one robot on Rapier, an ice patch and a few obstacles.
@@ -211,7 +213,13 @@ impl ApplicationHandler for App {
         }
     }
 
-    fn about_to_wait(&mut self, _el: &ActiveEventLoop) {
+    fn about_to_wait(&mut self, el: &ActiveEventLoop) {
+        if let Some(limit) = self.session.opts.quit_after_s
+            && self.session.wall_start.elapsed().as_secs_f64() >= limit
+        {
+            el.exit();
+            return;
+        }
         if let Some(g) = &self.gfx {
             g.window.request_redraw();
         }
@@ -242,7 +250,7 @@ pub fn drive(opts: DriveOptions) -> Result<(), AppError> {
         state["panel_frames"] = serde_json::json!({
             "drawn": c.drawn,
             "copied": c.copied,
-            "direct": c.direct,
+            "blended": c.blended,
         });
     }
     if let Some(path) = &app.session.opts.state_file {
@@ -256,9 +264,10 @@ pub fn drive(opts: DriveOptions) -> Result<(), AppError> {
         std::fs::rename(&tmp, path).map_err(err)?;
     }
     println!(
-        "drive: {} frames, median {:.1} ms per frame, {:.2}× real time",
+        "drive: {} frames, median {:.1} ms per frame, {:.1} frames/s, {:.2}× real time",
         state["frames"],
         state["median_frame_ms"].as_f64().unwrap_or(f64::NAN),
+        1e3 / state["mean_frame_ms"].as_f64().unwrap_or(f64::NAN),
         state["real_time_factor"].as_f64().unwrap_or(f64::NAN)
     );
     Ok(())

@@ -671,6 +671,7 @@ impl Session {
             "waypoints": self.waypoints.len(),
             "frames": self.frame_ms.len(),
             "median_frame_ms": median,
+            "mean_frame_ms": self.frame_ms.iter().sum::<f64>() / self.frame_ms.len().max(1) as f64,
             "real_time_factor": (self.sim.time_s() - self.sim_time_at_start) / wall.max(1e-9),
             "recent_real_time_factor": self.recent_real_time_factor(),
             "robots": snap.robots.iter().map(|r| serde_json::json!({
@@ -721,6 +722,7 @@ mod tests {
             top: false,
             state_file: None,
             screenshot_dir: std::env::temp_dir(),
+            quit_after_s: None,
         })
         .unwrap()
     }

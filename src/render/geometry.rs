@@ -7,7 +7,7 @@ use crate::plant::RollerLayout;
 use crate::robot::WHEEL_ANGLES_RAD;
 use crate::snapshot::{RobotSnapshot, Snapshot};
 use bytemuck::{Pod, Zeroable};
-use glam::{Quat, Vec3};
+use glam::{Mat4, Quat, Vec3, Vec4};
 use std::f32::consts::TAU;
 
 /// A vertex of a flat-shaded triangle.
@@ -147,11 +147,120 @@ fn mix(a: Color, b: Color, t: f32) -> Color {
     ]
 }
 
+/// How finely a robot's round parts are cut into triangles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Detail {
+    /// A barrel roller: steps along its axis and around it.
+    barrel: (usize, usize),
+    hub_segments: usize,
+    chassis_segments: usize,
+}
+
+impl Detail {
+    /// Every offscreen frame, and robots large in the window.
+    const FULL: Detail = Detail {
+        barrel: (6, 10),
+        hub_segments: 24,
+        chassis_segments: 48,
+    };
+    const MEDIUM: Detail = Detail {
+        barrel: (4, 8),
+        hub_segments: 16,
+        chassis_segments: 40,
+    };
+    /// A wheel a dozen pixels across: its rollers are a few pixels each.
+    const LOW: Detail = Detail {
+        barrel: (2, 6),
+        hub_segments: 12,
+        chassis_segments: 32,
+    };
+
+    /// From the wheel's radius on screen (px).
+    fn for_wheel_px(radius_px: f32) -> Detail {
+        if radius_px >= WHEEL_PX_FULL {
+            Detail::FULL
+        } else if radius_px >= WHEEL_PX_MEDIUM {
+            Detail::MEDIUM
+        } else {
+            Detail::LOW
+        }
+    }
+}
+
+/// Wheel radii on screen (px) from which robots get full and medium detail.
+const WHEEL_PX_FULL: f32 = 40.0;
+const WHEEL_PX_MEDIUM: f32 = 18.0;
+
+/// The camera a frame is drawn through, when the geometry may depend on it: robots small on
+/// screen are cut into fewer triangles (the window's frame rate on a software adapter is bound by
+/// the triangles it builds, uploads and rasterises).
+#[derive(Debug, Clone, Copy)]
+pub struct View {
+    pub view_proj: Mat4,
+    pub size_px: [u32; 2],
+}
+
+/// The shortest segment (px on screen) of a trail in a window.
+const TRAIL_STEP_PX: f32 = 2.0;
+
+impl View {
+    /// The points of `pts` (on the ground at height `z`) at least TRAIL_STEP_PX apart on screen
+    /// from the one kept before, and the last; points behind the camera are all kept.
+    fn thin(&self, pts: &[[f64; 2]], z: f32) -> Vec<[f64; 2]> {
+        let half = glam::Vec2::new(self.size_px[0] as f32, self.size_px[1] as f32) * 0.5;
+        let screen = |p: &[f64; 2]| {
+            let c = self.view_proj * Vec4::new(p[0] as f32, p[1] as f32, z, 1.0);
+            (c.w > 1e-6).then(|| glam::Vec2::new(c.x / c.w, c.y / c.w) * half)
+        };
+        let mut out = Vec::with_capacity(pts.len().min(4096));
+        let mut last: Option<glam::Vec2> = None;
+        for (i, p) in pts.iter().enumerate() {
+            let s = screen(p);
+            let keep = match (s, last) {
+                (Some(s), Some(l)) => s.distance(l) >= TRAIL_STEP_PX || i + 1 == pts.len(),
+                _ => true,
+            };
+            if keep {
+                out.push(*p);
+                last = s;
+            }
+        }
+        out
+    }
+
+    /// How many pixels `radius_m` at `centre` spans on screen (the longest of three axes); full
+    /// size when behind the camera.
+    fn radius_px(&self, centre: Vec3, radius_m: f32) -> f32 {
+        let ndc = |p: Vec3| {
+            let c = self.view_proj * Vec4::new(p.x, p.y, p.z, 1.0);
+            (c.w > 1e-6).then(|| glam::Vec2::new(c.x / c.w, c.y / c.w))
+        };
+        let Some(o) = ndc(centre) else {
+            return f32::INFINITY;
+        };
+        let half = glam::Vec2::new(self.size_px[0] as f32, self.size_px[1] as f32) * 0.5;
+        [Vec3::X, Vec3::Y, Vec3::Z]
+            .iter()
+            .filter_map(|d| ndc(centre + *d * radius_m).map(|p| ((p - o) * half).length()))
+            .fold(0.0, f32::max)
+    }
+}
+
 impl SceneGeometry {
     /// Builds the frame: ground and grid over `bounds`, then zones, obstacles, paths, goals and
-    /// robots.
+    /// robots, every robot in full detail.
     pub fn build(snap: &Snapshot, bounds: &Bounds) -> Self {
         let mut g = SceneGeometry::default();
+        g.rebuild(snap, bounds, None);
+        g
+    }
+
+    /// Builds the frame in place (keeping the buffers' memory): as [`Self::build`], with robots
+    /// small in `view` in less detail.
+    pub fn rebuild(&mut self, snap: &Snapshot, bounds: &Bounds, view: Option<&View>) {
+        self.triangles.clear();
+        self.lines.clear();
+        let g = self;
         g.grid(bounds);
         for z in &snap.zones {
             // Low friction (ice) tints blue, high friction (carpet) tints brown.
@@ -202,9 +311,19 @@ impl SceneGeometry {
                 REFERENCE_WIDTH_PX,
                 dash_m,
             );
+            // In a window, trails keep one point every couple of pixels on screen.
+            fn thinned<'a>(
+                view: Option<&View>,
+                pts: &'a [[f64; 2]],
+            ) -> std::borrow::Cow<'a, [[f64; 2]]> {
+                match view {
+                    Some(v) => std::borrow::Cow::Owned(v.thin(pts, Z_PATH)),
+                    None => std::borrow::Cow::Borrowed(pts),
+                }
+            }
             if !r.measured_trail.is_empty() {
                 g.polyline(
-                    &r.measured_trail,
+                    &thinned(view, &r.measured_trail),
                     Z_PATH,
                     mix(color, [1.0; 4], 0.45),
                     MEASURED_WIDTH_PX,
@@ -212,13 +331,16 @@ impl SceneGeometry {
             }
             // Later robots' trails over earlier ones where they coincide, not interleaved.
             let z_trail = Z_PATH + (i % 8) as f32 * 1e-4;
-            g.polyline(&r.trail, z_trail, color, TRAIL_WIDTH_PX);
+            g.polyline(&thinned(view, &r.trail), z_trail, color, TRAIL_WIDTH_PX);
             if let Some(goal) = r.goal {
                 g.arrow(goal, r.base_radius_m as f32, shade(color, 0.7));
             }
-            g.robot(r, color, i);
+            let detail = view.map_or(Detail::FULL, |v| {
+                let centre = v3(r.pose[0], r.pose[1], r.wheel_radius_m);
+                Detail::for_wheel_px(v.radius_px(centre, r.wheel_radius_m as f32))
+            });
+            g.robot(r, color, i, detail);
         }
-        g
     }
 
     /// The ground is the clear colour (a full-screen quad costs llvmpipe 8 ms of a 44 ms frame at
@@ -258,7 +380,7 @@ impl SceneGeometry {
 
     /// Robot number `index`: robots that overlap (two on one path) are lifted apart by half a
     /// millimetre each, so that one is drawn on top of the other instead of a speckle of both.
-    fn robot(&mut self, r: &RobotSnapshot, color: Color, index: usize) {
+    fn robot(&mut self, r: &RobotSnapshot, color: Color, index: usize, detail: Detail) {
         let wheel_r = r.wheel_radius_m as f32;
         let base_l = r.base_radius_m as f32;
         let lift = (index % 8) as f32 * 5e-4;
@@ -272,7 +394,7 @@ impl SceneGeometry {
             body * Quat::from_rotation_x(std::f32::consts::FRAC_PI_2),
             chassis_r,
             CHASSIS_HALF_HEIGHT_M,
-            48,
+            detail.chassis_segments,
             |_| color,
         );
         // Heading mark: a white arrowhead on the lid pointing along the body's x axis.
@@ -300,7 +422,7 @@ impl SceneGeometry {
                 * Quat::from_rotation_z(phi + std::f32::consts::PI)
                 * Quat::from_rotation_x(r.wheel_angles_rad[i] as f32);
             let rollers = r.roller_angles_rad.get(i).map(Vec::as_slice).unwrap_or(&[]);
-            self.wheel(hub_centre, hub, wheel_r, r.roller_layout, rollers);
+            self.wheel(hub_centre, hub, wheel_r, r.roller_layout, rollers, detail);
         }
     }
 
@@ -313,12 +435,26 @@ impl SceneGeometry {
         wheel_r: f32,
         layout: Option<RollerLayout>,
         roller_angles: &[f64],
+        detail: Detail,
     ) {
-        // The hub disc's axis is its x; `cylinder` builds along local y.
+        // The hub disc's axis is its x; `cylinder` builds along local y. A light facet in
+        // every four, so that the hub's turning shows.
         let disc = hub * Quat::from_rotation_z(std::f32::consts::FRAC_PI_2);
-        self.cylinder(centre, disc, 0.42 * wheel_r, HUB_HALF_WIDTH_M, 24, |k| {
-            if k % 6 == 0 { rgb(200, 200, 205) } else { HUB }
-        });
+        let light = (detail.hub_segments / 4).max(1);
+        self.cylinder(
+            centre,
+            disc,
+            0.42 * wheel_r,
+            HUB_HALF_WIDTH_M,
+            detail.hub_segments,
+            |k| {
+                if k % light == 0 {
+                    rgb(200, 200, 205)
+                } else {
+                    HUB
+                }
+            },
+        );
         let layout = layout.unwrap_or(RollerLayout {
             centre_radius_m: 0.5 * f64::from(wheel_r),
             half_length_m: f64::from(wheel_r) * (std::f64::consts::PI / 6.5).sin(),
@@ -348,6 +484,7 @@ impl SceneGeometry {
                     s_max,
                     env,
                     ROLLER_STRIPES[row % 2],
+                    detail.barrel,
                 );
             }
         }
@@ -366,19 +503,18 @@ impl SceneGeometry {
         s_max: f32,
         env: f32,
         stripes: [Color; 2],
+        (along, around): (usize, usize),
     ) {
-        const ALONG: usize = 6;
-        const AROUND: usize = 10;
         let radius = |s: f32| ((env * env - s * s).max(0.0).sqrt() - rc).max(0.002);
         let b = t.cross(n);
         let point = |i: usize, k: usize| {
-            let s = -s_max + 2.0 * s_max * i as f32 / ALONG as f32;
-            let a = spin + TAU * k as f32 / AROUND as f32;
+            let s = -s_max + 2.0 * s_max * i as f32 / along as f32;
+            let a = spin + TAU * k as f32 / around as f32;
             centre + hub * (t * s + (n * a.cos() + b * a.sin()) * radius(s))
         };
-        for k in 0..AROUND {
+        for k in 0..around {
             let c = stripes[k % 2];
-            for i in 0..ALONG {
+            for i in 0..along {
                 let (p00, p10, p11, p01) = (
                     point(i, k),
                     point(i + 1, k),
@@ -391,9 +527,9 @@ impl SceneGeometry {
         }
         // End caps.
         let (c0, c1) = (centre + hub * (t * -s_max), centre + hub * (t * s_max));
-        for k in 0..AROUND {
+        for k in 0..around {
             self.triangle(c0, point(0, k + 1), point(0, k), stripes[0]);
-            self.triangle(c1, point(ALONG, k), point(ALONG, k + 1), stripes[0]);
+            self.triangle(c1, point(along, k), point(along, k + 1), stripes[0]);
         }
     }
 
@@ -665,5 +801,71 @@ mod tests {
         for v in &g.triangles {
             assert!((Vec3::from(v.normal).length() - 1.0).abs() < 1e-5);
         }
+    }
+
+    /// The paper's ellipse scene, its snapshot at t = 0 and the top camera over `half_m` metres
+    /// either side of the robot, in a 1000×1000 frame.
+    fn ellipse_seen_from_above(half_m: f32) -> (Snapshot, Bounds, View) {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/assets/scenes/paper-ellipse.ron"
+        );
+        let scene = crate::scene::Scene::load(std::path::Path::new(path)).unwrap();
+        let sim = crate::sim::Sim::new(&scene, crate::sim::PlantChoice::Scene, None).unwrap();
+        let snap = sim.snapshot();
+        let p = snap.robots[0].pose;
+        let (x, y) = (p[0] as f32, p[1] as f32);
+        let bounds = Bounds {
+            min: [x - half_m, y - half_m],
+            max: [x + half_m, y + half_m],
+        };
+        let camera = super::super::camera::Camera::frame(
+            super::super::camera::CameraView::Top,
+            &snap,
+            &bounds,
+            1.0,
+        );
+        let view = View {
+            view_proj: camera.view_proj,
+            size_px: [1000, 1000],
+        };
+        (snap, bounds, view)
+    }
+
+    #[test]
+    fn robots_small_on_screen_get_fewer_triangles_and_large_ones_full_detail() {
+        let (snap, bounds, close) = ellipse_seen_from_above(0.3);
+        let full = SceneGeometry::build(&snap, &bounds);
+        let mut g = SceneGeometry::default();
+        g.rebuild(&snap, &bounds, Some(&close));
+        // A 58 mm wheel across a 0.6 m view of 1000 px is ~100 px: everything, as offscreen.
+        assert_eq!(g, full);
+        let (snap, bounds, far) = ellipse_seen_from_above(8.0);
+        let full = SceneGeometry::build(&snap, &bounds).triangles.len();
+        g.rebuild(&snap, &bounds, Some(&far));
+        let few = g.triangles.len();
+        assert!(
+            few * 5 < full * 2,
+            "{few} triangles for a robot 4 px across, {full} in full detail"
+        );
+        // The paths and the grid do not depend on the detail.
+        assert_eq!(g.lines, SceneGeometry::build(&snap, &bounds).lines);
+    }
+
+    #[test]
+    fn a_window_keeps_a_trail_point_every_two_pixels() {
+        let (_, _, view) = ellipse_seen_from_above(1.0);
+        // 1000 px over 2.12 m (a 6 % margin): 472 px/m. A 1 m straight trail of 10,000 points.
+        let pts: Vec<[f64; 2]> = (0..10_000).map(|i| [i as f64 * 1e-4, 0.3]).collect();
+        let kept = view.thin(&pts, Z_PATH);
+        assert!(
+            (230..=242).contains(&kept.len()),
+            "{} points kept of 10,000 over 472 px",
+            kept.len()
+        );
+        assert_eq!(kept.first(), pts.first());
+        assert_eq!(kept.last(), pts.last());
+        // A robot at rest leaves its first and last point.
+        assert_eq!(view.thin(&[[0.1, 0.1]; 500], Z_PATH).len(), 2);
     }
 }

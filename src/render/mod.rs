@@ -69,12 +69,16 @@ impl Default for RenderOptions {
 /// A GPU device ready to draw snapshots.
 pub struct Renderer {
     pub(crate) gpu: gpu::Gpu,
+    /// The window's geometry, rebuilt in place each frame (a fresh 5 MB of vertices a frame cost
+    /// page faults and copies).
+    window_geometry: SceneGeometry,
 }
 
 impl Renderer {
     pub fn new(choice: &AdapterChoice) -> Result<Self, RenderError> {
         Ok(Self {
             gpu: gpu::Gpu::new(choice)?,
+            window_geometry: SceneGeometry::default(),
         })
     }
 
@@ -130,6 +134,7 @@ impl Renderer {
                 format,
                 adapter.get_info().device_type != wgpu::DeviceType::Cpu,
             )?,
+            window_geometry: SceneGeometry::default(),
         })
     }
 
@@ -142,7 +147,7 @@ impl Renderer {
     }
 
     /// Draws `snap` through the caller's camera into a window texture of `size`, the scene in its
-    /// left `scene_width` pixels.
+    /// left `scene_width` pixels; robots small on screen in less detail.
     pub fn draw_into(
         &mut self,
         snap: &Snapshot,
@@ -151,9 +156,14 @@ impl Renderer {
         size: (u32, u32),
         scene_width: u32,
     ) -> Result<(), RenderError> {
-        let geometry = SceneGeometry::build(snap, &Bounds::of(snap));
+        let camera = geometry::View {
+            view_proj,
+            size_px: [scene_width.clamp(1, size.0.max(1)), size.1],
+        };
+        self.window_geometry
+            .rebuild(snap, &Bounds::of(snap), Some(&camera));
         self.gpu
-            .draw_into(&geometry, view_proj, view, size, scene_width)
+            .draw_into(&self.window_geometry, view_proj, view, size, scene_width)
     }
 
     /// Draws `snap` through the caller's camera offscreen and reads it back.

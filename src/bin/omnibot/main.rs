@@ -195,6 +195,10 @@ enum Command {
         /// Where F12 saves screenshots.
         #[arg(long, default_value = ".")]
         screenshot_dir: PathBuf,
+        /// Close the window after this many seconds (wall clock), as Esc would: for scripted
+        /// sessions and frame-rate measurements.
+        #[arg(long, value_name = "SECONDS")]
+        quit_after: Option<f64>,
     },
     /// Parse and validate a scene without running it.
     Check {
@@ -372,15 +376,17 @@ fn main() -> ExitCode {
             top,
             state_file,
             screenshot_dir,
-        } => drive::drive(
-            scene.as_deref(),
+            quit_after,
+        } => drive::drive(drive::DriveArgs {
+            scene,
             plant,
-            adapter.as_deref(),
+            adapter,
             size,
             top,
             state_file,
             screenshot_dir,
-        ),
+            quit_after_s: quit_after,
+        }),
         Command::Sweep {
             scene,
             params,
