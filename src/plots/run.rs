@@ -384,11 +384,14 @@ impl RunPlots {
         Ok(())
     }
 
-    /// Each robot's three voltages against time (shades of its colour) and the supply limit.
+    /// Each robot's three voltages against time (shades of its colour) and the supply limit; past
+    /// four robots (a dozen lines and more), each robot's largest |U| of its three wheels instead,
+    /// one labelled line per robot.
     fn draw_voltages<DB: DrawingBackend>(
         &self,
         area: &DrawingArea<DB, plotters::coord::Shift>,
     ) -> Result<(), PlotError> {
+        let crowd = self.robots.len() > 4;
         let t1 = self
             .robots
             .iter()
@@ -399,32 +402,84 @@ impl RunPlots {
             .iter()
             .map(|s| s.voltage_limit_v)
             .fold(0.0_f64, f64::max);
+        // Each robot's lines: (label, colour, points).
+        let lines: Vec<Vec<(String, RGBColor, Vec<(f64, f64)>)>> = self
+            .robots
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let c = COLORS[i % COLORS.len()];
+                if crowd {
+                    let largest = (0..s.t.len())
+                        .map(|j| {
+                            let u = s.u_v.iter().map(|u| u.get(j).map_or(0.0, |v| v.abs()));
+                            (s.t[j], u.fold(0.0_f64, f64::max))
+                        })
+                        .collect();
+                    return vec![(format!("{} max |U|", s.name), c, largest)];
+                }
+                s.u_v
+                    .iter()
+                    .enumerate()
+                    .map(|(k, u)| {
+                        // One robot: a colour per wheel; several: shades of the robot's colour.
+                        let ck = if self.robots.len() == 1 {
+                            COLORS[k]
+                        } else {
+                            let shade = [1.0, 0.65, 0.35][k];
+                            RGBColor(
+                                (f64::from(c.0) * shade) as u8,
+                                (f64::from(c.1) * shade) as u8,
+                                (f64::from(c.2) * shade) as u8,
+                            )
+                        };
+                        let label = if self.robots.len() == 1 {
+                            format!("U{}", k + 1)
+                        } else {
+                            format!("{} U{}", s.name, k + 1)
+                        };
+                        (
+                            label,
+                            ck,
+                            s.t.iter().copied().zip(u.iter().copied()).collect(),
+                        )
+                    })
+                    .collect()
+            })
+            .collect();
         let (lo, mut hi) = range(
-            self.robots
+            lines
                 .iter()
-                .flat_map(|s| s.u_v.iter().flatten().copied())
-                .chain([-limit, limit]),
+                .flatten()
+                .flat_map(|(_, _, pts)| pts.iter().map(|p| p.1))
+                .chain(if crowd {
+                    vec![0.0, limit]
+                } else {
+                    vec![-limit, limit]
+                }),
         );
-        // Headroom for the legend above every line.
-        let entries = match self.robots.len() {
-            1 => 3,
-            n if n <= 4 => 3 * n,
-            _ => 0,
-        };
-        if entries > 0 {
+        // Headroom for the legend above every line (named robots: up to eight).
+        let entries = lines.iter().map(Vec::len).sum::<usize>();
+        let labelled = entries <= 12 && (!crowd || self.robots.len() <= 8);
+        if labelled {
             let (_, h) = area.dim_in_pixel();
             let frac = ((18 * entries + 14) as f64 / (f64::from(h) * 0.8)).min(0.6);
             hi = lo + (hi - lo) / (1.0 - frac);
         }
         let mut chart = Frame {
-            caption: "wheel voltages U₁ U₂ U₃ (V), limit dashed",
+            caption: if crowd {
+                "largest wheel voltage |U| per robot (V), limit dashed"
+            } else {
+                "wheel voltages U₁ U₂ U₃ (V), limit dashed"
+            },
             x_desc: "t (s)",
-            y_desc: "U (V)",
+            y_desc: if crowd { "|U| (V)" } else { "U (V)" },
             ..PANEL
         }
         .chart(area, 0.0..t1, lo..hi)?;
         self.mark_events(&mut chart, 0.0..t1, lo..hi, false)?;
-        for l in [-limit, limit] {
+        let limits: &[f64] = if crowd { &[limit] } else { &[-limit, limit] };
+        for &l in limits {
             chart
                 .draw_series(DashedLineSeries::new(
                     [(0.0, l), (t1, l)],
@@ -434,42 +489,17 @@ impl RunPlots {
                 ))
                 .map_err(draw_err)?;
         }
-        for (i, s) in self.robots.iter().enumerate() {
-            let c = COLORS[i % COLORS.len()];
-            for (k, u) in s.u_v.iter().enumerate() {
-                // One robot: a colour per wheel; several: shades of the robot's colour.
-                let ck = if self.robots.len() == 1 {
-                    COLORS[k]
-                } else {
-                    let shade = [1.0, 0.65, 0.35][k];
-                    RGBColor(
-                        (f64::from(c.0) * shade) as u8,
-                        (f64::from(c.1) * shade) as u8,
-                        (f64::from(c.2) * shade) as u8,
-                    )
-                };
-                let series = chart
-                    .draw_series(LineSeries::new(
-                        s.t.iter().copied().zip(u.iter().copied()),
-                        ck.stroke_width(1),
-                    ))
-                    .map_err(draw_err)?;
-                // One robot: a legend entry per wheel; several: per robot and wheel, up to
-                // four robots (past that the path plot's legend names the colours).
-                if self.robots.len() == 1 {
-                    series.label(format!("U{}", k + 1)).legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 18, y)], ck.stroke_width(2))
-                    });
-                } else if self.robots.len() <= 4 {
-                    series
-                        .label(format!("{} U{}", s.name, k + 1))
-                        .legend(move |(x, y)| {
-                            PathElement::new(vec![(x, y), (x + 18, y)], ck.stroke_width(2))
-                        });
-                }
+        for (label, ck, pts) in lines.into_iter().flatten() {
+            let series = chart
+                .draw_series(LineSeries::new(pts, ck.stroke_width(1)))
+                .map_err(draw_err)?;
+            if labelled {
+                series.label(label).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], ck.stroke_width(2))
+                });
             }
         }
-        if self.robots.len() <= 4 {
+        if labelled {
             legend(&mut chart, SeriesLabelPosition::UpperRight, 12)?;
         }
         Ok(())
