@@ -1,6 +1,7 @@
 //! Plots of a run, as the paper draws its results (Figs. 3–6): the xy path against the reference,
 //! position and heading error against time, the three wheel voltages with the supply limit (past
-//! four robots, each robot's largest |U|), and the estimates m̂, Ĵ, k̂ with the true m and J. Drawn with plotters into a PNG; no GPU needed.
+//! four robots, each robot's largest |U|), and the estimates m̂, Ĵ, k̂ with the true m and J.
+//! Drawn with plotters into a PNG; no GPU needed.
 //!
 //! Fed with telemetry rows (and the scene's events, zones and obstacles); knows nothing of plants
 //! or controllers beyond what a row says. `run` draws a run, `charts` the reports' and sweeps'
