@@ -25,26 +25,11 @@ pub(super) fn name_tags(
         .iter()
         .filter(|r| !crowd || r.name == selected)
         .filter_map(|r| {
-            let z = r.chassis_height_m.unwrap_or(r.wheel_radius_m) as f32 + 0.05;
-            let p = view_proj
-                * crate::render::glam::Vec4::new(
-                    r.pose[0] as f32,
-                    r.pose[1] as f32 + r.base_radius_m as f32,
-                    z,
-                    1.0,
-                );
-            if p.w <= 0.0 {
-                return None;
-            }
-            let (x, y) = (p.x / p.w, p.y / p.w);
-            if !(x.abs() <= 1.2 && y.abs() <= 1.2) {
-                return None;
-            }
-            let px = (x + 1.0) * 0.5 * scene_w as f32;
-            let py = (1.0 - y) * 0.5 * h as f32;
+            let z = r.chassis_height_m.unwrap_or(r.wheel_radius_m) + 0.05;
+            let beside = [r.pose[0], r.pose[1] + r.base_radius_m, z];
             Some(NameTag {
                 text: r.name.clone(),
-                at: egui::pos2(px / scale as f32, py / scale as f32),
+                at: project(view_proj, beside, scene_w, h, scale)?,
                 selected: r.name == selected,
             })
         })

@@ -1,6 +1,7 @@
 //! Plants: what the controller drives. The `Plant` trait (apply voltages, advance dt, read state,
 //! change mass and friction), the analytic model (4) integrated with RK4 (`analytic`), and rigid-body
-//! physics with wheel contacts (`rapier`).
+//! physics with wheel contacts (`rapier`), and robots that cannot touch each other split into plants
+//! of their own stepped on several cores (`shards`).
 //!
 //! A plant owns the true state and the true parameters; it never sees a controller or a reference.
 
@@ -8,11 +9,13 @@ mod analytic;
 mod barrel;
 mod rapier;
 pub mod reach;
+mod shards;
 
 pub use analytic::AnalyticPlant;
 pub use rapier::{
     Obstacle, ROLLERS_DT_S, RapierPlant, RapierSettings, WheelModel, Zone, chassis_share,
 };
+pub use shards::{MAX_SHARDS, ShardedPlant, rapier_shards, shard_of};
 
 use crate::robot::Vec3;
 

@@ -403,7 +403,8 @@ impl RunPlots {
             .map(|s| s.voltage_limit_v)
             .fold(0.0_f64, f64::max);
         // Each robot's lines: (label, colour, points).
-        let lines: Vec<Vec<(String, RGBColor, Vec<(f64, f64)>)>> = self
+        type Lines = Vec<(String, RGBColor, Vec<(f64, f64)>)>;
+        let lines: Vec<Lines> = self
             .robots
             .iter()
             .enumerate()

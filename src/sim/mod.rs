@@ -312,7 +312,21 @@ impl Sim {
                 },
             )
         });
-        let plant: Box<dyn Plant> = if rapier {
+        let plant: Box<dyn Plant> = if rapier && !scene.robots_collide && scene.robots.len() > 1 {
+            // Robots that cannot touch: a world per shard of them, on every core unless this run
+            // is itself one of many on a pool's threads (a sweep).
+            let threads = if rayon::current_thread_index().is_some() {
+                0
+            } else {
+                rayon::current_num_threads().saturating_sub(1)
+            };
+            Box::new(crate::plant::rapier_shards(
+                settings,
+                scene.dt_s,
+                starts.collect(),
+                threads,
+            ))
+        } else if rapier {
             Box::new(RapierPlant::new(settings, scene.dt_s, starts))
         } else if !scene.obstacles.is_empty() {
             return Err(SimError::Scene(scene.invalid(

@@ -1,0 +1,106 @@
+//! Robots that cannot touch each other (`robots_collide: false`) on Rapier run in worlds of their
+//! own stepped on several cores: the telemetry is the same bit for bit on one thread and on two,
+//! and each robot tracks as it does in one shared world.
+
+mod common;
+
+use common::{omnibot_env, temp_dir};
+use std::path::Path;
+
+/// `n` robots 3 m apart on `wheels`, each on the paper's ellipse around its start, with a payload
+/// put on the sixth (or the last) and a shove on the first; robots collide as `collide` says.
+fn fleet(n: usize, wheels: &str, duration_s: f64, collide: bool) -> String {
+    let robots: String = (0..n)
+        .map(|i| {
+            let x = 3.0 * i as f64;
+            format!(
+                r#"(name: "r{i}", start: (x: {x}, y: 0.0, theta: 0.0), controller: Adaptive(),
+                   reference: Ellipse(center_m: ({x}, 0.0), radii_m: (0.2, 0.3), omega_rad_s: 0.3,
+                   phase_rad: 0.0, heading: Fixed(1.5707963267948966))),"#
+            )
+        })
+        .collect();
+    let loaded = (n - 1).min(5);
+    format!(
+        r#"Scene(
+    plant: Rapier(wheels: {wheels}, friction: Coulomb(wheel_n: 5.0, transverse_n: 5.0, smoothing_mps: 0.005)),
+    dt_s: 0.001,
+    duration_s: {duration_s},
+    record_rate_hz: 100.0,
+    robots_collide: {collide},
+    robots: [{robots}],
+    events: [
+        (at_s: {t1}, robot: "r{loaded}", action: AddPayload(mass_kg: 10.0, inertia_kg_m2: 0.3)),
+        (at_s: {t2}, robot: "r0", action: Push(impulse_n_s: (0.0, 5.0))),
+    ],
+)"#,
+        t1 = duration_s * 0.4,
+        t2 = duration_s * 0.6,
+    )
+}
+
+/// Runs `text` with `threads` threads; returns (telemetry.csv, summary.json).
+fn run(dir: &Path, name: &str, text: &str, threads: usize) -> (String, serde_json::Value) {
+    let scene = dir.join(format!("{name}.ron"));
+    std::fs::write(&scene, text).unwrap();
+    let out = dir.join(format!("{name}-{threads}"));
+    let threads = threads.to_string();
+    let o = omnibot_env(
+        &[
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--no-render",
+        ],
+        &[("RAYON_NUM_THREADS", &threads)],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    (
+        std::fs::read_to_string(out.join("telemetry.csv")).unwrap(),
+        serde_json::from_str(&summary).unwrap(),
+    )
+}
+
+fn rms_last_half(summary: &serde_json::Value) -> Vec<f64> {
+    summary["robots"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["rms_position_error_last_half_m"].as_f64().unwrap())
+        .collect()
+}
+
+#[test]
+fn eight_robots_on_contact_wheels_give_the_same_telemetry_on_one_thread_and_two() {
+    let dir = temp_dir("contact");
+    let text = fleet(8, "Contact", 2.0, false);
+    let (one, _) = run(&dir, "fleet", &text, 1);
+    let (two, summary) = run(&dir, "fleet", &text, 2);
+    assert!(
+        one.lines().count() > 8 * 150,
+        "{} rows",
+        one.lines().count()
+    );
+    assert!(one == two, "telemetry differs between one thread and two");
+    // In one shared world, far apart, the robots track alike (not bit for bit: a world's order
+    // of bodies differs).
+    let (_, shared) = run(&dir, "shared", &fleet(8, "Contact", 2.0, true), 2);
+    for (a, b) in rms_last_half(&summary).iter().zip(rms_last_half(&shared)) {
+        assert!(
+            (a - b).abs() < 0.1 * b + 1e-4,
+            "last-half RMS {a} m in worlds of their own, {b} m in one"
+        );
+    }
+}
+
+#[test]
+fn four_robots_on_rollers_give_the_same_telemetry_on_one_thread_and_two() {
+    let dir = temp_dir("rollers");
+    let text = fleet(4, "Rollers", 0.4, false);
+    let (one, _) = run(&dir, "rollers", &text, 1);
+    let (two, _) = run(&dir, "rollers", &text, 2);
+    assert!(one.lines().count() > 4 * 30, "{} rows", one.lines().count());
+    assert!(one == two, "telemetry differs between one thread and two");
+}
