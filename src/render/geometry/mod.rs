@@ -1,6 +1,8 @@
 //! Scene geometry: turns a `Snapshot` into lit triangles and wide-line segments in world
 //! coordinates (metres, z up). Pure CPU code with no GPU type, so what it builds can be tested
-//! without an adapter; `gpu` only uploads it.
+//! without an adapter; `gpu` only uploads it. Here: the frame's ground, paths and goals and the
+//! shapes everything is made of; `robot` the robots; `view` the window's camera, which robots'
+//! detail and trails' thinning follow.
 
 use super::camera::Bounds;
 use crate::plant::RollerLayout;
@@ -9,6 +11,11 @@ use crate::snapshot::{RobotSnapshot, Snapshot};
 use bytemuck::{Pod, Zeroable};
 use glam::{Mat4, Quat, Vec3, Vec4};
 use std::f32::consts::TAU;
+
+mod robot;
+mod view;
+use robot::Detail;
+pub use view::View;
 
 /// A vertex of a flat-shaded triangle.
 #[repr(C)]
@@ -69,36 +76,12 @@ const AXIS_X: Color = rgb(200, 40, 40);
 const AXIS_Y: Color = rgb(40, 150, 40);
 const REFERENCE: Color = rgb(60, 60, 60);
 const OBSTACLE: Color = rgb(120, 130, 150);
-const PAYLOAD: Color = rgb(196, 142, 72);
-const HUB: Color = rgb(70, 70, 78);
-/// Roller stripes per row (dark, light): the rows differ so that their stagger shows.
-const ROLLER_STRIPES: [[Color; 2]; 2] = [
-    [rgb(35, 35, 38), rgb(150, 150, 158)],
-    [rgb(60, 45, 30), rgb(214, 170, 110)],
-];
-const HEADING_MARK: Color = rgb(250, 250, 250);
 
 /// Heights of the flat layers above the ground, so depth testing orders them (m).
 const Z_ZONE: f32 = 0.0005;
 const Z_GRID: f32 = 0.001;
 const Z_PATH: f32 = 0.002;
 const Z_GOAL: f32 = 0.003;
-
-/// Chassis half height, as the Rapier plant builds it (m).
-const CHASSIS_HALF_HEIGHT_M: f32 = 0.03;
-/// Hub half width along its axis (m), and the axial gap drawn between the two roller rows.
-const HUB_HALF_WIDTH_M: f32 = 0.012;
-/// Half the axial distance drawn between the two roller rows (m). The Rapier rollers of both rows
-/// share one plane (their envelopes overlap); drawn apart, the stagger reads as on a real wheel.
-const ROW_GAP_HALF_M: f32 = 0.02;
-/// The rollers a wheel without simulated rollers is drawn with (they turn with the hub).
-const DRAWN_ROLLERS: RollerLayout = RollerLayout {
-    rows: 2,
-    per_row: 6,
-    centre_radius_m: 0.0,
-    half_length_m: 0.0,
-    envelope_radius_m: 0.0,
-};
 
 /// Line widths (px).
 pub const TRAIL_WIDTH_PX: f32 = 3.0;
@@ -145,105 +128,6 @@ fn mix(a: Color, b: Color, t: f32) -> Color {
         a[2] + (b[2] - a[2]) * t,
         1.0,
     ]
-}
-
-/// How finely a robot's round parts are cut into triangles.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Detail {
-    /// A barrel roller: steps along its axis and around it.
-    barrel: (usize, usize),
-    hub_segments: usize,
-    chassis_segments: usize,
-}
-
-impl Detail {
-    /// Every offscreen frame, and robots large in the window.
-    const FULL: Detail = Detail {
-        barrel: (6, 10),
-        hub_segments: 24,
-        chassis_segments: 48,
-    };
-    const MEDIUM: Detail = Detail {
-        barrel: (4, 8),
-        hub_segments: 16,
-        chassis_segments: 40,
-    };
-    /// A wheel a dozen pixels across: its rollers are a few pixels each.
-    const LOW: Detail = Detail {
-        barrel: (2, 6),
-        hub_segments: 12,
-        chassis_segments: 32,
-    };
-
-    /// From the wheel's radius on screen (px).
-    fn for_wheel_px(radius_px: f32) -> Detail {
-        if radius_px >= WHEEL_PX_FULL {
-            Detail::FULL
-        } else if radius_px >= WHEEL_PX_MEDIUM {
-            Detail::MEDIUM
-        } else {
-            Detail::LOW
-        }
-    }
-}
-
-/// Wheel radii on screen (px) from which robots get full and medium detail.
-const WHEEL_PX_FULL: f32 = 40.0;
-const WHEEL_PX_MEDIUM: f32 = 18.0;
-
-/// The camera a frame is drawn through, when the geometry may depend on it: robots small on
-/// screen are cut into fewer triangles (the window's frame rate on a software adapter is bound by
-/// the triangles it builds, uploads and rasterises).
-#[derive(Debug, Clone, Copy)]
-pub struct View {
-    pub view_proj: Mat4,
-    pub size_px: [u32; 2],
-}
-
-/// The shortest segment (px on screen) of a trail in a window.
-const TRAIL_STEP_PX: f32 = 2.0;
-
-impl View {
-    /// The points of `pts` (on the ground at height `z`) at least TRAIL_STEP_PX apart on screen
-    /// from the one kept before, and the last; points behind the camera are all kept.
-    fn thin(&self, pts: &[[f64; 2]], z: f32) -> Vec<[f64; 2]> {
-        let half = glam::Vec2::new(self.size_px[0] as f32, self.size_px[1] as f32) * 0.5;
-        let screen = |p: &[f64; 2]| {
-            let c = self.view_proj * Vec4::new(p[0] as f32, p[1] as f32, z, 1.0);
-            (c.w > 1e-6).then(|| glam::Vec2::new(c.x / c.w, c.y / c.w) * half)
-        };
-        let mut out = Vec::with_capacity(pts.len().min(4096));
-        let mut last: Option<glam::Vec2> = None;
-        for (i, p) in pts.iter().enumerate() {
-            let s = screen(p);
-            let keep = match (s, last) {
-                (Some(s), Some(l)) => s.distance(l) >= TRAIL_STEP_PX || i + 1 == pts.len(),
-                _ => true,
-            };
-            if keep {
-                out.push(*p);
-                last = s;
-            }
-        }
-        out
-    }
-
-    /// How many pixels `radius_m` at `centre` spans on screen (the longest of three axes); full
-    /// size when behind the camera.
-    fn radius_px(&self, centre: Vec3, radius_m: f32) -> f32 {
-        let ndc = |p: Vec3| {
-            let c = self.view_proj * Vec4::new(p.x, p.y, p.z, 1.0);
-            (c.w > 1e-6).then(|| glam::Vec2::new(c.x / c.w, c.y / c.w))
-        };
-        let Some(o) = ndc(centre) else {
-            return f32::INFINITY;
-        };
-        let half = glam::Vec2::new(self.size_px[0] as f32, self.size_px[1] as f32) * 0.5;
-        [Vec3::X, Vec3::Y, Vec3::Z]
-            .iter()
-            .filter_map(|d| ndc(centre + *d * radius_m).map(|p| ((p - o) * half).length()))
-            .fold(0.0, f32::max)
-    }
 }
 
 impl SceneGeometry {
@@ -375,161 +259,6 @@ impl SceneGeometry {
                 };
                 self.line(a, b, c, w);
             }
-        }
-    }
-
-    /// Robot number `index`: robots that overlap (two on one path) are lifted apart by half a
-    /// millimetre each, so that one is drawn on top of the other instead of a speckle of both.
-    fn robot(&mut self, r: &RobotSnapshot, color: Color, index: usize, detail: Detail) {
-        let wheel_r = r.wheel_radius_m as f32;
-        let base_l = r.base_radius_m as f32;
-        let lift = (index % 8) as f32 * 5e-4;
-        let zc = r.chassis_height_m.unwrap_or(r.wheel_radius_m) as f32 + lift;
-        let yaw = r.pose[2] as f32;
-        let centre = Vec3::new(r.pose[0] as f32, r.pose[1] as f32, zc);
-        let body = Quat::from_rotation_z(yaw);
-        let chassis_r = (base_l - wheel_r).max(0.3 * base_l);
-        self.cylinder(
-            centre,
-            body * Quat::from_rotation_x(std::f32::consts::FRAC_PI_2),
-            chassis_r,
-            CHASSIS_HALF_HEIGHT_M,
-            detail.chassis_segments,
-            |_| color,
-        );
-        // Heading mark: a white arrowhead on the lid pointing along the body's x axis.
-        let lid = zc + CHASSIS_HALF_HEIGHT_M + 0.001;
-        let p = |x: f32, y: f32| centre.with_z(lid) + body * Vec3::new(x, y, 0.0);
-        self.triangle(
-            p(0.9 * chassis_r, 0.0),
-            p(0.15 * chassis_r, 0.35 * chassis_r),
-            p(0.15 * chassis_r, -0.35 * chassis_r),
-            HEADING_MARK,
-        );
-        for p in &r.payloads {
-            self.cuboid(
-                v3(p.center_m[0], p.center_m[1], p.center_m[2]),
-                v3(p.size_m[0] / 2.0, p.size_m[1] / 2.0, p.size_m[2] / 2.0),
-                p.yaw_rad as f32,
-                PAYLOAD,
-            );
-        }
-        for (i, &phi) in WHEEL_ANGLES_RAD.iter().enumerate() {
-            let phi = phi as f32;
-            let hub_centre = centre + body * Vec3::new(base_l * phi.cos(), base_l * phi.sin(), 0.0);
-            // Hub frame: x is the hub axis pointing inward; a positive hub angle rolls along +D_i.
-            let hub = body
-                * Quat::from_rotation_z(phi + std::f32::consts::PI)
-                * Quat::from_rotation_x(r.wheel_angles_rad[i] as f32);
-            let rollers = r.roller_angles_rad.get(i).map(Vec::as_slice).unwrap_or(&[]);
-            self.wheel(hub_centre, hub, wheel_r, r.roller_layout, rollers, detail);
-        }
-    }
-
-    /// A hub disc and its rollers, each a barrel turned about its own axis by its angle and
-    /// striped so that the turning shows.
-    fn wheel(
-        &mut self,
-        centre: Vec3,
-        hub: Quat,
-        wheel_r: f32,
-        layout: Option<RollerLayout>,
-        roller_angles: &[f64],
-        detail: Detail,
-    ) {
-        // The hub disc's axis is its x; `cylinder` builds along local y. A light facet in
-        // every four, so that the hub's turning shows.
-        let disc = hub * Quat::from_rotation_z(std::f32::consts::FRAC_PI_2);
-        let light = (detail.hub_segments / 4).max(1);
-        self.cylinder(
-            centre,
-            disc,
-            0.42 * wheel_r,
-            HUB_HALF_WIDTH_M,
-            detail.hub_segments,
-            |k| {
-                if k % light == 0 {
-                    rgb(200, 200, 205)
-                } else {
-                    HUB
-                }
-            },
-        );
-        let layout = layout.unwrap_or(RollerLayout {
-            centre_radius_m: 0.5 * f64::from(wheel_r),
-            half_length_m: f64::from(wheel_r) * (std::f64::consts::PI / 6.5).sin(),
-            envelope_radius_m: f64::from(wheel_r),
-            ..DRAWN_ROLLERS
-        });
-        let rc = layout.centre_radius_m as f32;
-        let s_max = layout.half_length_m as f32;
-        let env = layout.envelope_radius_m as f32;
-        for row in 0..layout.rows {
-            // Drawn side by side along the hub axis, as on the paper's two-row wheels.
-            let axial = if row == 0 { 1.0 } else { -1.0 } * ROW_GAP_HALF_M;
-            for j in 0..layout.per_row {
-                let k = row * layout.per_row + j;
-                let beta = TAU * (j as f32 + 0.5 * row as f32) / layout.per_row as f32;
-                let n = Vec3::new(0.0, beta.cos(), beta.sin());
-                let t = Vec3::X.cross(n);
-                let spin = roller_angles.get(k).copied().unwrap_or(0.0) as f32;
-                let roller_centre = centre + hub * (Vec3::X * axial + n * rc);
-                self.barrel(
-                    roller_centre,
-                    hub,
-                    t,
-                    n,
-                    spin,
-                    rc,
-                    s_max,
-                    env,
-                    ROLLER_STRIPES[row % 2],
-                    detail.barrel,
-                );
-            }
-        }
-    }
-
-    /// A barrel roller: the surface ρ(s) = √(env² − s²) − rc around axis `t` (hub frame), |s| ≤ s_max.
-    #[allow(clippy::too_many_arguments)]
-    fn barrel(
-        &mut self,
-        centre: Vec3,
-        hub: Quat,
-        t: Vec3,
-        n: Vec3,
-        spin: f32,
-        rc: f32,
-        s_max: f32,
-        env: f32,
-        stripes: [Color; 2],
-        (along, around): (usize, usize),
-    ) {
-        let radius = |s: f32| ((env * env - s * s).max(0.0).sqrt() - rc).max(0.002);
-        let b = t.cross(n);
-        let point = |i: usize, k: usize| {
-            let s = -s_max + 2.0 * s_max * i as f32 / along as f32;
-            let a = spin + TAU * k as f32 / around as f32;
-            centre + hub * (t * s + (n * a.cos() + b * a.sin()) * radius(s))
-        };
-        for k in 0..around {
-            let c = stripes[k % 2];
-            for i in 0..along {
-                let (p00, p10, p11, p01) = (
-                    point(i, k),
-                    point(i + 1, k),
-                    point(i + 1, k + 1),
-                    point(i, k + 1),
-                );
-                self.triangle(p00, p10, p11, c);
-                self.triangle(p00, p11, p01, c);
-            }
-        }
-        // End caps.
-        let (c0, c1) = (centre + hub * (t * -s_max), centre + hub * (t * s_max));
-        for k in 0..around {
-            self.triangle(c0, point(0, k + 1), point(0, k), stripes[0]);
-            self.triangle(c1, point(along, k), point(along, k + 1), stripes[0]);
         }
     }
 
@@ -801,71 +530,5 @@ mod tests {
         for v in &g.triangles {
             assert!((Vec3::from(v.normal).length() - 1.0).abs() < 1e-5);
         }
-    }
-
-    /// The paper's ellipse scene, its snapshot at t = 0 and the top camera over `half_m` metres
-    /// either side of the robot, in a 1000×1000 frame.
-    fn ellipse_seen_from_above(half_m: f32) -> (Snapshot, Bounds, View) {
-        let path = concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/assets/scenes/paper-ellipse.ron"
-        );
-        let scene = crate::scene::Scene::load(std::path::Path::new(path)).unwrap();
-        let sim = crate::sim::Sim::new(&scene, crate::sim::PlantChoice::Scene, None).unwrap();
-        let snap = sim.snapshot();
-        let p = snap.robots[0].pose;
-        let (x, y) = (p[0] as f32, p[1] as f32);
-        let bounds = Bounds {
-            min: [x - half_m, y - half_m],
-            max: [x + half_m, y + half_m],
-        };
-        let camera = super::super::camera::Camera::frame(
-            super::super::camera::CameraView::Top,
-            &snap,
-            &bounds,
-            1.0,
-        );
-        let view = View {
-            view_proj: camera.view_proj,
-            size_px: [1000, 1000],
-        };
-        (snap, bounds, view)
-    }
-
-    #[test]
-    fn robots_small_on_screen_get_fewer_triangles_and_large_ones_full_detail() {
-        let (snap, bounds, close) = ellipse_seen_from_above(0.3);
-        let full = SceneGeometry::build(&snap, &bounds);
-        let mut g = SceneGeometry::default();
-        g.rebuild(&snap, &bounds, Some(&close));
-        // A 58 mm wheel across a 0.6 m view of 1000 px is ~100 px: everything, as offscreen.
-        assert_eq!(g, full);
-        let (snap, bounds, far) = ellipse_seen_from_above(8.0);
-        let full = SceneGeometry::build(&snap, &bounds).triangles.len();
-        g.rebuild(&snap, &bounds, Some(&far));
-        let few = g.triangles.len();
-        assert!(
-            few * 5 < full * 2,
-            "{few} triangles for a robot 4 px across, {full} in full detail"
-        );
-        // The paths and the grid do not depend on the detail.
-        assert_eq!(g.lines, SceneGeometry::build(&snap, &bounds).lines);
-    }
-
-    #[test]
-    fn a_window_keeps_a_trail_point_every_two_pixels() {
-        let (_, _, view) = ellipse_seen_from_above(1.0);
-        // 1000 px over 2.12 m (a 6 % margin): 472 px/m. A 1 m straight trail of 10,000 points.
-        let pts: Vec<[f64; 2]> = (0..10_000).map(|i| [i as f64 * 1e-4, 0.3]).collect();
-        let kept = view.thin(&pts, Z_PATH);
-        assert!(
-            (230..=242).contains(&kept.len()),
-            "{} points kept of 10,000 over 472 px",
-            kept.len()
-        );
-        assert_eq!(kept.first(), pts.first());
-        assert_eq!(kept.last(), pts.last());
-        // A robot at rest leaves its first and last point.
-        assert_eq!(view.thin(&[[0.1, 0.1]; 500], Z_PATH).len(), 2);
     }
 }
