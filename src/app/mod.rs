@@ -12,6 +12,7 @@ mod input;
 mod layers;
 mod marks;
 mod panel;
+mod readouts;
 mod session;
 mod timeline;
 
