@@ -481,11 +481,14 @@ pub fn run_point(
         }
         let scene: Scene = serde_json::from_value(tree)
             .map_err(|e| format!("the scene refuses these values: {e}"))?;
-        let sim = if allow_long {
-            Sim::new_unbounded(&scene, plan.plant, None)
-        } else {
-            Sim::new(&scene, plan.plant, None)
-        };
+        // One run of many: its robots share this thread.
+        let sim = crate::sim::one_of_many(|| {
+            if allow_long {
+                Sim::new_unbounded(&scene, plan.plant, None)
+            } else {
+                Sim::new(&scene, plan.plant, None)
+            }
+        });
         let mut sim = sim.map_err(|e| e.to_string())?;
         sim.run(&mut |_| {}).map_err(|e| e.to_string())?;
         Ok(sim.summary(0.0))

@@ -208,6 +208,20 @@ impl Clock {
     }
 }
 
+thread_local! {
+    static ONE_OF_MANY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f`, in which the Sims built step all their robots on the calling thread: for runs that
+/// are one of many running side by side (a sweep's runs in worker processes), which would
+/// otherwise each start threads of their own. Telemetry is the same either way.
+pub fn one_of_many<R>(f: impl FnOnce() -> R) -> R {
+    let before = ONE_OF_MANY.replace(true);
+    let r = f();
+    ONE_OF_MANY.set(before);
+    r
+}
+
 /// The most plant steps a run may take without `--allow-long` (see [`Sim::new`]).
 pub const MAX_STEPS: f64 = 1e9;
 /// The longest estimated wall time a run may take without `--allow-long` (s).
@@ -314,8 +328,8 @@ impl Sim {
         });
         let plant: Box<dyn Plant> = if rapier && !scene.robots_collide && scene.robots.len() > 1 {
             // Robots that cannot touch: a world per shard of them, on every core unless this run
-            // is itself one of many on a pool's threads (a sweep).
-            let threads = if rayon::current_thread_index().is_some() {
+            // is itself one of many (a sweep's, on a pool's threads or in a worker process).
+            let threads = if rayon::current_thread_index().is_some() || ONE_OF_MANY.get() {
                 0
             } else {
                 rayon::current_num_threads().saturating_sub(1)
