@@ -133,17 +133,15 @@ fn a_wall_stops_a_robot_sent_through_it() {
     let text = r#"Scene(duration_s: 15.0, plant: Rapier(),
         obstacles: [Box(center_m: (0.6, 0.0), size_m: (0.1, 2.0, 0.3))],
         robots: [(reference: Goal(pose: (x: 1.2)))])"#;
-    // Both wheel models: the roller wheels' contact hook leaves obstacles alone. The first wheel
-    // (0.23 m ahead) meets the wall's face at x = 0.55 with its ball (58 mm) or with the side of
-    // its rollers (29 mm from the hub's plane). Which part of a barrel roller touches depends on
-    // where the hub has turned to when it arrives: a few millimetres either way.
+    // Both wheel models. The first wheel (0.23 m ahead) meets the wall's face at x = 0.55 with its
+    // ball (58 mm) or with the side of its rollers' envelope (29 mm from the hub's plane).
     for (wheels, text, stop_x, tol) in [
         ("contact", text.to_string(), 0.55 - 0.23 - 0.058, 0.005),
         (
             "rollers",
             text.replace("Rapier()", "Rapier(wheels: Rollers)"),
             0.55 - 0.23 - 0.029,
-            0.008,
+            0.002,
         ),
     ] {
         let scene = Scene::parse(&text, "wall.ron").unwrap();

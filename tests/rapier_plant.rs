@@ -47,8 +47,8 @@ fn contact_wheels_move_the_chassis_at_the_commanded_twist() {
     );
 }
 
-/// The figures: 2 % and 1°, for the roller wheels too (measured: within 0.16 % and 0.12°;
-/// the rotation's centre moves 0.1 mm). Slow twists (2 cm/s) are where jammed rollers showed.
+/// The figures: 2 % and 1°, for the roller wheels too (measured: within 0.38 % and 0.056°;
+/// the rotation's centre moves 0.2 mm). Slow twists (2 cm/s) are where jammed rollers showed.
 #[test]
 fn roller_wheels_move_the_chassis_at_the_commanded_twist_and_the_rollers_turn() {
     commanded_twists_are_met(

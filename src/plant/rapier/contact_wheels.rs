@@ -31,7 +31,7 @@ impl RapierPlant {
                 .friction_combine_rule(CoefficientCombineRule::Min)
                 .collision_groups(InteractionGroups::new(
                     WHEEL_GROUP,
-                    GROUND_GROUP,
+                    SOLID_GROUPS,
                     InteractionTestMode::And,
                 )),
             Some(body),

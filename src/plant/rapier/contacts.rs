@@ -16,7 +16,7 @@ impl RapierPlant {
             robot_body.insert(r.chassis);
             for w in &r.wheels {
                 robot_body.insert(w.body);
-                robot_body.extend(w.rollers.iter().map(|(b, ..)| *b));
+                robot_body.extend(w.row_links.iter().map(|l| l.body));
             }
         }
         let mut marks = Vec::new();

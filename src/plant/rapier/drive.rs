@@ -10,6 +10,7 @@ impl RapierPlant {
     pub(super) fn actuate(&mut self) {
         for ri in 0..self.robots.len() {
             if self.settings.wheels == WheelModel::Rollers {
+                self.seat_rollers(ri);
                 self.set_roller_friction(ri);
             }
             let (chassis_rot, chassis_angvel) = {

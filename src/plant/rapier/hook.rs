@@ -35,7 +35,8 @@ pub(super) const KEEP_ANGLE_RAD: f64 = (22.5 + 0.5) * std::f64::consts::PI / 180
 /// turn in place ran 29 % slow and its centre wandered 17 cm in 25 s. A rigid wheel touches the
 /// ground on the roller under its hub only, so only that roller keeps its ground contact (both
 /// rollers there are on the round envelope, so the hand-over is smooth), and that contact gets
-/// the friction of the ground zone it lies in. Obstacles are not filtered: they see every roller.
+/// the friction of the ground zone it lies in. Obstacles never meet the rollers (they meet the
+/// wheel's envelope on the hub), so the hook sees ground contacts only.
 pub(super) struct RollerGroundContacts<'a> {
     pub(super) ground: ColliderHandle,
     pub(super) ground_mu: f64,

@@ -13,11 +13,13 @@
 //! axis t_i (limit min(F_T, μ·N), the rollers' friction). N is the wheel's normal force of the
 //! previous step; both motors are off while the wheel is in the air.
 //!
-//! Wheel model `rollers`: each wheel is one multibody — the hub as its root (tied to the chassis by
-//! an impulse joint) and two staggered rows of four barrel rollers, each on a revolute joint about
-//! its own axis with dry joint friction standing for F_T. The rollers' contacts with the ground are
-//! real Rapier contacts with the ground's (or the zone's) μ; a contact hook keeps only the roller
-//! under the hub on the ground, as on a rigid wheel (see `RollerGroundContacts`).
+//! Wheel model `rollers`: two staggered rows of four barrel rollers on each hub, each turning about
+//! its own axis against dry joint friction standing for F_T. Each wheel is one multibody — the hub
+//! as its root (tied to the chassis by an impulse joint) and one roller link a row, re-seated on the
+//! row's roller nearest the ground as the hub turns (the rollers off the ground spin down by
+//! themselves; see `roller_wheels`). The rollers' contacts with the ground are real Rapier contacts
+//! with the ground's (or the zone's) μ; a contact hook keeps only the roller under the hub on the
+//! ground, as on a rigid wheel (see `RollerGroundContacts`). Obstacles meet the wheel's envelope.
 //!
 //! Everything Rapier stays in this module: the rest of the crate sees poses and twists in f64.
 //! Here: the world, its robots, payloads and the `Plant` interface; `drive` the motors before a
@@ -144,25 +146,49 @@ const OBSTACLE_MU: f32 = 0.5;
 const GROUND_GROUP: Group = Group::GROUP_1;
 const CHASSIS_GROUP: Group = Group::GROUP_2;
 const WHEEL_GROUP: Group = Group::GROUP_3;
+const OBSTACLE_GROUP: Group = Group::GROUP_4;
+/// What stands on the ground and the ground itself: chassis, payloads and `contact` wheels meet both.
+const SOLID_GROUPS: Group = GROUND_GROUP.union(OBSTACLE_GROUP);
 
 #[derive(Debug)]
 struct Wheel {
     /// The hub body (for `rollers`, the root of the wheel's multibody).
     body: RigidBodyHandle,
     contact: Option<ContactWheel>,
-    /// The wheel's roller links (empty for `contact`), each with its joint frame's rotation in the
-    /// hub frame and its angle about its own axis (rad, unwrapped step by step).
-    rollers: Vec<(RigidBodyHandle, Rotation, f64)>,
-    /// The multibody joint of the first roller, to reach the wheel's multibody.
+    /// The wheel's rollers (empty for `contact`), row by row.
+    rollers: Vec<Roller>,
+    /// One multibody link a row, seated on the roller of its row nearest the ground.
+    row_links: Vec<RowLink>,
+    /// The multibody joint of the first roller link, to reach the wheel's multibody.
     roller_joint: Option<MultibodyJointHandle>,
-    /// Each roller's degree of freedom in the wheel's multibody, in the order of `rollers`.
-    roller_dofs: Vec<usize>,
     /// Hub axis in the chassis frame (−t_i).
     axis_local: Vector,
     /// The hub frame in the chassis frame: its x axis is the hub axis.
     hub_rotation: Rotation,
     /// Hub angle relative to the chassis (rad), unwrapped step by step.
     angle_rad: f64,
+}
+
+/// One roller of a `rollers` wheel.
+#[derive(Debug, Clone, Copy)]
+struct Roller {
+    /// Its joint frame on the hub (x its own axis).
+    frame: Pose,
+    /// Its angle about its own axis (rad, unwrapped step by step).
+    angle_rad: f64,
+    /// Its spin about its own axis relative to the hub (rad/s).
+    rate_rad_s: f64,
+}
+
+/// A roller link of a wheel's multibody, standing for one roller of its row at a time.
+#[derive(Debug, Clone, Copy)]
+struct RowLink {
+    body: RigidBodyHandle,
+    /// Its link in the wheel's multibody and its degree of freedom there.
+    link_id: usize,
+    dof: usize,
+    /// The roller (index in the wheel's `rollers`) it stands for now.
+    seated: usize,
 }
 
 #[derive(Debug)]
@@ -267,7 +293,7 @@ impl RapierPlant {
                     .position(pose)
                     .friction(OBSTACLE_MU)
                     .collision_groups(InteractionGroups::new(
-                        GROUND_GROUP,
+                        OBSTACLE_GROUP,
                         Group::ALL,
                         InteractionTestMode::And,
                     )),
@@ -319,7 +345,7 @@ impl RapierPlant {
         };
         let chassis_groups = InteractionGroups::new(
             CHASSIS_GROUP,
-            others | GROUND_GROUP,
+            others | SOLID_GROUPS,
             InteractionTestMode::And,
         );
         let yaw = Rotation::from_rotation_z(state.pose.z as f32);
@@ -357,13 +383,14 @@ impl RapierPlant {
                 WheelModel::Rollers => {
                     let m_h = m_w - (2 * ROLLERS_PER_ROW) as f64 * ROLLER_MASS_KG;
                     let rh = ROLLER_CENTRE_RADIUS * r;
+                    let (m_idle, j_axial, j_planar) = rollers_on_hub(r);
                     MassProperties::new(
                         Vector::ZERO,
-                        m_h as f32,
+                        (m_h + m_idle) as f32,
                         v3(
-                            0.5 * m_h * rh * rh,
-                            0.25 * m_h * rh * rh,
-                            0.25 * m_h * rh * rh,
+                            0.5 * m_h * rh * rh + j_axial,
+                            0.25 * m_h * rh * rh + j_planar,
+                            0.25 * m_h * rh * rh + j_planar,
                         ),
                     )
                 }
@@ -385,8 +412,8 @@ impl RapierPlant {
                 body,
                 contact: None,
                 rollers: Vec::new(),
+                row_links: Vec::new(),
                 roller_joint: None,
-                roller_dofs: Vec::new(),
                 axis_local: hub_rot * Vector::X,
                 hub_rotation: hub_rot,
                 angle_rad: 0.0,
@@ -448,7 +475,7 @@ impl RapierPlant {
             ))
             .collision_groups(InteractionGroups::new(
                 CHASSIS_GROUP,
-                others | GROUND_GROUP,
+                others | SOLID_GROUPS,
                 InteractionTestMode::And,
             )),
             Some(chassis),
@@ -504,6 +531,11 @@ impl Plant for RapierPlant {
         self.world.step_with_events(&hook, &());
         self.read_normals(dt_s as f32);
         self.t_s += dt_s;
+        if self.settings.wheels == WheelModel::Rollers {
+            for ri in 0..self.robots.len() {
+                self.turn_rollers(ri, dt_s);
+            }
+        }
         for (i, r) in self.robots.iter_mut().enumerate() {
             let c = &self.world.bodies[r.chassis];
             let (p, v) = (c.translation(), c.linvel());
@@ -517,11 +549,6 @@ impl Plant for RapierPlant {
                 let q = (chassis_rot * w.hub_rotation).inverse() * hub_rot;
                 let raw = 2.0 * f64::from(q.x).atan2(f64::from(q.w));
                 w.angle_rad += wrap_angle(raw - w.angle_rad);
-                for (body, frame, angle) in &mut w.rollers {
-                    let q = (hub_rot * *frame).inverse() * *self.world.bodies[*body].rotation();
-                    let raw = 2.0 * f64::from(q.x).atan2(f64::from(q.w));
-                    *angle += wrap_angle(raw - *angle);
-                }
             }
             let reason = if !(p.is_finite() && v.is_finite() && r.theta_rad.is_finite()) {
                 Some("the state is not finite".to_string())
@@ -651,7 +678,7 @@ impl Plant for RapierPlant {
         }
         wheels
             .iter()
-            .map(|w| w.rollers.iter().map(|r| r.2).collect())
+            .map(|w| w.rollers.iter().map(|r| r.angle_rad).collect())
             .collect()
     }
 

@@ -1,7 +1,17 @@
 //! `rollers` wheels: each wheel one multibody, the hub its root and two staggered rows of barrel
 //! rollers on revolute joints with dry joint friction standing for F_T (see the plant's module
-//! docs). This file builds them and sets their friction; which roller touches the ground is the
-//! contact hook's (`hook.rs`).
+//! docs). This file builds them, seats each row's link under the hub, sets their friction and
+//! turns the rollers that are off the ground; which roller touches the ground is the contact
+//! hook's (`hook.rs`).
+//!
+//! A wheel has eight rollers but its multibody only two roller links, one per row: the link stands
+//! for whichever roller of its row is nearest straight down, and is re-seated on the next roller of
+//! the row when the hub has turned that one nearer (at 45° from the bottom, where neither roller
+//! touches: the ground contact is kept within 23°, on the other row's roller). The six rollers off
+//! the ground only spin down under their joint friction, which is integrated here, and their mass
+//! rides on the hub (and most of the links' too: see `LINK_MASS_SHARE`). A wheel is then a multibody of 8 degrees of freedom instead of 14, and Rapier
+//! rebuilds and factors its mass matrix every step (measured: 60 % of a roller step with eight
+//! links). Obstacles meet the wheel's envelope (a round cylinder on the hub), not the rollers.
 
 use super::*;
 
@@ -31,10 +41,11 @@ pub(super) const ROLLER_ROW_OFFSET_M: f64 = 0.0;
 pub(super) const ROLLER_SURFACE_MU: f32 = 100.0;
 
 impl RapierPlant {
-    /// Two staggered rows of barrel rollers on the hub, each on a revolute multibody joint about its
-    /// own axis (the wheel's tangent there), with dry joint friction standing for F_T. A roller's
-    /// surface is the part of the sphere of radius r around the hub centre that its sector covers,
-    /// ρ(s) = √(r² − s²) − R_c at distance s along its axis, so the wheel's envelope stays round.
+    /// Two staggered rows of barrel rollers on the hub, each row one link on a revolute multibody
+    /// joint about the roller's own axis (the wheel's tangent there), with dry joint friction
+    /// standing for F_T. A roller's surface is the part of the sphere of radius r around the hub
+    /// centre that its sector covers, ρ(s) = √(r² − s²) − R_c at distance s along its axis, so the
+    /// wheel's envelope stays round.
     pub(super) fn add_rollers(
         &mut self,
         wheel: &mut Wheel,
@@ -51,17 +62,7 @@ impl RapierPlant {
             axis_offset: rc as f32,
             half_length: s_max as f32,
         });
-        let m = ROLLER_MASS_KG;
-        let props = MassProperties::new(
-            Vector::ZERO,
-            m as f32,
-            v3(
-                0.5 * m * rho0 * rho0,
-                m * (3.0 * rho0 * rho0 + 4.0 * s_max * s_max) / 12.0,
-                m * (3.0 * rho0 * rho0 + 4.0 * s_max * s_max) / 12.0,
-            ),
-        );
-        let groups = InteractionGroups::new(WHEEL_GROUP, GROUND_GROUP, InteractionTestMode::And);
+        let props = roller_link_mass_properties(r);
         for row in 0..2 {
             let axial = if row == 0 {
                 ROLLER_ROW_OFFSET_M
@@ -74,39 +75,68 @@ impl RapierPlant {
                 // In the hub frame (x = hub axis): centre, outward normal n, roller axis t = x̂ × n.
                 let n = Vector::new(0.0, beta.cos() as f32, beta.sin() as f32);
                 let t = Vector::X.cross(n);
-                let frame = Pose::from_parts(
-                    Vector::X * axial as f32 + n * rc as f32,
-                    Rotation::from_mat3(&Mat3::from_cols(t, n, t.cross(n))),
-                );
-                let body = self.world.insert_body(
-                    RigidBodyBuilder::dynamic()
-                        .pose(wheel_pose * frame)
-                        .additional_mass_properties(props)
-                        .can_sleep(false)
-                        .allow_fast_rotation(true),
-                );
-                let (hub_index, hub_generation) = wheel.body.into_raw_parts();
-                self.world.insert_collider(
-                    ColliderBuilder::new(shape.clone())
-                        .density(0.0)
-                        // The hub this roller turns on, for the ground-contact hook.
-                        .user_data(u128::from(hub_index) | (u128::from(hub_generation) << 32))
-                        .active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS)
-                        .friction(ROLLER_SURFACE_MU)
-                        .friction_combine_rule(CoefficientCombineRule::Min)
-                        .collision_groups(groups),
-                    Some(body),
-                );
-                let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
-                    .local_frame1(frame)
-                    .local_frame2(Pose::IDENTITY)
-                    .build();
-                if let Some(h) = self.world.insert_multibody_joint(wheel.body, body, joint) {
-                    wheel.roller_joint.get_or_insert(h);
-                }
-                wheel.rollers.push((body, frame.rotation, 0.0));
+                wheel.rollers.push(Roller {
+                    frame: Pose::from_parts(
+                        Vector::X * axial as f32 + n * rc as f32,
+                        Rotation::from_mat3(&Mat3::from_cols(t, n, t.cross(n))),
+                    ),
+                    angle_rad: 0.0,
+                    rate_rad_s: 0.0,
+                });
             }
         }
+        let (hub_index, hub_generation) = wheel.body.into_raw_parts();
+        let groups = InteractionGroups::new(WHEEL_GROUP, GROUND_GROUP, InteractionTestMode::And);
+        for row in 0..2 {
+            let (seated, _) = seat_under(wheel_pose.rotation, row);
+            let frame = wheel.rollers[seated].frame;
+            let body = self.world.insert_body(
+                RigidBodyBuilder::dynamic()
+                    .pose(wheel_pose * frame)
+                    .additional_mass_properties(props)
+                    .can_sleep(false)
+                    .allow_fast_rotation(true),
+            );
+            self.world.insert_collider(
+                ColliderBuilder::new(shape.clone())
+                    .density(0.0)
+                    // The hub this roller turns on, for the ground-contact hook.
+                    .user_data(u128::from(hub_index) | (u128::from(hub_generation) << 32))
+                    .active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS)
+                    .friction(ROLLER_SURFACE_MU)
+                    .friction_combine_rule(CoefficientCombineRule::Min)
+                    .collision_groups(groups),
+                Some(body),
+            );
+            let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+                .local_frame1(frame)
+                .local_frame2(Pose::IDENTITY)
+                .build();
+            if let Some(h) = self.world.insert_multibody_joint(wheel.body, body, joint) {
+                wheel.roller_joint.get_or_insert(h);
+            }
+            wheel.row_links.push(RowLink {
+                body,
+                link_id: 0,
+                dof: 0,
+                seated,
+            });
+        }
+        // The wheel's envelope for obstacles: the rollers sweep a torus around the hub (centres on
+        // a circle of radius R_c, radius r − R_c across), whose convex hull is a disc of radius R_c
+        // rounded by r − R_c. Parry's cylinders stand on their y axis; the hub axis is x.
+        self.world.insert_collider(
+            ColliderBuilder::round_cylinder(1e-4, rc as f32, rho0 as f32)
+                .rotation(Vector::Z * -std::f32::consts::FRAC_PI_2)
+                .density(0.0)
+                .friction(OBSTACLE_MU)
+                .collision_groups(InteractionGroups::new(
+                    WHEEL_GROUP,
+                    OBSTACLE_GROUP,
+                    InteractionTestMode::And,
+                )),
+            Some(wheel.body),
+        );
         // Zero damping (Rapier gives multibody joints 0.1, which stops free rollers) and the spin
         // armature; the joints' dry friction is set before every step (`set_roller_friction`).
         let Some((mb, _)) = wheel
@@ -116,17 +146,79 @@ impl RapierPlant {
             return;
         };
         mb.damping_mut().fill(0.0);
-        wheel.roller_dofs = wheel
-            .rollers
-            .iter()
-            .map(|&(b, _, _)| {
-                mb.links()
-                    .find(|l| l.rigid_body_handle() == b)
-                    .map_or(0, |l| l.assembly_id())
-            })
-            .collect();
-        for &dof in &wheel.roller_dofs {
-            mb.armature_mut()[dof] = ROLLER_ARMATURE_KG_M2 as f32;
+        for link in &mut wheel.row_links {
+            if let Some(l) = mb.links().find(|l| l.rigid_body_handle() == link.body) {
+                (link.link_id, link.dof) = (l.link_id(), l.assembly_id());
+            }
+            mb.armature_mut()[link.dof] = ROLLER_ARMATURE_KG_M2 as f32;
+        }
+    }
+
+    /// Re-seats each row's link of robot `ri` on the roller of its row nearest straight down,
+    /// before a step: the outgoing roller keeps its angle and spin, the incoming one brings its
+    /// own, and the link's body is moved to where that roller sits on the hub.
+    pub(super) fn seat_rollers(&mut self, ri: usize) {
+        let world = &mut self.world;
+        for w in &mut self.robots[ri].wheels {
+            let Some((mb, _)) = w
+                .roller_joint
+                .and_then(|h| world.multibody_joints.get_mut(h))
+            else {
+                continue;
+            };
+            let hub_rotation = *world.bodies[w.body].rotation();
+            let mut moved = false;
+            for (row, link) in w.row_links.iter_mut().enumerate() {
+                let (seat, off) = seat_under(hub_rotation, row);
+                if seat == link.seated
+                    || off > std::f64::consts::FRAC_PI_4 - 0.5 * RESEAT_MARGIN_RAD
+                {
+                    continue;
+                }
+                let rate = mb.generalized_velocity()[link.dof];
+                w.rollers[link.seated].rate_rad_s = f64::from(rate);
+                let incoming = &w.rollers[seat];
+                let Some(l) = mb.link_mut(link.link_id) else {
+                    continue;
+                };
+                l.joint.data.local_frame1 = incoming.frame;
+                // Joint coordinates are f32: keep the angle small.
+                let q = wrap_angle(incoming.angle_rad) as f32;
+                let dq = q - l.joint.coords()[3];
+                l.joint.apply_displacement(&[dq]);
+                mb.generalized_velocity_mut()[link.dof] = incoming.rate_rad_s as f32;
+                link.seated = seat;
+                moved = true;
+            }
+            if moved {
+                mb.forward_kinematics(&world.bodies, true);
+                let hub = &world.bodies[w.body];
+                let (hub_angvel, hub_rot) = (hub.angvel(), *hub.rotation());
+                let at: Vec<_> = w
+                    .row_links
+                    .iter()
+                    .filter_map(|link| {
+                        let pose = *mb.link(link.link_id)?.local_to_world();
+                        let spin = f64::from(mb.generalized_velocity()[link.dof]);
+                        let axis = hub_rot * w.rollers[link.seated].frame.rotation * Vector::X;
+                        let angvel = hub_angvel + axis * spin as f32;
+                        Some((
+                            link.body,
+                            pose,
+                            hub.velocity_at_point(pose.translation),
+                            angvel,
+                        ))
+                    })
+                    .collect();
+                // Through the setters, so that the colliders follow before the next collision pass.
+                for (body, pose, linvel, angvel) in at {
+                    if let Some(b) = world.bodies.get_mut(body) {
+                        b.set_position(pose, false);
+                        b.set_linvel(linvel, false);
+                        b.set_angvel(angvel, false);
+                    }
+                }
+            }
         }
     }
 
@@ -149,10 +241,46 @@ impl RapierPlant {
                 continue;
             };
             let hub = &self.world.bodies[w.body];
-            for (&(b, _, _), &dof) in w.rollers.iter().zip(&w.roller_dofs) {
-                let cos_gamma = f64::from(cos_from_straight_down(hub, &self.world.bodies[b]));
+            for link in &w.row_links {
+                let cos_gamma =
+                    f64::from(cos_from_straight_down(hub, &self.world.bodies[link.body]));
                 let rho = (r * cos_gamma - rc).max(rho_end);
-                mb.frictions_mut()[dof] = (ft * rho) as f32;
+                mb.frictions_mut()[link.dof] = (ft * rho) as f32;
+            }
+        }
+    }
+
+    /// After a step: each roller's angle about its own axis, read from its link for the seated
+    /// ones; the rollers off the ground spin down under their joint friction, F_T·ρ at the roller's
+    /// end (an airborne roller is never nearer the bottom than 45°, where ρ is smaller).
+    pub(super) fn turn_rollers(&mut self, ri: usize, dt_s: f64) {
+        let robot = &mut self.robots[ri];
+        let ft = transverse_friction_n(robot.friction);
+        let r = robot.params.wheel_radius_m;
+        let rho_end = r * ROLLER_HALF_ANGLE_RAD.cos() - ROLLER_CENTRE_RADIUS * r;
+        let inertia = roller_inertia_kg_m2(r).0 + ROLLER_ARMATURE_KG_M2;
+        let dw = ft * rho_end / inertia * dt_s;
+        for w in &mut robot.wheels {
+            let Some((mb, _)) = w
+                .roller_joint
+                .and_then(|h| self.world.multibody_joints.get(h))
+            else {
+                continue;
+            };
+            let hub_rot = *self.world.bodies[w.body].rotation();
+            for (i, roller) in w.rollers.iter_mut().enumerate() {
+                if let Some(link) = w.row_links.iter().find(|l| l.seated == i) {
+                    let q = (hub_rot * roller.frame.rotation).inverse()
+                        * *self.world.bodies[link.body].rotation();
+                    let raw = 2.0 * f64::from(q.x).atan2(f64::from(q.w));
+                    roller.angle_rad += wrap_angle(raw - roller.angle_rad);
+                    roller.rate_rad_s = f64::from(mb.generalized_velocity()[link.dof]);
+                } else {
+                    let w0 = roller.rate_rad_s;
+                    let w1 = w0.signum() * (w0.abs() - dw).max(0.0);
+                    roller.angle_rad += 0.5 * (w0 + w1) * dt_s;
+                    roller.rate_rad_s = w1;
+                }
             }
         }
     }
@@ -160,14 +288,137 @@ impl RapierPlant {
     /// Spin rates (rad/s) of wheel `wheel`'s rollers about their own axes, relative to the hub;
     /// empty for `contact` wheels.
     pub fn roller_rates_rad_s(&self, robot: usize, wheel: usize) -> Vec<f64> {
-        let w = &self.robots[robot].wheels[wheel];
-        let hub = &self.world.bodies[w.body];
-        w.rollers
+        self.robots[robot].wheels[wheel]
+            .rollers
             .iter()
-            .map(|&(b, _, _)| {
-                let rb = &self.world.bodies[b];
-                f64::from((rb.angvel() - hub.angvel()).dot(*rb.rotation() * Vector::X))
-            })
+            .map(|r| r.rate_rad_s)
             .collect()
+    }
+}
+
+/// The roller of row `row` (its index in the wheel's `rollers`) whose centre is nearest straight
+/// down for a hub turned to `hub_rotation` (world frame; the hub axis is its x), and how far that
+/// centre is from straight down (rad, at most 45°).
+fn seat_under(hub_rotation: Rotation, row: usize) -> (usize, f64) {
+    let down = hub_rotation.inverse() * -Vector::Z;
+    let beta = f64::from(down.z).atan2(f64::from(down.y));
+    let per_row = ROLLERS_PER_ROW as f64;
+    let x = beta / std::f64::consts::TAU * per_row - 0.5 * row as f64;
+    let j = x.round();
+    let off = (x - j).abs() * std::f64::consts::TAU / per_row;
+    (row * ROLLERS_PER_ROW + j.rem_euclid(per_row) as usize, off)
+}
+
+/// A row's link moves to the next roller only once that one is this much nearer the bottom than
+/// the seated one (rad): a hub at rest with two rollers of a row 45° either side must not swap
+/// them every step.
+const RESEAT_MARGIN_RAD: f64 = 1.0 * std::f64::consts::PI / 180.0;
+
+/// A roller's inertia (kg·m²) about its own axis and across it: a cylinder of the barrel's mid
+/// radius and its length.
+fn roller_inertia_kg_m2(wheel_radius_m: f64) -> (f64, f64) {
+    let rho0 = (1.0 - ROLLER_CENTRE_RADIUS) * wheel_radius_m;
+    let s_max = wheel_radius_m * ROLLER_HALF_ANGLE_RAD.sin();
+    let m = ROLLER_MASS_KG;
+    (
+        0.5 * m * rho0 * rho0,
+        m * (3.0 * rho0 * rho0 + 4.0 * s_max * s_max) / 12.0,
+    )
+}
+
+/// The share of its roller's mass (and of its inertia across its axis) that a roller link
+/// carries; the rest rides on the hub, spread around it. A link sits below the hub, and a wheel
+/// whose mass is off its axis is turned by gravity: with whole rollers as links, a robot strafing
+/// along one hub axis (that wheel idle, held only by its motor's damping) crept 4 mm/s sideways and
+/// turned 1.1° in 15 s. The roller's spin inertia about its own axis stays on the link.
+const LINK_MASS_SHARE: f64 = 0.01;
+
+/// A roller link's mass properties in its own frame (axis x).
+fn roller_link_mass_properties(wheel_radius_m: f64) -> MassProperties {
+    let (spin, transverse) = roller_inertia_kg_m2(wheel_radius_m);
+    let s = LINK_MASS_SHARE;
+    MassProperties::new(
+        Vector::ZERO,
+        (s * ROLLER_MASS_KG) as f32,
+        v3(spin, s * transverse, s * transverse),
+    )
+}
+
+/// What the hub carries of its rollers: their mass less the links' shares, spread evenly around
+/// it at R_c — mass (kg) and inertia (kg·m²) about the hub axis and about an axis in the wheel's
+/// plane.
+pub(super) fn rollers_on_hub(wheel_radius_m: f64) -> (f64, f64, f64) {
+    let n = (2 * ROLLERS_PER_ROW) as f64 - 2.0 * LINK_MASS_SHARE;
+    let rc = ROLLER_CENTRE_RADIUS * wheel_radius_m;
+    let (spin, transverse) = roller_inertia_kg_m2(wheel_radius_m);
+    let m = ROLLER_MASS_KG;
+    // About the hub axis each roller's transverse axis is parallel to it; about an axis in the
+    // wheel's plane, averaged around the ring, half the ring term and the mean of its own two.
+    let axial = n * (m * rc * rc + transverse);
+    let planar = n * 0.5 * (m * rc * rc + spin + transverse);
+    (n * m, axial, planar)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::{Friction, Plant, RapierSettings, RobotState};
+    use crate::robot::RobotParams;
+
+    /// Driving straight ahead turns wheels 2 and 3 through several roller pitches: their row links
+    /// must be re-seated as they go, each standing within 46° of straight down at every step, on a
+    /// wheel of 8 degrees of freedom, while all eight rollers keep their angles for drawing.
+    #[test]
+    fn each_row_link_stays_on_the_roller_nearest_the_ground_as_the_hub_turns() {
+        let mut plant = RapierPlant::new(
+            RapierSettings {
+                wheels: WheelModel::Rollers,
+                ..RapierSettings::default()
+            },
+            ROLLERS_DT_S,
+            [(RobotParams::PAPER, Friction::None, RobotState::default())],
+        );
+        plant.set_voltages(0, [0.0, 8.0, -8.0]);
+        let mut seats = std::collections::BTreeSet::new();
+        // Re-seated before a step once the seated roller is half the margin past 45°; a step
+        // turns these hubs by under 0.5°.
+        let limit = (45.5f64.to_radians() + 0.5 * RESEAT_MARGIN_RAD).cos() as f32;
+        for _ in 0..3000 {
+            plant.step(ROLLERS_DT_S).unwrap();
+            for (wi, w) in plant.robots[0].wheels.iter().enumerate() {
+                let hub = &plant.world.bodies[w.body];
+                for link in &w.row_links {
+                    let cos = cos_from_straight_down(hub, &plant.world.bodies[link.body]);
+                    assert!(
+                        cos >= limit,
+                        "wheel {wi}: a row link {} rad from the bottom",
+                        cos.acos()
+                    );
+                    seats.insert((wi, link.seated));
+                }
+                let (mb, _) = plant
+                    .world
+                    .multibody_joints
+                    .get(w.roller_joint.unwrap())
+                    .unwrap();
+                assert_eq!(mb.ndofs(), 8);
+            }
+        }
+        let turned = plant.wheel_angles_rad(0);
+        assert!(turned[1].abs() > 2.0 && turned[2].abs() > 2.0, "{turned:?}");
+        // Each of wheels 2 and 3 turned over 2 rad (more than a full pitch of each row): most of
+        // their eight rollers have been seated.
+        for wi in [1, 2] {
+            let n = seats.iter().filter(|(w, _)| *w == wi).count();
+            assert!(n >= 6, "wheel {wi}: only {n} rollers were ever seated");
+        }
+        assert_eq!(
+            plant
+                .roller_angles_rad(0)
+                .iter()
+                .map(Vec::len)
+                .collect::<Vec<_>>(),
+            [8, 8, 8]
+        );
     }
 }
