@@ -162,6 +162,21 @@ impl Inner {
     }
 
     fn chunk(&mut self, n: u64) -> PyResult<()> {
+        if !self.python_controllers {
+            // All at once: a fleet of robots that never meet runs on every core. A failed tick
+            // writes no rows, as below.
+            let (rows, record) = (&mut self.rows, self.record);
+            let r = self.sim.advance_by(n, &mut |row| {
+                if record {
+                    rows.push(*row);
+                }
+            });
+            if let Err(e) = r {
+                self.stopped = Some(e.to_string());
+                return Err(sim_error(e));
+            }
+            return Ok(());
+        }
         for _ in 0..n {
             let before = self.rows.len();
             let (rows, record) = (&mut self.rows, self.record);

@@ -178,139 +178,230 @@ fn wheel_increments(l: f64, r: f64, (s, c): (f64, f64), dz: &Vec3) -> [f64; 3] {
     rows.map(|(a, b)| (a * dz[0] + b * dz[1] + l * dz[2]) * inv_r)
 }
 
-impl Plant for AnalyticPlant {
-    fn name(&self) -> &'static str {
-        "analytic"
+impl Body {
+    /// One RK4 step of this robot; `robot` and `t_s` (the step's start) name it in an error.
+    fn step(&mut self, robot: usize, t_s: f64, dt_s: f64) -> Result<(), PlantError> {
+        let (next, trig) = rk4(self, dt_s);
+        // Branch-free over all six; NaN fails `<`, as does a runaway state.
+        let finite = next
+            .pose
+            .iter()
+            .chain(next.twist.iter())
+            .fold(true, |ok, v| ok & (v.abs() < 1e9));
+        if !finite {
+            return Err(PlantError::Diverged {
+                robot,
+                t_s: t_s + dt_s,
+                detail: format!(
+                    "state pose {:?}, twist {:?}",
+                    next.pose.as_slice(),
+                    next.twist.as_slice()
+                ),
+            });
+        }
+        let dphi = wheel_increments(
+            self.params.base_radius_m,
+            self.params.wheel_radius_m,
+            trig,
+            &(next.pose - self.state.pose),
+        );
+        for (a, d) in self.wheel_angles_rad.iter_mut().zip(dphi) {
+            *a += d;
+        }
+        self.state = next;
+        Ok(())
     }
+
+    /// The model's wheel forces at each wheel's ground point: drive d_i·(α·U_i − β·V_i − F_Wi),
+    /// roller friction −F_Ti·t_i, and a third of the weight.
+    fn contacts(&self, marks: &mut Vec<ContactMark>) {
+        use crate::robot::{drive_direction_world, roller_axis_world};
+        let b = self;
+        let (p, z1, z2) = (&b.params, b.state.pose, b.state.twist);
+        let coulomb = |f: f64, v: f64| match b.friction {
+            Friction::None => 0.0,
+            Friction::Constant { force_n } => force_n,
+            Friction::Coulomb { smoothing_mps, .. } => f * (v / smoothing_mps).tanh(),
+        };
+        let (fw, ft) = match b.friction {
+            Friction::Coulomb {
+                wheel_n,
+                transverse_n,
+                ..
+            } => (wheel_n, transverse_n),
+            _ => (0.0, 0.0),
+        };
+        for i in 0..3 {
+            let d = drive_direction_world(z1.z, i);
+            let t = roller_axis_world(z1.z, i);
+            let v = d.x * z2.x + d.y * z2.y + p.base_radius_m * z2.z;
+            let slide = t.x * z2.x + t.y * z2.y;
+            let drive = b.model.alpha_u[i] - p.beta_n_s_per_m * v - coulomb(fw, v);
+            let side = coulomb(ft, slide);
+            marks.push(ContactMark {
+                point_m: [
+                    z1.x + p.base_radius_m * t.x,
+                    z1.y + p.base_radius_m * t.y,
+                    0.0,
+                ],
+                force_n: [
+                    d.x * drive - t.x * side,
+                    d.y * drive - t.y * side,
+                    p.mass_kg * 9.81 / 3.0,
+                ],
+            });
+        }
+    }
+}
+
+/// A run of consecutive robots of an [`AnalyticPlant`], lent out as a plant of its own so that
+/// runs step on separate threads ([`Plant::split_independent`]). Robots keep their indices in the
+/// whole plant: this lane holds robots `first..first + len`, and asking it for any other panics.
+#[derive(Debug)]
+struct AnalyticLane<'a> {
+    first: usize,
+    bodies: &'a mut [Body],
+    t_s: f64,
+}
+
+impl AnalyticPlant {
+    fn body(&self, robot: usize) -> &Body {
+        &self.bodies[robot]
+    }
+
+    fn body_mut(&mut self, robot: usize) -> &mut Body {
+        &mut self.bodies[robot]
+    }
+
+    fn all_bodies(&mut self) -> (usize, &mut [Body], &mut f64) {
+        (0, &mut self.bodies, &mut self.t_s)
+    }
+}
+
+impl AnalyticLane<'_> {
+    fn body(&self, robot: usize) -> &Body {
+        &self.bodies[robot - self.first]
+    }
+
+    fn body_mut(&mut self, robot: usize) -> &mut Body {
+        &mut self.bodies[robot - self.first]
+    }
+
+    fn all_bodies(&mut self) -> (usize, &mut [Body], &mut f64) {
+        (self.first, self.bodies, &mut self.t_s)
+    }
+}
+
+/// The `Plant` methods of the whole analytic plant and of its lanes, through `body`, `body_mut`
+/// and `all_bodies` (index of the first robot, the robots, the clock).
+macro_rules! body_plant_methods {
+    () => {
+        fn name(&self) -> &'static str {
+            "analytic"
+        }
+
+        fn state(&self, robot: usize) -> RobotState {
+            self.body(robot).state
+        }
+
+        fn set_voltages(&mut self, robot: usize, u_v: [f64; 3]) {
+            let b = self.body_mut(robot);
+            b.model.alpha_u = u_v.map(|u| b.params.alpha_n_per_v * u);
+        }
+
+        fn step(&mut self, dt_s: f64) -> Result<(), PlantError> {
+            let (first, bodies, t_s) = self.all_bodies();
+            for (i, b) in bodies.iter_mut().enumerate() {
+                b.step(first + i, *t_s, dt_s)?;
+            }
+            *t_s += dt_s;
+            Ok(())
+        }
+
+        fn mass_properties(&self, robot: usize) -> (f64, f64) {
+            let p = &self.body(robot).params;
+            (p.mass_kg, p.inertia_kg_m2)
+        }
+
+        fn set_mass_properties(&mut self, robot: usize, mass_kg: f64, inertia_kg_m2: f64) {
+            let b = self.body_mut(robot);
+            b.params.mass_kg = mass_kg;
+            b.params.inertia_kg_m2 = inertia_kg_m2;
+            b.model = StepModel {
+                alpha_u: b.model.alpha_u,
+                ..StepModel::new(&b.params, b.friction, &Vec3::zeros())
+            };
+        }
+
+        fn set_friction(&mut self, robot: usize, friction: Friction) {
+            let b = self.body_mut(robot);
+            b.friction = friction;
+            b.model = StepModel {
+                alpha_u: b.model.alpha_u,
+                ..StepModel::new(&b.params, friction, &Vec3::zeros())
+            };
+        }
+
+        fn friction(&self, robot: usize) -> Friction {
+            self.body(robot).friction
+        }
+
+        fn wheel_angles_rad(&self, robot: usize) -> [f64; 3] {
+            self.body(robot).wheel_angles_rad
+        }
+
+        fn apply_impulse(&mut self, robot: usize, impulse_n_s: [f64; 2]) {
+            let b = self.body_mut(robot);
+            b.state.twist.x += impulse_n_s[0] / b.params.mass_kg;
+            b.state.twist.y += impulse_n_s[1] / b.params.mass_kg;
+        }
+    };
+}
+
+impl Plant for AnalyticPlant {
+    body_plant_methods!();
 
     fn robot_count(&self) -> usize {
         self.bodies.len()
     }
 
-    fn state(&self, robot: usize) -> RobotState {
-        self.bodies[robot].state
-    }
-
-    fn set_voltages(&mut self, robot: usize, u_v: [f64; 3]) {
-        let b = &mut self.bodies[robot];
-        b.model.alpha_u = u_v.map(|u| b.params.alpha_n_per_v * u);
-    }
-
-    fn step(&mut self, dt_s: f64) -> Result<(), PlantError> {
-        for (i, b) in self.bodies.iter_mut().enumerate() {
-            let (next, trig) = rk4(b, dt_s);
-            // Branch-free over all six; NaN fails `<`, as does a runaway state.
-            let finite = next
-                .pose
-                .iter()
-                .chain(next.twist.iter())
-                .fold(true, |ok, v| ok & (v.abs() < 1e9));
-            if !finite {
-                return Err(PlantError::Diverged {
-                    robot: i,
-                    t_s: self.t_s + dt_s,
-                    detail: format!(
-                        "state pose {:?}, twist {:?}",
-                        next.pose.as_slice(),
-                        next.twist.as_slice()
-                    ),
-                });
-            }
-            let dphi = wheel_increments(
-                b.params.base_radius_m,
-                b.params.wheel_radius_m,
-                trig,
-                &(next.pose - b.state.pose),
-            );
-            for (a, d) in b.wheel_angles_rad.iter_mut().zip(dphi) {
-                *a += d;
-            }
-            b.state = next;
-        }
-        self.t_s += dt_s;
-        Ok(())
-    }
-
-    fn mass_properties(&self, robot: usize) -> (f64, f64) {
-        let p = &self.bodies[robot].params;
-        (p.mass_kg, p.inertia_kg_m2)
-    }
-
-    fn set_mass_properties(&mut self, robot: usize, mass_kg: f64, inertia_kg_m2: f64) {
-        let b = &mut self.bodies[robot];
-        b.params.mass_kg = mass_kg;
-        b.params.inertia_kg_m2 = inertia_kg_m2;
-        b.model = StepModel {
-            alpha_u: b.model.alpha_u,
-            ..StepModel::new(&b.params, b.friction, &Vec3::zeros())
-        };
-    }
-
-    fn set_friction(&mut self, robot: usize, friction: Friction) {
-        let b = &mut self.bodies[robot];
-        b.friction = friction;
-        b.model = StepModel {
-            alpha_u: b.model.alpha_u,
-            ..StepModel::new(&b.params, friction, &Vec3::zeros())
-        };
-    }
-
-    fn friction(&self, robot: usize) -> Friction {
-        self.bodies[robot].friction
-    }
-
-    /// The model's wheel forces at each wheel's ground point: drive d_i·(α·U_i − β·V_i − F_Wi),
-    /// roller friction −F_Ti·t_i, and a third of the weight.
     fn contacts(&self) -> Vec<ContactMark> {
-        use crate::robot::{drive_direction_world, roller_axis_world};
         let mut marks = Vec::with_capacity(3 * self.bodies.len());
         for b in &self.bodies {
-            let (p, z1, z2) = (&b.params, b.state.pose, b.state.twist);
-            let coulomb = |f: f64, v: f64| match b.friction {
-                Friction::None => 0.0,
-                Friction::Constant { force_n } => force_n,
-                Friction::Coulomb { smoothing_mps, .. } => f * (v / smoothing_mps).tanh(),
-            };
-            let (fw, ft) = match b.friction {
-                Friction::Coulomb {
-                    wheel_n,
-                    transverse_n,
-                    ..
-                } => (wheel_n, transverse_n),
-                _ => (0.0, 0.0),
-            };
-            for i in 0..3 {
-                let d = drive_direction_world(z1.z, i);
-                let t = roller_axis_world(z1.z, i);
-                let v = d.x * z2.x + d.y * z2.y + p.base_radius_m * z2.z;
-                let slide = t.x * z2.x + t.y * z2.y;
-                let drive = b.model.alpha_u[i] - p.beta_n_s_per_m * v - coulomb(fw, v);
-                let side = coulomb(ft, slide);
-                marks.push(ContactMark {
-                    point_m: [
-                        z1.x + p.base_radius_m * t.x,
-                        z1.y + p.base_radius_m * t.y,
-                        0.0,
-                    ],
-                    force_n: [
-                        d.x * drive - t.x * side,
-                        d.y * drive - t.y * side,
-                        p.mass_kg * 9.81 / 3.0,
-                    ],
-                });
-            }
+            b.contacts(&mut marks);
         }
         marks
     }
 
-    fn wheel_angles_rad(&self, robot: usize) -> [f64; 3] {
-        self.bodies[robot].wheel_angles_rad
+    /// The robots never meet: each lane is a run of them with the plant's clock.
+    fn split_independent(&mut self, ends: &[usize]) -> Option<Vec<Box<dyn Plant + '_>>> {
+        let mut lanes: Vec<Box<dyn Plant + '_>> = Vec::with_capacity(ends.len());
+        let (mut rest, mut first) = (&mut self.bodies[..], 0);
+        for &end in ends {
+            let (lane, tail) = rest.split_at_mut(end.clamp(first, first + rest.len()) - first);
+            lanes.push(Box::new(AnalyticLane {
+                first,
+                bodies: lane,
+                t_s: self.t_s,
+            }));
+            (rest, first) = (tail, end);
+        }
+        Some(lanes)
     }
 
-    fn apply_impulse(&mut self, robot: usize, impulse_n_s: [f64; 2]) {
-        let b = &mut self.bodies[robot];
-        b.state.twist.x += impulse_n_s[0] / b.params.mass_kg;
-        b.state.twist.y += impulse_n_s[1] / b.params.mass_kg;
+    fn advance_clock(&mut self, steps: u64, dt_s: f64) {
+        // The same sums as `steps` calls of `step`, so that errors name the same times.
+        for _ in 0..steps {
+            self.t_s += dt_s;
+        }
+    }
+}
+
+impl Plant for AnalyticLane<'_> {
+    body_plant_methods!();
+
+    fn robot_count(&self) -> usize {
+        self.bodies.len()
     }
 }
 

@@ -167,4 +167,15 @@ pub trait Plant: Send {
     fn chassis_height_m(&self, _robot: usize) -> Option<f64> {
         None
     }
+    /// For plants whose robots never act on one another: the robots in consecutive runs (run k
+    /// ends before robot `ends[k]`), each lent out as a plant of its own that holds and steps only
+    /// its robots (asked by their indices in the whole plant), so that runs can step on separate
+    /// threads. `None` where robots interact. When the lanes are done, the caller moves the plant's
+    /// clock on by the steps they took with [`Plant::advance_clock`].
+    fn split_independent(&mut self, _ends: &[usize]) -> Option<Vec<Box<dyn Plant + '_>>> {
+        None
+    }
+    /// Moves the plant's clock on by `steps` of `dt_s`, which its lanes took (see
+    /// [`Plant::split_independent`]).
+    fn advance_clock(&mut self, _steps: u64, _dt_s: f64) {}
 }

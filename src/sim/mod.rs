@@ -7,6 +7,7 @@
 //! end (CLI, tests, benchmarks) drives this `Sim`. It owns time, events, the zero-order hold of the
 //! controllers and the metrics; the plant owns the physics.
 
+mod lanes;
 mod snapshots;
 mod systems;
 mod views;
@@ -141,6 +142,8 @@ pub struct Sim {
     next_event: usize,
     clock: Clock,
     queries: Queries,
+    /// Threads a batch of ticks may run the robots on (`lanes`); 1 for one.
+    lanes: usize,
 }
 
 /// The systems' queries, prepared once: hecs then skips matching archetypes on every tick, which
@@ -172,6 +175,7 @@ const REFERENCE_PATH_POINTS: usize = 400;
 const REFERENCE_WINDOW_S: f64 = 90.0;
 
 /// Fixed-step time keeping, and when the controllers tick and telemetry is written.
+#[derive(Clone)]
 struct Clock {
     dt_s: f64,
     control_rate_hz: f64,
@@ -435,6 +439,7 @@ impl Sim {
             events,
             next_event: 0,
             queries: Queries::default(),
+            lanes: lanes::lane_count(scene.robots.len(), !rapier, ONE_OF_MANY.get()),
             clock: Clock {
                 dt_s: scene.dt_s,
                 control_rate_hz: scene.control_rate_hz,
@@ -474,6 +479,9 @@ impl Sim {
         controller: Box<dyn Controller>,
     ) -> Result<(), SimError> {
         let mut controller = Some(controller);
+        // A user's law may not be safe to call from several threads at once (a Python function
+        // takes the interpreter's lock): such runs keep to one.
+        self.lanes = 1;
         for (n, drive) in self.world.query_mut::<(&Name, &mut Drive)>() {
             if n.0 == name
                 && let Some(c) = controller.take()
@@ -644,10 +652,7 @@ impl Sim {
 
     /// Runs to the end, handing every telemetry row to `record`.
     pub fn run(&mut self, record: &mut dyn FnMut(&Row)) -> Result<(), SimError> {
-        while !self.is_done() {
-            self.advance(record)?;
-        }
-        Ok(())
+        self.advance_by(u64::MAX, record)
     }
 
     /// One tick: events → sense → reference → control → actuate → step → record. After the last

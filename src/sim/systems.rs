@@ -163,12 +163,29 @@ pub(super) fn before_step(
     control: Option<f64>,
 ) {
     for (id, drive, tracking, sensed, log) in q.query_mut(world) {
-        sense_system(id, sensed, plant, t);
-        reference_system(tracking, sensed, t);
-        if let Some(control_dt) = control {
-            control_system(drive, sensed, log, t, control_dt);
-            actuate_system(id, drive, sensed, plant, t);
-        }
+        tick_robot(id, drive, tracking, sensed, log, plant, t, control);
+    }
+}
+
+/// sense → reference → (on control ticks, `control` being the tick's hold) control → actuate,
+/// for one robot.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(super) fn tick_robot(
+    id: &RobotId,
+    drive: &mut Drive,
+    tracking: &Tracking,
+    sensed: &mut Sensed,
+    log: &mut Log,
+    plant: &mut dyn Plant,
+    t: f64,
+    control: Option<f64>,
+) {
+    sense_system(id, sensed, plant, t);
+    reference_system(tracking, sensed, t);
+    if let Some(control_dt) = control {
+        control_system(drive, sensed, log, t, control_dt);
+        actuate_system(id, drive, sensed, plant, t);
     }
 }
 
@@ -205,32 +222,52 @@ pub(super) fn record_system(
 ) {
     let mut record = record;
     for (id, drive, tracking, sensed, log) in q.query_mut(world) {
-        let error = observe(&mut log.metrics, tracking, t, sensed);
-        if let Some(rec) = record.as_mut() {
-            if log.trail_keep.take() {
-                log.trail.push([sensed.state.pose.x, sensed.state.pose.y]);
-                log.measured_trail
-                    .push([sensed.measured.pose.x, sensed.measured.pose.y]);
-                if log.trail_keep.full(log.trail.len()) {
-                    crate::thin::halve(&mut log.trail);
-                    crate::thin::halve(&mut log.measured_trail);
-                }
-            }
-            let (mass_kg, inertia_kg_m2) = plant.mass_properties(id.0);
-            rec(&Row {
-                t_s: t,
-                robot: id.0,
-                state: sensed.state,
-                measured: sensed.measured,
-                reference: sensed.reference,
-                error,
-                output: drive.output,
-                estimates: drive.controller.estimates(),
-                mass_kg,
-                inertia_kg_m2,
-            });
+        let row = record_robot(id, drive, tracking, sensed, log, plant, t, record.is_some());
+        if let (Some(rec), Some(row)) = (record.as_mut(), row) {
+            rec(&row);
         }
     }
+}
+
+/// One robot's metrics from this tick, and on telemetry ticks (`row`) its trail point and row.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(super) fn record_robot(
+    id: &RobotId,
+    drive: &Drive,
+    tracking: &Tracking,
+    sensed: &Sensed,
+    log: &mut Log,
+    plant: &dyn Plant,
+    t: f64,
+    row: bool,
+) -> Option<Row> {
+    let error = observe(&mut log.metrics, tracking, t, sensed);
+    if !row {
+        return None;
+    }
+    if log.trail_keep.take() {
+        log.trail.push([sensed.state.pose.x, sensed.state.pose.y]);
+        log.measured_trail
+            .push([sensed.measured.pose.x, sensed.measured.pose.y]);
+        if log.trail_keep.full(log.trail.len()) {
+            crate::thin::halve(&mut log.trail);
+            crate::thin::halve(&mut log.measured_trail);
+        }
+    }
+    let (mass_kg, inertia_kg_m2) = plant.mass_properties(id.0);
+    Some(Row {
+        t_s: t,
+        robot: id.0,
+        state: sensed.state,
+        measured: sensed.measured,
+        reference: sensed.reference,
+        error,
+        output: drive.output,
+        estimates: drive.controller.estimates(),
+        mass_kg,
+        inertia_kg_m2,
+    })
 }
 
 /// Feeds one sample to a robot's metrics; returns the pose error (heading wrapped).

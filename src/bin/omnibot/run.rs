@@ -14,6 +14,9 @@ use std::io::{BufWriter, IsTerminal};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+/// Ticks between updates of the progress bar.
+const PROGRESS_STEPS: u64 = 8192;
+
 /// Files of `--out DIR`, written beside their final names and renamed into place when complete,
 /// so that an interrupted or failed run never leaves a half-written file under a final name.
 struct OutDir {
@@ -192,7 +195,21 @@ pub fn run(
                 write_error = Some(e);
             }
         };
-        if let Err(e) = sim.advance(&mut record) {
+        // Runs that take frames go tick by tick; the rest to the next progress update at once
+        // (robots that never meet run on every core then).
+        let (done, _) = sim.progress();
+        let steps = if matches!(
+            pictures,
+            Some(RunPictures {
+                frames: Some(_),
+                ..
+            })
+        ) {
+            1
+        } else {
+            PROGRESS_STEPS - done % PROGRESS_STEPS
+        };
+        if let Err(e) = sim.advance_by(steps, &mut record) {
             bar.finish_and_clear();
             let mut failure = sim_failure(e);
             if let Some(o) = out_dir {
@@ -214,7 +231,7 @@ pub fn run(
             return Err(failure);
         }
         let (done, _) = sim.progress();
-        if done % 8192 == 0 {
+        if done % PROGRESS_STEPS == 0 {
             // Only runs that last longer than a second get a bar.
             if show_bar && bar.is_hidden() && start.elapsed() > Duration::from_secs(1) {
                 bar.set_draw_target(ProgressDrawTarget::stderr());
