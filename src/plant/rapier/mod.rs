@@ -24,17 +24,20 @@
 //! Everything Rapier stays in this module: the rest of the crate sees poses and twists in f64.
 //! Here: the world, its robots, payloads and the `Plant` interface; `drive` the motors before a
 //! step; `contact_wheels` and `roller_wheels` the two wheel models; `hook` the rollers' ground
-//! contacts; `contacts` what the robots touch, for drawing.
+//! contacts; `payloads` the boxes put on the chassis; `contacts` what the robots touch, for
+//! drawing.
 
 use super::barrel::Barrel;
 mod contact_wheels;
 mod contacts;
 mod drive;
 mod hook;
+mod payloads;
 mod roller_wheels;
 
 use contact_wheels::*;
 use hook::*;
+use payloads::Payload;
 pub use roller_wheels::ROLLERS_DT_S;
 use roller_wheels::*;
 
@@ -138,9 +141,6 @@ impl Default for RapierSettings {
 const ALLOWED_PENETRATION_M: f32 = 1.0e-4;
 /// Half height of the chassis collider (m); it rides at the wheel centres' height.
 const CHASSIS_HALF_HEIGHT_M: f32 = 0.03;
-/// Payload boxes: side of their square footprint (m) and density (kg/m³), which sets their height.
-const PAYLOAD_SIDE_M: f64 = 0.25;
-const PAYLOAD_DENSITY_KG_M3: f64 = 800.0;
 /// Friction of obstacles' surfaces.
 const OBSTACLE_MU: f32 = 0.5;
 const GROUND_GROUP: Group = Group::GROUP_1;
@@ -202,16 +202,6 @@ struct Robot {
     theta_rad: f64,
     /// Payload bodies fixed on the chassis, in the order they were put on.
     payloads: Vec<Payload>,
-}
-
-/// A box fixed on top of a chassis.
-#[derive(Debug)]
-struct Payload {
-    /// Its box, a collider of the chassis body.
-    collider: ColliderHandle,
-    mass_kg: f64,
-    inertia_kg_m2: f64,
-    size_m: [f64; 3],
 }
 
 /// Robots simulated by Rapier.
@@ -435,62 +425,6 @@ impl RapierPlant {
         });
     }
 
-    /// A box of `mass_kg` fixed on top of robot `robot`'s chassis (0.25 m square, as tall as a
-    /// density of 800 kg/m³ makes it); the robot's total mass and inertia grow by the payload's.
-    fn put_payload(&mut self, robot: usize, mass_kg: f64, inertia_kg_m2: f64) {
-        let chassis = self.robots[robot].chassis;
-        let side = PAYLOAD_SIDE_M;
-        let height = (mass_kg / (PAYLOAD_DENSITY_KG_M3 * side * side)).clamp(0.02, 0.5);
-        let j_own = if inertia_kg_m2 > 0.0 {
-            inertia_kg_m2
-        } else {
-            mass_kg * side * side / 6.0
-        };
-        let i_xy = mass_kg * (side * side + height * height) / 12.0;
-        let offset = v3(
-            0.0,
-            0.0,
-            f64::from(CHASSIS_HALF_HEIGHT_M) + 0.5 * height + 0.001,
-        );
-        let others = if self.settings.robots_collide {
-            CHASSIS_GROUP
-        } else {
-            Group::NONE
-        };
-        // A collider of the chassis body itself, carrying the payload's mass: rigidly on board.
-        // (A body of its own fixed by a joint was held only as stiffly as one solver iteration
-        // holds a joint: three 10 kg boxes on a 35 kg robot rocked, and the controller chattered
-        // between the voltage limits on 66 % of its ticks.)
-        let collider = self.world.insert_collider(
-            ColliderBuilder::cuboid(
-                (0.5 * side) as f32,
-                (0.5 * side) as f32,
-                (0.5 * height) as f32,
-            )
-            .translation(offset)
-            .mass_properties(MassProperties::new(
-                Vector::ZERO,
-                mass_kg as f32,
-                v3(i_xy, i_xy, j_own),
-            ))
-            .collision_groups(InteractionGroups::new(
-                CHASSIS_GROUP,
-                others | SOLID_GROUPS,
-                InteractionTestMode::And,
-            )),
-            Some(chassis),
-        );
-        let p = &mut self.robots[robot];
-        p.payloads.push(Payload {
-            collider,
-            mass_kg,
-            inertia_kg_m2: j_own,
-            size_m: [side, side, height],
-        });
-        p.params.mass_kg += mass_kg;
-        p.params.inertia_kg_m2 += j_own;
-    }
-
     fn ground_mu(&self, x: f64, y: f64) -> f64 {
         ground_mu_at(&self.settings.zones, self.settings.ground_mu, x, y)
     }
@@ -593,50 +527,11 @@ impl Plant for RapierPlant {
     }
 
     fn add_payload(&mut self, robot: usize, mass_kg: f64, inertia_kg_m2: f64) {
-        if mass_kg > 0.0 {
-            return self.put_payload(robot, mass_kg, inertia_kg_m2);
-        }
-        // Taking one off: the last payload of that mass leaves; anything else changes the chassis.
-        let last = self.robots[robot]
-            .payloads
-            .last()
-            .map(|p| (p.mass_kg, p.collider));
-        if let Some((m, collider)) = last
-            && (m + mass_kg).abs() < 1e-9
-        {
-            if let Some(p) = self.robots[robot].payloads.pop() {
-                let params = &mut self.robots[robot].params;
-                params.mass_kg -= p.mass_kg;
-                params.inertia_kg_m2 -= p.inertia_kg_m2;
-            }
-            let w = &mut self.world;
-            w.colliders.remove(
-                collider,
-                &mut w.islands,
-                &mut w.bodies,
-                &mut w.soft_bodies,
-                true,
-            );
-            return;
-        }
-        let (m, j) = self.mass_properties(robot);
-        self.set_mass_properties(robot, m + mass_kg, j + inertia_kg_m2);
+        self.change_payload(robot, mass_kg, inertia_kg_m2);
     }
 
     fn payloads(&self, robot: usize) -> Vec<PayloadBox> {
-        self.robots[robot]
-            .payloads
-            .iter()
-            .map(|p| {
-                let b = self.world.colliders[p.collider].position();
-                let (t, x) = (b.translation, b.rotation * Vector::X);
-                PayloadBox {
-                    center_m: [t.x, t.y, t.z].map(f64::from),
-                    size_m: p.size_m,
-                    yaw_rad: f64::from(x.y.atan2(x.x)),
-                }
-            })
-            .collect()
+        self.payload_boxes(robot)
     }
 
     fn set_friction(&mut self, robot: usize, friction: Friction) {
