@@ -237,7 +237,7 @@ fn robot_steps_per_s(rapier: bool, rollers: bool) -> f64 {
     match (rapier, rollers) {
         (false, _) => 3e6,
         (true, false) => 1.5e5,
-        (true, true) => 1.1e4,
+        (true, true) => 4.2e4,
     }
 }
 
