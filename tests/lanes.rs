@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{omnibot_env, temp_dir};
+use common::{run_on_threads, temp_dir};
 use omnibot::scene::Scene;
 use omnibot::sim::{PlantChoice, Row, Sim};
 
@@ -115,26 +115,15 @@ fn a_fleet_run_by_the_cli_writes_the_same_files_on_one_thread_and_two() {
     let dir = temp_dir("lanes");
     let scene = dir.join("fleet.ron");
     std::fs::write(&scene, fleet(8, 4.0, false)).unwrap();
-    let run = |threads: &str| {
-        let out = dir.join(format!("out-{threads}"));
-        let o = omnibot_env(
-            &[
-                "run",
-                scene.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-                "--no-render",
-            ],
-            &[("RAYON_NUM_THREADS", threads)],
-        );
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let read = |f: &str| std::fs::read_to_string(out.join(f)).unwrap();
-        let mut summary: serde_json::Value = serde_json::from_str(&read("summary.json")).unwrap();
+    let run = |threads: usize| {
+        let (telemetry, summary) =
+            run_on_threads(&scene, &dir.join(format!("out-{threads}")), threads);
+        let mut summary: serde_json::Value = serde_json::from_str(&summary).unwrap();
         // The one figure that is the machine's, not the run's.
         summary["wall_time_s"] = serde_json::Value::Null;
-        (read("telemetry.csv"), summary)
+        (telemetry, summary)
     };
-    let (one, two) = (run("1"), run("2"));
+    let (one, two) = (run(1), run(2));
     assert!(
         one.0.lines().count() > 8 * 400,
         "{} rows",

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{omnibot_env, temp_dir};
+use common::{run_on_threads, temp_dir};
 use std::path::Path;
 
 /// `n` robots 3 m apart on `wheels`, each on the paper's ellipse around its start, with a payload
@@ -44,23 +44,8 @@ fn run(dir: &Path, name: &str, text: &str, threads: usize) -> (String, serde_jso
     let scene = dir.join(format!("{name}.ron"));
     std::fs::write(&scene, text).unwrap();
     let out = dir.join(format!("{name}-{threads}"));
-    let threads = threads.to_string();
-    let o = omnibot_env(
-        &[
-            "run",
-            scene.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--no-render",
-        ],
-        &[("RAYON_NUM_THREADS", &threads)],
-    );
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
-    (
-        std::fs::read_to_string(out.join("telemetry.csv")).unwrap(),
-        serde_json::from_str(&summary).unwrap(),
-    )
+    let (telemetry, summary) = run_on_threads(&scene, &out, threads);
+    (telemetry, serde_json::from_str(&summary).unwrap())
 }
 
 fn rms_last_half(summary: &serde_json::Value) -> Vec<f64> {

@@ -11,6 +11,9 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use std::sync::Mutex;
 
+/// Two numpy vectors, as `pose` returns them.
+type ArrayPair<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
 /// What episodes are drawn from and how they are scored, checked once (`omnibot.env` builds it).
 #[pyclass(name = "_EnvConfig", module = "omnibot", frozen)]
 pub struct PyEnvConfig {
@@ -148,10 +151,7 @@ impl PyKiwiEnv {
     }
 
     /// The robot's pose and goal now (for `info`): pose (3), reference pose (3).
-    fn pose<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    fn pose<'py>(&self, py: Python<'py>) -> PyResult<ArrayPair<'py>> {
         let g = lock(&self.inner)?;
         let v = g
             .env
@@ -239,7 +239,7 @@ impl PyVecEnv {
             None => m.env.reset(seed, &mut obs),
         })
         .map_err(env_error)?;
-        Ok(PyArray1::from_vec(py, obs).reshape([n, OBS_DIM])?)
+        PyArray1::from_vec(py, obs).reshape([n, OBS_DIM])
     }
 
     /// (obs (N, 12), rewards (N,), terminated (N,), truncated (N,)) for actions (N, 3).

@@ -10,6 +10,9 @@ use pyo3::types::PyDict;
 use rayon::prelude::*;
 use serde_json::Value;
 
+/// A sweep's plan: base scene (JSON text), parameters as (name, path), runs as dicts.
+type SweepTable<'py> = (String, Vec<(String, String)>, Vec<Bound<'py, PyDict>>);
+
 fn plan(params: &[(String, String)], plant: Option<&str>) -> PyResult<SweepPlan> {
     Ok(SweepPlan {
         params: params
@@ -42,7 +45,7 @@ pub fn sweep_plan<'py>(
     runs_per_point: u64,
     seed: u64,
     plant: Option<&str>,
-) -> PyResult<(String, Vec<(String, String)>, Vec<Bound<'py, PyDict>>)> {
+) -> PyResult<SweepTable<'py>> {
     let scene = crate::scene::scene_arg(Some(scene), None)?;
     if params.is_empty() {
         return Err(PyValueError::new_err(

@@ -19,6 +19,25 @@ pub fn omnibot(args: &[&str]) -> Output {
     omnibot_env(args, &[])
 }
 
+/// `omnibot run SCENE --out OUT --no-render` on `threads` threads (`RAYON_NUM_THREADS`); fails the
+/// test if the run fails. Returns (telemetry.csv, summary.json) as written.
+pub fn run_on_threads(scene: &Path, out: &Path, threads: usize) -> (String, String) {
+    let threads = threads.to_string();
+    let o = omnibot_env(
+        &[
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--no-render",
+        ],
+        &[("RAYON_NUM_THREADS", &threads)],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let read = |f: &str| std::fs::read_to_string(out.join(f)).unwrap();
+    (read("telemetry.csv"), read("summary.json"))
+}
+
 /// An empty folder of its own for this test binary and `name`.
 pub fn temp_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!(
