@@ -91,7 +91,7 @@ impl Sim {
 
     /// Events due now, then up to `max_steps` ticks in lanes, stopping before the next event's
     /// tick; the final row if that was the run's last tick. Returns the ticks run (0: the plant
-    /// cannot be split, nothing was done).
+    /// would not split; the tick's events are done and the caller runs the tick alone).
     fn advance_stretch(
         &mut self,
         max_steps: u64,
@@ -100,10 +100,8 @@ impl Sim {
         let dt = self.clock.dt_s;
         let t = self.clock.time_s();
         let robots = self.names.len();
-        let lanes = self.lanes.min(robots / MIN_ROBOTS_PER_LANE).max(1);
-        if lanes < 2 {
-            return Ok(0);
-        }
+        // At most one lane per `MIN_ROBOTS_PER_LANE` robots already (`lane_count`).
+        let lanes = self.lanes;
         let ends: Vec<usize> = (1..=lanes).map(|k| k * robots / lanes).collect();
         events_system(
             &mut self.world,

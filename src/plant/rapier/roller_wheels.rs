@@ -175,8 +175,7 @@ impl RapierPlant {
                 {
                     continue;
                 }
-                let rate = mb.generalized_velocity()[link.dof];
-                w.rollers[link.seated].rate_rad_s = f64::from(rate);
+                // The outgoing roller's angle and spin were kept after the last step (`turn_rollers`).
                 let incoming = &w.rollers[seat];
                 let Some(l) = mb.link_mut(link.link_id) else {
                     continue;
