@@ -7,9 +7,9 @@
 use bytemuck::cast;
 use wide::{f64x2, i64x2};
 
-const LN2_HI: f64 = 6.931_471_803_691_238e-1;
-const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
 const LOG2_E: f64 = std::f64::consts::LOG2_E;
+/// The factor [`tanh2_scaled`] takes for tanh(x) itself: −2·log₂e.
+pub const TANH_UNIT: f64 = -2.0 * LOG2_E;
 
 /// tanh(x) (one lane of [`tanh2`]; same accuracy).
 #[inline(always)]
@@ -17,41 +17,60 @@ pub fn tanh(x: f64) -> f64 {
     tanh2(f64x2::splat(x)).to_array()[0]
 }
 
-/// tanh of six numbers in place, two lanes at a time (see [`tanh2`]).
-#[inline(always)]
-pub fn tanh6(x: &mut [f64; 6]) {
-    for pair in x.chunks_exact_mut(2) {
-        let t = tanh2(f64x2::new([pair[0], pair[1]])).to_array();
-        pair.copy_from_slice(&t);
-    }
-}
-
-/// tanh of both lanes of an SSE2 register: e^(−2|x|) by Cody–Waite reduction to |r| ≤ ln2/2 and
-/// a degree-9 Taylor core in Estrin form (no table, so both lanes stay in the register; the RK4
-/// stages are serial, so the short dependency chain matters). Absolute error below 1e-11
-/// (measured 4.6e-12): a 5 N friction force is off by less than 1e-10 N. Degree 11 would give
-/// 1e-14 at 4 % of the whole simulation step.
+/// tanh of both lanes of an SSE2 register (see [`tanh2_scaled`]).
 #[inline(always)]
 pub fn tanh2(x: f64x2) -> f64x2 {
+    tanh2_scaled(x, TANH_UNIT)
+}
+
+/// tanh(v·k) for both lanes of `v`, given `c` = −2·k·log₂e (k > 0; [`tanh_factor`]), so that a
+/// friction law tanh(v/ε) costs no multiplication of its own. tanh(|x|) = (1 − e)/(1 + e) with
+/// e = 2^w, w = −2·|x|·log₂e clamped to |x| ≤ 20 (beyond, tanh rounds to ±1): w = k + f with k an
+/// integer and |f| ≤ ½, 2^k built from its exponent bits, 2^f a degree-9 Taylor polynomial of
+/// f·ln2 in Estrin form (no table, so both lanes stay in the register; the RK4 stages are serial,
+/// so the short dependency chain matters). Absolute error below 1e-11 (measured 4.6e-12; the
+/// rounding of w adds ~1e-14): a 5 N friction force is off by less than 1e-10 N.
+#[inline(always)]
+pub fn tanh2_scaled(v: f64x2, c: f64) -> f64x2 {
+    tanh2_scaled_abs(v, c).copysign(v)
+}
+
+/// |tanh(v·k)| (see [`tanh2_scaled`]): a caller that multiplies the result by a magnitude can give
+/// that magnitude v's sign beforehand, off the dependency chain.
+#[inline(always)]
+pub fn tanh2_scaled_abs(v: f64x2, c: f64) -> f64x2 {
     const SHIFTER: f64 = 6_755_399_441_055_744.0;
+    // −2·20·log₂e: tanh(20) is 1 − 8e-18, which rounds to 1.
+    const W_MIN: f64 = -40.0 * LOG2_E;
     let s = f64x2::splat;
-    let a = x.abs().fast_min(s(20.0));
-    let z = a * s(-2.0);
-    let shifted = z * s(LOG2_E) + s(SHIFTER);
+    let w = (v.abs() * s(c)).fast_max(s(W_MIN));
+    let shifted = w + s(SHIFTER);
     let kf = shifted - s(SHIFTER);
     let k = cast::<f64x2, i64x2>(shifted) - i64x2::splat(SHIFTER.to_bits() as i64);
-    let r = (z - kf * s(LN2_HI)) - kf * s(LN2_LO);
-    let (r2, lin) = (r * r, |c0: f64, c1: f64| s(c0) + s(c1) * r);
-    let r4 = r2 * r2;
-    let s0 = lin(1.0, 1.0) + lin(1.0 / 2.0, 1.0 / 6.0) * r2;
-    let s1 = lin(1.0 / 24.0, 1.0 / 120.0) + lin(1.0 / 720.0, 1.0 / 5_040.0) * r2;
-    let s2 = lin(1.0 / 40_320.0, 1.0 / 362_880.0);
-    let p = (s0 + s1 * r4) + s2 * (r4 * r4);
+    let f = w - kf;
+    // 2^f = Σ (f·ln2)ⁿ/n!, the powers of ln2 folded into the coefficients.
+    const L: [f64; 10] = {
+        let ln2 = std::f64::consts::LN_2;
+        let mut c = [1.0; 10];
+        let mut n = 1;
+        while n < 10 {
+            c[n] = c[n - 1] * ln2 / n as f64;
+            n += 1;
+        }
+        c
+    };
+    let (f2, lin) = (f * f, |i: usize| s(L[i]) + s(L[i + 1]) * f);
+    let f4 = f2 * f2;
+    let p = (lin(0) + lin(2) * f2) + (lin(4) + lin(6) * f2) * f4 + lin(8) * (f4 * f4);
     // 2^k with k ∈ [−58, 0] is a normal number: build it from its exponent bits.
     let scale = cast::<i64x2, f64x2>((k + i64x2::splat(1023)) << 52u32);
     let e = p * scale;
-    let t = (s(1.0) - e) / (s(1.0) + e);
-    t.copysign(x)
+    (s(1.0) - e) / (s(1.0) + e)
+}
+
+/// The `c` of [`tanh2_scaled`] for tanh(v·k).
+pub fn tanh_factor(k: f64) -> f64 {
+    TANH_UNIT * k
 }
 
 /// (sin x, cos x) with absolute error below 1e-15 for |x| ≤ 1e5 (the standard library beyond):
@@ -143,13 +162,21 @@ mod tests {
             0.0, -0.0, 1e-300, -1e-12, 0.37, -5.5, 19.99, 20.0, -25.0, 1e9, 3.0, -0.001,
         ];
         let want = lanes.map(f64::tanh);
-        for six in lanes.chunks_exact_mut(6) {
-            let mut a: [f64; 6] = six.try_into().unwrap();
-            tanh6(&mut a);
-            six.copy_from_slice(&a);
+        for pair in lanes.chunks_exact_mut(2) {
+            let t = tanh2(f64x2::new([pair[0], pair[1]])).to_array();
+            pair.copy_from_slice(&t);
         }
         for (g, w) in lanes.iter().zip(want) {
             assert!((g - w).abs() < 1e-11, "{g} vs {w}");
+        }
+        // A friction law's tanh(v/ε), its 1/ε folded into the factor.
+        let eps = 0.005;
+        let c = tanh_factor(1.0 / eps);
+        for i in -20_000..=20_000 {
+            let v = i as f64 * 7.3e-6;
+            let [a, b] = tanh2_scaled(f64x2::new([v, -3.0 * v]), c).to_array();
+            assert!((a - (v / eps).tanh()).abs() < 1e-11, "v = {v}");
+            assert!((b - (-3.0 * v / eps).tanh()).abs() < 1e-11, "v = {v}");
         }
         let mut worst2 = 0.0f64;
         for i in -200_000..=200_000 {

@@ -2,8 +2,9 @@
 //! Voltages are held constant over a step (the controller is a zero-order hold).
 
 use super::{ContactMark, Friction, Plant, PlantError, RobotState};
-use crate::fastmath::{rotate_sin_cos, sin_cos, tanh6};
+use crate::fastmath::{rotate_sin_cos, sin_cos, tanh_factor, tanh2_scaled_abs};
 use crate::robot::{RobotParams, Vec3};
+use wide::f64x2;
 
 const SIN_60: f64 = 0.866_025_403_784_438_6;
 
@@ -65,14 +66,15 @@ struct StepModel {
     inv_m: f64,
     inv_j: f64,
     friction: Friction,
-    inv_smoothing: f64,
+    /// The factor of `tanh2_scaled` for tanh(v/smoothing), Coulomb friction only.
+    tanh_c: f64,
 }
 
 impl StepModel {
     fn new(p: &RobotParams, friction: Friction, u: &Vec3) -> Self {
         let l = p.base_radius_m;
-        let inv_smoothing = match friction {
-            Friction::Coulomb { smoothing_mps, .. } => 1.0 / smoothing_mps,
+        let tanh_c = match friction {
+            Friction::Coulomb { smoothing_mps, .. } => tanh_factor(1.0 / smoothing_mps),
             _ => 0.0,
         };
         StepModel {
@@ -83,27 +85,38 @@ impl StepModel {
             inv_m: 1.0 / p.mass_kg,
             inv_j: 1.0 / p.inertia_kg_m2,
             friction,
-            inv_smoothing,
+            tanh_c,
         }
     }
 
-    /// M⁻¹·(Pᵀ(θ)·(α·U − F_W) − B·Z₂ − [Σ F_Ti·t_i ; 0]) at heading (sin θ, cos θ), written out:
-    /// this is the hot loop.
+    /// M⁻¹·(Pᵀ(θ)·(α·U − F_W) − B·Z₂ − [Σ F_Ti·t_i ; 0]) at heading (sin θ, cos θ).
     #[inline(always)]
-    fn accel(&self, (s, c): (f64, f64), z2: &Vec3) -> Vec3 {
-        let l = self.l;
-        // Rows of P(θ): rolling directions R(θ)·D_i and L (see robot::p_matrix).
-        let d = [
-            (-s, c),
-            (-(SIN_60 * c - 0.5 * s), -(0.5 * c + SIN_60 * s)),
-            (SIN_60 * c + 0.5 * s, -(0.5 * c - SIN_60 * s)),
-        ];
-        // Roller axes t_i = (cos(θ+φ_i), sin(θ+φ_i)), φ = 0°, 120°, 240°.
-        let t = [
-            (c, s),
-            (-0.5 * c - SIN_60 * s, -0.5 * s + SIN_60 * c),
-            (-0.5 * c + SIN_60 * s, -0.5 * s - SIN_60 * c),
-        ];
+    fn accel(&self, sc: (f64, f64), z2: &Vec3) -> Vec3 {
+        self.accel_of(sc, z2, self.forces(sc, z2))
+    }
+
+    /// The same from the stage's forces ([`StepModel::forces`]).
+    #[inline(always)]
+    fn accel_of(&self, (s, c): (f64, f64), z2: &Vec3, (fbx, fby, wsum): (f64, f64, f64)) -> Vec3 {
+        Vec3::new(
+            ((c * fbx - s * fby) - self.b_xy * z2[0]) * self.inv_m,
+            ((s * fbx + c * fby) - self.b_xy * z2[1]) * self.inv_m,
+            (self.l * wsum - self.b_theta * z2[2]) * self.inv_j,
+        )
+    }
+
+    /// Model (4)'s forces at heading (sin θ, cos θ) and twist `z2`, written out in the body frame,
+    /// where the wheels' rolling directions D_i and roller axes T_i are constants (P(θ)'s rows are
+    /// R(θ)·D_i): F_b = Σ D_i·w_i − Σ T_i·F_Ti (N) and Σ w_i (N; the torque is L·Σ w_i), with
+    /// w_i = α·U_i − F_Wi. This is the hot loop.
+    #[inline(always)]
+    fn forces(&self, (s, c): (f64, f64), z2: &Vec3) -> (f64, f64, f64) {
+        // v_b = R(θ)ᵀ·ṗ.
+        let bx = c * z2[0] + s * z2[1];
+        let by = c * z2[1] - s * z2[0];
+        let lw = self.l * z2[2];
+        // D = (0, 1), (−√3/2, −½), (√3/2, −½); T = (1, 0), (−½, √3/2), (−½, −√3/2).
+        let (hx, sx, hy, sy) = (0.5 * bx, SIN_60 * bx, 0.5 * by, SIN_60 * by);
         let (fw, ft) = match self.friction {
             Friction::None => ([0.0; 3], [0.0; 3]),
             Friction::Constant { force_n } => ([force_n; 3], [force_n; 3]),
@@ -112,54 +125,111 @@ impl StepModel {
                 transverse_n,
                 ..
             } => {
-                let inv = self.inv_smoothing;
-                // Rolling speeds V_i = (P·Z₂)_i and sliding speeds t_i·ṗ, then all six tanh at once.
-                let mut a = [0.0; 6];
-                for i in 0..3 {
-                    a[i] = ((d[i].0 * z2[0] + d[i].1 * z2[1]) + l * z2[2]) * inv;
-                    a[3 + i] = (t[i].0 * z2[0] + t[i].1 * z2[1]) * inv;
-                }
-                tanh6(&mut a);
-                (
-                    [0, 1, 2].map(|i| wheel_n * a[i]),
-                    [3, 4, 5].map(|i| transverse_n * a[i]),
-                )
+                // Rolling speeds V_i = D_i·v_b + L·ω and sliding speeds T_i·v_b, two at a time:
+                // F·tanh(v/ε) as F·sgn(v) times |tanh|, the sign taken beside the exponential.
+                let force = |v: f64x2, f: [f64; 2]| {
+                    let mag = f64x2::new(f).copysign(v);
+                    (mag * tanh2_scaled_abs(v, self.tanh_c)).to_array()
+                };
+                let (r01, r2t0) = (
+                    f64x2::new([by + lw, -(sx + hy) + lw]),
+                    f64x2::new([(sx - hy) + lw, bx]),
+                );
+                let t12 = f64x2::new([sy - hx, -(hx + sy)]);
+                let [f0, f1] = force(r01, [wheel_n; 2]);
+                let [f2, s0] = force(r2t0, [wheel_n, transverse_n]);
+                let [s1, s2] = force(t12, [transverse_n; 2]);
+                ([f0, f1, f2], [s0, s1, s2])
             }
         };
-        // Pᵀ(α·U − F_W) − Σ F_Ti·t_i, summed as trees: shorter dependency chains than a running sum.
         let w = [0, 1, 2].map(|i| self.alpha_u[i] - fw[i]);
-        let fx = (d[0].0 * w[0] + d[1].0 * w[1])
-            + (d[2].0 * w[2] - ((ft[0] * t[0].0 + ft[1] * t[1].0) + ft[2] * t[2].0));
-        let fy = (d[0].1 * w[0] + d[1].1 * w[1])
-            + (d[2].1 * w[2] - ((ft[0] * t[0].1 + ft[1] * t[1].1) + ft[2] * t[2].1));
-        let tz = l * ((w[0] + w[1]) + w[2]);
+        let fbx = SIN_60 * (w[2] - w[1]) - (ft[0] - 0.5 * (ft[1] + ft[2]));
+        let fby = (w[0] - 0.5 * (w[1] + w[2])) - SIN_60 * (ft[1] - ft[2]);
+        (fbx, fby, (w[0] + w[1]) + w[2])
+    }
+}
+
+/// An RK4 stage's constants: its heading and the products that take its forces to the next
+/// stage's twist, worked out while its friction is (they do not depend on it).
+struct Stage {
+    sin_cos: (f64, f64),
+    /// M⁻¹·h·(cos, sin) of the heading, and B·M⁻¹·h.
+    gc: f64,
+    gs: f64,
+    g_b: f64,
+    /// J⁻¹·h·L, B_θ·J⁻¹·h.
+    g_l: f64,
+    g_bt: f64,
+}
+
+impl Stage {
+    fn new(m: &StepModel, (s, c): (f64, f64), h: f64) -> Self {
+        let g = m.inv_m * h;
+        let gj = m.inv_j * h;
+        Stage {
+            sin_cos: (s, c),
+            gc: c * g,
+            gs: s * g,
+            g_b: m.b_xy * g,
+            g_l: m.l * gj,
+            g_bt: m.b_theta * gj,
+        }
+    }
+
+    /// Z₂ + h·Ż₂ of the stage whose twist is `zs` and forces `f` (`StepModel::forces`), with
+    /// Z₂ = `z2` the step's start: the same sum as `z2 + accel·h` with the constants multiplied
+    /// first, so that two multiplications and a subtraction fewer lie between the stages.
+    #[inline(always)]
+    fn next_twist(&self, z2: &Vec3, zs: &Vec3, (fbx, fby, wsum): (f64, f64, f64)) -> Vec3 {
         Vec3::new(
-            (fx - self.b_xy * z2[0]) * self.inv_m,
-            (fy - self.b_xy * z2[1]) * self.inv_m,
-            (tz - self.b_theta * z2[2]) * self.inv_j,
+            (z2[0] - self.g_b * zs[0]) + (self.gc * fbx - self.gs * fby),
+            (z2[1] - self.g_b * zs[1]) + (self.gs * fbx + self.gc * fby),
+            (z2[2] - self.g_bt * zs[2]) + self.g_l * wsum,
         )
     }
 }
 
-/// One RK4 step; also returns (sin θ, cos θ) at the step's start.
+/// One RK4 step; also returns (sin θ, cos θ) at the step's start. With AVX2 the same arithmetic
+/// is compiled for it (three-operand instructions: fewer of them; the same IEEE results).
+#[inline]
 fn rk4(body: &Body, dt: f64) -> (RobotState, (f64, f64)) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked above), all `rk4_avx2` asks of it.
+        return unsafe { rk4_avx2(body, dt) };
+    }
+    rk4_body(body, dt)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn rk4_avx2(body: &Body, dt: f64) -> (RobotState, (f64, f64)) {
+    rk4_body(body, dt)
+}
+
+#[inline(always)]
+fn rk4_body(body: &Body, dt: f64) -> (RobotState, (f64, f64)) {
     let m = &body.model;
     let (z1, z2) = (body.state.pose, body.state.twist);
+    let half = 0.5 * dt;
     // The stages' headings differ from θ by a small δ: rotate (sin θ, cos θ) instead of recomputing.
     let (s, c) = sin_cos(z1[2]);
-    let k1v = m.accel((s, c), &z2);
-    let k1x = z2;
-    let z2b = z2 + k1v * (0.5 * dt);
-    let k2v = m.accel(rotate_sin_cos(s, c, k1x[2] * 0.5 * dt), &z2b);
-    let k2x = z2b;
-    let z2c = z2 + k2v * (0.5 * dt);
-    let k3v = m.accel(rotate_sin_cos(s, c, k2x[2] * 0.5 * dt), &z2c);
-    let k3x = z2c;
-    let z2d = z2 + k3v * dt;
-    let k4v = m.accel(rotate_sin_cos(s, c, k3x[2] * dt), &z2d);
-    let k4x = z2d;
+    let st1 = Stage::new(m, (s, c), half);
+    let f1 = m.forces((s, c), &z2);
+    let k1v = m.accel_of((s, c), &z2, f1);
+    let z2b = st1.next_twist(&z2, &z2, f1);
+    let st2 = Stage::new(m, rotate_sin_cos(s, c, z2[2] * half), half);
+    let f2 = m.forces(st2.sin_cos, &z2b);
+    let k2v = m.accel_of(st2.sin_cos, &z2b, f2);
+    let z2c = st2.next_twist(&z2, &z2b, f2);
+    let st3 = Stage::new(m, rotate_sin_cos(s, c, z2b[2] * half), dt);
+    let f3 = m.forces(st3.sin_cos, &z2c);
+    let k3v = m.accel_of(st3.sin_cos, &z2c, f3);
+    let z2d = st3.next_twist(&z2, &z2c, f3);
+    let (s4, c4) = rotate_sin_cos(s, c, z2c[2] * dt);
+    let k4v = m.accel_of((s4, c4), &z2d, m.forces((s4, c4), &z2d));
     let next = RobotState {
-        pose: z1 + (k1x + (k2x + k3x) * 2.0 + k4x) * (dt / 6.0),
+        pose: z1 + (z2 + (z2b + z2c) * 2.0 + z2d) * (dt / 6.0),
         twist: z2 + (k1v + (k2v + k3v) * 2.0 + k4v) * (dt / 6.0),
     };
     (next, (s, c))
@@ -449,6 +519,45 @@ mod tests {
             let want = rhs.component_div(&p.mass_matrix_diag());
             let got = AnalyticPlant::acceleration(&p, fr, &pose, &twist, &u);
             assert!((got - want).norm() < 1e-12, "θ={th}: {got:?} vs {want:?}");
+        }
+    }
+
+    /// The folded stages must be classical RK4 on model (4), and the AVX2 build of them must give
+    /// the same bits as the portable one (telemetry may not depend on the CPU's extensions).
+    #[test]
+    fn a_step_is_classical_rk4_of_model_4_on_every_instruction_set() {
+        let p = RobotParams::PAPER;
+        let fr = Friction::Coulomb {
+            wheel_n: 5.0,
+            transverse_n: 4.0,
+            smoothing_mps: 0.01,
+        };
+        let dt = 1e-3;
+        for k in 0..200 {
+            let kf = k as f64;
+            let state = RobotState {
+                pose: Vec3::new(0.3, -0.1, -7.0 + 0.07 * kf),
+                twist: Vec3::new(0.03 * kf.sin(), -0.02 * kf.cos(), 0.4 * (0.3 * kf).sin()),
+            };
+            let u = Vec3::new(3.0 * kf.cos(), -7.0, 11.0 - kf / 10.0);
+            let mut body = AnalyticPlant::new([(p, fr, state)]).bodies.remove(0);
+            body.model = StepModel::new(&p, fr, &u);
+            let f = |z1: &Vec3, z2: &Vec3| (*z2, AnalyticPlant::acceleration(&p, fr, z1, z2, &u));
+            let (z1, z2) = (state.pose, state.twist);
+            let (a1, b1) = f(&z1, &z2);
+            let (a2, b2) = f(&(z1 + a1 * (0.5 * dt)), &(z2 + b1 * (0.5 * dt)));
+            let (a3, b3) = f(&(z1 + a2 * (0.5 * dt)), &(z2 + b2 * (0.5 * dt)));
+            let (a4, b4) = f(&(z1 + a3 * dt), &(z2 + b3 * dt));
+            let pose = z1 + (a1 + (a2 + a3) * 2.0 + a4) * (dt / 6.0);
+            let twist = z2 + (b1 + (b2 + b3) * 2.0 + b4) * (dt / 6.0);
+            let (next, _) = rk4(&body, dt);
+            assert!((next.pose - pose).norm() < 1e-13, "pose {k}");
+            assert!((next.twist - twist).norm() < 1e-12, "twist {k}");
+            let (portable, _) = rk4_body(&body, dt);
+            assert_eq!(
+                (next.pose.as_slice(), next.twist.as_slice()),
+                (portable.pose.as_slice(), portable.twist.as_slice())
+            );
         }
     }
 

@@ -1,7 +1,8 @@
 //! Fleets on every core: when the plant's robots never act on one another (the analytic plant),
 //! a run's robots are split into lanes of consecutive robots and each lane runs whole ticks —
 //! sense, reference, control, actuate, its share of the plant step, metrics and telemetry rows —
-//! on a thread of its own, for a stretch of ticks up to the next scene event. The rows come back
+//! on whichever thread is free (on the calling thread when there is one lane), for a stretch of
+//! ticks up to the next scene event. The rows come back
 //! in the order a single thread writes them (tick by tick, robot by robot), and every robot
 //! computes exactly what it computes alone, so telemetry is the same bit for bit on any number of
 //! threads. Events, the final row and everything between runs stay on the calling thread.
@@ -12,8 +13,11 @@ use super::*;
 /// handing over costs nothing measurable (a tick of 8 analytic robots takes ~2 µs), short enough
 /// that the rows held meanwhile stay small.
 const STRETCH_STEPS: u64 = 4096;
-/// Robots a lane needs at least: below that a tick is too short to share.
-const MIN_ROBOTS_PER_LANE: usize = 2;
+/// Lanes per thread at most. Small lanes, taken by whichever thread is free, ran a fleet faster
+/// than one lane per thread: on 2 cores, 8 robots in 8 lanes 7.5 M robot-steps/s, in 4 lanes
+/// 6.8 M, in 2 lanes 5.6 M (the lane a thread finished first left it idle, and a lane of several
+/// robots ran slower beside another than alone).
+const LANES_PER_THREAD: usize = 16;
 
 /// One tick of a stretch, planned by the calling thread.
 #[derive(Clone, Copy)]
@@ -41,15 +45,19 @@ struct LaneRun {
     failed: Option<(usize, PlantError)>,
 }
 
-/// How many lanes a run of `robots` on a plant of that kind gets: one per thread rayon offers
-/// (`RAYON_NUM_THREADS`), none inside a pool's worker or a run that is one of many.
+/// How many lanes a run of `robots` on a plant of that kind gets: none where the robots may act
+/// on one another; a robot each, up to [`LANES_PER_THREAD`] per thread rayon offers
+/// (`RAYON_NUM_THREADS`); one, on the calling thread, on one thread, inside a pool's worker or in
+/// a run that is one of many. One lane still saves the per-tick queries of [`Sim::advance`].
 pub(super) fn lane_count(robots: usize, independent: bool, one_of_many: bool) -> usize {
-    if !independent || one_of_many || rayon::current_thread_index().is_some() {
+    let threads = rayon::current_num_threads();
+    if !independent {
+        return 0;
+    }
+    if one_of_many || threads < 2 || rayon::current_thread_index().is_some() {
         return 1;
     }
-    rayon::current_num_threads()
-        .min(robots / MIN_ROBOTS_PER_LANE)
-        .max(1)
+    robots.min(LANES_PER_THREAD * threads).max(1)
 }
 
 impl Sim {
@@ -59,7 +67,7 @@ impl Sim {
     pub fn advance_by(&mut self, steps: u64, record: &mut dyn FnMut(&Row)) -> Result<(), SimError> {
         let mut left = steps;
         while left > 0 && !self.is_done() {
-            let done = if self.lanes > 1 {
+            let done = if self.lanes > 0 {
                 self.advance_stretch(left, record)?
             } else {
                 0
@@ -100,7 +108,7 @@ impl Sim {
         let dt = self.clock.dt_s;
         let t = self.clock.time_s();
         let robots = self.names.len();
-        // At most one lane per `MIN_ROBOTS_PER_LANE` robots already (`lane_count`).
+        // At most one lane per robot already (`lane_count`).
         let lanes = self.lanes;
         let ends: Vec<usize> = (1..=lanes).map(|k| k * robots / lanes).collect();
         events_system(
@@ -147,16 +155,18 @@ impl Sim {
             (rest, start) = (tail, e);
         }
         let ticks = &ticks[..];
-        rayon::scope(|scope| {
-            let mut jobs = plants.into_iter().zip(slices).zip(runs.iter_mut());
-            let first = jobs.next();
+        let jobs = plants.into_iter().zip(slices).zip(runs.iter_mut());
+        if lanes == 1 {
             for ((mut plant, robots), out) in jobs {
-                scope.spawn(move |_| *out = Some(run_lane(plant.as_mut(), robots, ticks, dt)));
-            }
-            if let Some(((mut plant, robots), out)) = first {
                 *out = Some(run_lane(plant.as_mut(), robots, ticks, dt));
             }
-        });
+        } else {
+            rayon::scope(|scope| {
+                for ((mut plant, robots), out) in jobs {
+                    scope.spawn(move |_| *out = Some(run_lane(plant.as_mut(), robots, ticks, dt)));
+                }
+            });
+        }
         drop(parts);
         let runs: Vec<LaneRun> = runs.into_iter().flatten().collect();
         // The first failure in time, the lowest robot at that tick: where one thread would stop.

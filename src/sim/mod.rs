@@ -142,7 +142,8 @@ pub struct Sim {
     next_event: usize,
     clock: Clock,
     queries: Queries,
-    /// Threads a batch of ticks may run the robots on (`lanes`); 1 for one.
+    /// Lanes a stretch of ticks runs the robots in (`lanes`): 0 for none (tick by tick), 1 for
+    /// one on the calling thread.
     lanes: usize,
 }
 
@@ -480,8 +481,9 @@ impl Sim {
     ) -> Result<(), SimError> {
         let mut controller = Some(controller);
         // A user's law may not be safe to call from several threads at once (a Python function
-        // takes the interpreter's lock): such runs keep to one.
-        self.lanes = 1;
+        // takes the interpreter's lock), and its errors are looked at after each tick: such runs
+        // go tick by tick.
+        self.lanes = 0;
         for (n, drive) in self.world.query_mut::<(&Name, &mut Drive)>() {
             if n.0 == name
                 && let Some(c) = controller.take()

@@ -53,7 +53,7 @@ pub fn bench_render(json: bool, runs: usize, adapter: Option<&str>) -> Result<()
     Ok(())
 }
 
-pub fn bench(json: bool, runs: usize) -> Result<(), Failure> {
+pub fn bench(json: bool, runs: usize, only: Option<&str>) -> Result<(), Failure> {
     let scene = Scene::parse(omnibot::bench::BENCH_SCENE, "paper-ellipse.ron (built in)")
         .map_err(failed)?;
     if cfg!(debug_assertions) && !json {
@@ -71,14 +71,38 @@ pub fn bench(json: bool, runs: usize) -> Result<(), Failure> {
         fleet(&scene, 8, 20.0),
         fleet(&rollers, 4, 5.0),
     );
-    for (label, scene, plant) in [
+    let rows = [
         ("analytic", &scene, PlantChoice::Analytic),
         ("rapier/contact", &scene, PlantChoice::Rapier),
         ("rapier/rollers", &rollers, PlantChoice::Scene),
         ("analytic x8", &analytic8, PlantChoice::Analytic),
         ("rapier/contact x8", &contact8, PlantChoice::Rapier),
         ("rapier/rollers x4", &rollers4, PlantChoice::Scene),
-    ] {
+    ];
+    // The row of that label, or if none has it, every row whose label contains it.
+    let exact = only.is_some_and(|o| rows.iter().any(|r| r.0 == o));
+    let rows: Vec<_> = rows
+        .into_iter()
+        .filter(|(label, ..)| {
+            only.is_none_or(|o| {
+                if exact {
+                    *label == o
+                } else {
+                    label.contains(o)
+                }
+            })
+        })
+        .collect();
+    if rows.is_empty() {
+        return Err(Failure {
+            code: 2,
+            error: anyhow::anyhow!(
+                "--only {:?} matches no bench row (rows: analytic, rapier/contact, rapier/rollers, analytic x8, rapier/contact x8, rapier/rollers x4)",
+                only.unwrap_or_default()
+            ),
+        });
+    }
+    for (label, scene, plant) in rows {
         let r = omnibot::bench::bench(scene, plant, label, runs).map_err(sim_failure)?;
         if json {
             writeln!(stdout, "{}", serde_json::to_string(&r).map_err(failed)?).map_err(failed)?;

@@ -222,6 +222,10 @@ enum Command {
         /// Graphics adapter for --render (see `omnibot render --help`); `software` by default.
         #[arg(long, requires = "render")]
         adapter: Option<String>,
+        /// Only the row of this label, or if none has it, the rows whose label contains it
+        /// (`analytic`, `rollers`, `x8`, ...).
+        #[arg(long, value_name = "TEXT", conflicts_with = "render")]
+        only: Option<String>,
     },
 }
 
@@ -430,8 +434,11 @@ fn main() -> ExitCode {
             runs,
             render: true,
             adapter,
+            ..
         } => bench::bench_render(json, runs as usize, adapter.as_deref()),
-        Command::Bench { json, runs, .. } => bench::bench(json, runs as usize),
+        Command::Bench {
+            json, runs, only, ..
+        } => bench::bench(json, runs as usize, only.as_deref()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
