@@ -518,6 +518,7 @@ fn exit_codes_follow_one_rule_bad_input_2_failed_output_1() {
         vec!["check", line.to_str().unwrap(), "--plant"],
         vec!["sweep", f, "--param", "mass=1..2", "--out", u],
         vec!["render", f, "--out", "x.png", "--size", "0x10"],
+        vec!["bench", "--only", "nothing"],
     ] {
         let out = omnibot(&args);
         assert_eq!(
@@ -527,4 +528,12 @@ fn exit_codes_follow_one_rule_bad_input_2_failed_output_1() {
             String::from_utf8_lossy(&out.stderr)
         );
     }
+    // A bench filter that matches no row names the rows there are, and measures nothing.
+    let out = omnibot(&["bench", "--only", "rapier/wheels"]);
+    assert_eq!(
+        String::from_utf8_lossy(&out.stderr).trim(),
+        "error: --only \"rapier/wheels\" matches no bench row (rows: analytic, rapier/contact, \
+         rapier/rollers, analytic x8, rapier/contact x8, rapier/rollers x4)"
+    );
+    assert!(out.stdout.is_empty());
 }

@@ -1,7 +1,7 @@
 //! `omnibot bench`: steps per second of each plant, or frame time of the renderer.
 
 use crate::pictures::{self, CameraArg};
-use crate::{Failure, failed, sim_failure};
+use crate::{Failure, bad_input, failed, sim_failure};
 use omnibot::render::RenderOptions;
 use omnibot::scene::Scene;
 use omnibot::sim::PlantChoice;
@@ -56,12 +56,6 @@ pub fn bench_render(json: bool, runs: usize, adapter: Option<&str>) -> Result<()
 pub fn bench(json: bool, runs: usize, only: Option<&str>) -> Result<(), Failure> {
     let scene = Scene::parse(omnibot::bench::BENCH_SCENE, "paper-ellipse.ron (built in)")
         .map_err(failed)?;
-    if cfg!(debug_assertions) && !json {
-        eprintln!(
-            "note: this is a debug build; run `cargo run --release -- bench` for figures worth reporting"
-        );
-    }
-    let mut stdout = std::io::stdout().lock();
     let rollers = scene.on_roller_wheels();
     // Fleets far apart (3 m, not colliding): what a multi-robot scene costs per robot, and how
     // many cores it keeps busy. Shorter runs, the rollers' above all, keep the bench quick.
@@ -79,6 +73,7 @@ pub fn bench(json: bool, runs: usize, only: Option<&str>) -> Result<(), Failure>
         ("rapier/contact x8", &contact8, PlantChoice::Rapier),
         ("rapier/rollers x4", &rollers4, PlantChoice::Scene),
     ];
+    let labels: Vec<&str> = rows.iter().map(|r| r.0).collect();
     // The row of that label, or if none has it, every row whose label contains it.
     let exact = only.is_some_and(|o| rows.iter().any(|r| r.0 == o));
     let rows: Vec<_> = rows
@@ -94,14 +89,18 @@ pub fn bench(json: bool, runs: usize, only: Option<&str>) -> Result<(), Failure>
         })
         .collect();
     if rows.is_empty() {
-        return Err(Failure {
-            code: 2,
-            error: anyhow::anyhow!(
-                "--only {:?} matches no bench row (rows: analytic, rapier/contact, rapier/rollers, analytic x8, rapier/contact x8, rapier/rollers x4)",
-                only.unwrap_or_default()
-            ),
-        });
+        return Err(bad_input(anyhow::anyhow!(
+            "--only {:?} matches no bench row (rows: {})",
+            only.unwrap_or_default(),
+            labels.join(", ")
+        )));
     }
+    if cfg!(debug_assertions) && !json {
+        eprintln!(
+            "note: this is a debug build; run `cargo run --release -- bench` for figures worth reporting"
+        );
+    }
+    let mut stdout = std::io::stdout().lock();
     for (label, scene, plant) in rows {
         let r = omnibot::bench::bench(scene, plant, label, runs).map_err(sim_failure)?;
         if json {
