@@ -32,18 +32,18 @@ pub fn tanh2(x: f64x2) -> f64x2 {
 /// rounding of w adds ~1e-14): a 5 N friction force is off by less than 1e-10 N.
 #[inline(always)]
 pub fn tanh2_scaled(v: f64x2, c: f64) -> f64x2 {
-    tanh2_scaled_abs(v, c).copysign(v)
+    tanh2_scaled_abs(v, f64x2::splat(c)).copysign(v)
 }
 
-/// |tanh(v·k)| (see [`tanh2_scaled`]): a caller that multiplies the result by a magnitude can give
-/// that magnitude v's sign beforehand, off the dependency chain.
+/// |tanh(v·k)| (see [`tanh2_scaled`]), each lane with its own factor `c`: a caller that multiplies
+/// the result by a magnitude can give that magnitude v's sign beforehand, off the dependency chain.
 #[inline(always)]
-pub fn tanh2_scaled_abs(v: f64x2, c: f64) -> f64x2 {
+pub fn tanh2_scaled_abs(v: f64x2, c: f64x2) -> f64x2 {
     const SHIFTER: f64 = 6_755_399_441_055_744.0;
     // −2·20·log₂e: tanh(20) is 1 − 8e-18, which rounds to 1.
     const W_MIN: f64 = -40.0 * LOG2_E;
     let s = f64x2::splat;
-    let w = (v.abs() * s(c)).fast_max(s(W_MIN));
+    let w = (v.abs() * c).fast_max(s(W_MIN));
     let shifted = w + s(SHIFTER);
     let kf = shifted - s(SHIFTER);
     let k = cast::<f64x2, i64x2>(shifted) - i64x2::splat(SHIFTER.to_bits() as i64);

@@ -18,6 +18,8 @@ const STRETCH_STEPS: u64 = 4096;
 /// 6.8 M, in 2 lanes 5.6 M (the lane a thread finished first left it idle, and a lane of several
 /// robots ran slower beside another than alone).
 const LANES_PER_THREAD: usize = 16;
+/// Robots a lane holds when there are enough: the analytic plant steps two robots at a time.
+const ROBOTS_PER_LANE: usize = 2;
 
 /// One tick of a stretch, planned by the calling thread.
 #[derive(Clone, Copy)]
@@ -46,7 +48,7 @@ struct LaneRun {
 }
 
 /// How many lanes a run of `robots` on a plant of that kind gets: none where the robots may act
-/// on one another; a robot each, up to [`LANES_PER_THREAD`] per thread rayon offers
+/// on one another; [`ROBOTS_PER_LANE`] robots each, up to [`LANES_PER_THREAD`] per thread rayon offers
 /// (`RAYON_NUM_THREADS`); one, on the calling thread, on one thread, inside a pool's worker or in
 /// a run that is one of many. One lane still saves the per-tick queries of [`Sim::advance`].
 pub(super) fn lane_count(robots: usize, independent: bool, one_of_many: bool) -> usize {
@@ -57,7 +59,10 @@ pub(super) fn lane_count(robots: usize, independent: bool, one_of_many: bool) ->
     if one_of_many || threads < 2 || rayon::current_thread_index().is_some() {
         return 1;
     }
-    robots.min(LANES_PER_THREAD * threads).max(1)
+    robots
+        .div_ceil(ROBOTS_PER_LANE)
+        .min(LANES_PER_THREAD * threads)
+        .max(1)
 }
 
 impl Sim {
