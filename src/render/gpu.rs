@@ -1,102 +1,16 @@
-//! The wgpu side: adapter choice, the two pipelines, an offscreen target with MSAA, and readback
-//! into an RGBA image. It draws `SceneGeometry` and knows nothing of snapshots or simulations.
+//! The wgpu side: the two pipelines, an offscreen target with MSAA, and frames read back as RGBA
+//! images (the adapter is chosen in `adapter`, pixels copied back in `readback`). It draws
+//! `SceneGeometry` and knows nothing of snapshots or simulations.
 
 use super::RenderError;
+use super::adapter::summary;
+pub use super::adapter::{
+    AdapterChoice, AdapterSummary, describe, matches, no_adapter, sort_adapters,
+};
 use super::geometry::{BACKGROUND, LineVertex, MeshVertex, SceneGeometry};
+use super::readback::read_back;
 use glam::{Mat4, Vec3};
 use wgpu::util::DeviceExt;
-
-/// Which adapter renders.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
-pub enum AdapterChoice {
-    /// A real GPU when there is one, else a software rasteriser.
-    #[default]
-    Auto,
-    /// A software rasteriser only (lavapipe or llvmpipe): what golden images are made with.
-    Software,
-    /// The first adapter whose description (`name (backend, type)`) contains this, any case.
-    Named(String),
-}
-
-/// The adapter a renderer uses, as logged.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct AdapterSummary {
-    pub name: String,
-    pub backend: String,
-    pub device_type: String,
-    pub driver: String,
-}
-
-impl std::fmt::Display for AdapterSummary {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{} ({}, {})", self.name, self.backend, self.device_type)?;
-        if !self.driver.is_empty() {
-            write!(f, " driver {}", self.driver)?;
-        }
-        Ok(())
-    }
-}
-
-fn summary(info: &wgpu::AdapterInfo) -> AdapterSummary {
-    AdapterSummary {
-        name: info.name.clone(),
-        backend: format!("{:?}", info.backend),
-        device_type: format!("{:?}", info.device_type),
-        driver: info.driver_info.clone(),
-    }
-}
-
-/// Rank for `Auto`: real GPUs first, then software; Vulkan before GL on ties.
-fn rank(info: &wgpu::AdapterInfo) -> (u8, u8) {
-    let kind = match info.device_type {
-        wgpu::DeviceType::DiscreteGpu => 0,
-        wgpu::DeviceType::IntegratedGpu => 1,
-        wgpu::DeviceType::VirtualGpu => 2,
-        wgpu::DeviceType::Cpu => 3,
-        wgpu::DeviceType::Other => 4,
-    };
-    let backend = match info.backend {
-        wgpu::Backend::Vulkan => 0,
-        wgpu::Backend::Gl => 1,
-        _ => 2,
-    };
-    (kind, backend)
-}
-
-/// Whether `adapter` is one `choice` accepts.
-pub fn matches(choice: &AdapterChoice, adapter: &wgpu::Adapter) -> bool {
-    let info = adapter.get_info();
-    match choice {
-        AdapterChoice::Auto => true,
-        AdapterChoice::Software => info.device_type == wgpu::DeviceType::Cpu,
-        AdapterChoice::Named(n) => summary(&info)
-            .to_string()
-            .to_lowercase()
-            .contains(&n.to_lowercase()),
-    }
-}
-
-/// Sorts adapters as `Auto` prefers them: real GPUs first, Vulkan before GL.
-pub fn sort_adapters(adapters: &mut [wgpu::Adapter]) {
-    adapters.sort_by_key(|a| rank(&a.get_info()));
-}
-
-/// The error for no adapter matching `choice` among `found`.
-pub fn no_adapter(choice: &AdapterChoice, found: &[AdapterSummary]) -> RenderError {
-    RenderError::NoAdapter {
-        wanted: match choice {
-            AdapterChoice::Auto => "any adapter".into(),
-            AdapterChoice::Software => "a software adapter (lavapipe or llvmpipe)".into(),
-            AdapterChoice::Named(n) => format!("an adapter matching `{n}`"),
-        },
-        found: found.iter().map(ToString::to_string).collect(),
-    }
-}
-
-/// How an adapter is logged.
-pub fn describe(adapter: &wgpu::Adapter) -> AdapterSummary {
-    summary(&adapter.get_info())
-}
 
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
@@ -664,66 +578,6 @@ impl Gpu {
         }
         Ok(rgba)
     }
-}
-
-/// Copies `texture` into `buffer` (rows of `padded_row_bytes`) after the work in `encoder`,
-/// waits, and returns the pixels as tightly packed rows.
-fn read_back(
-    device: &wgpu::Device,
-    queue: &wgpu::Queue,
-    mut encoder: wgpu::CommandEncoder,
-    texture: &wgpu::Texture,
-    buffer: &wgpu::Buffer,
-    padded_row_bytes: u32,
-    (width, height): (u32, u32),
-) -> Result<Vec<u8>, RenderError> {
-    encoder.copy_texture_to_buffer(
-        wgpu::TexelCopyTextureInfo {
-            texture,
-            mip_level: 0,
-            origin: wgpu::Origin3d::ZERO,
-            aspect: wgpu::TextureAspect::All,
-        },
-        wgpu::TexelCopyBufferInfo {
-            buffer,
-            layout: wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(padded_row_bytes),
-                rows_per_image: Some(height),
-            },
-        },
-        wgpu::Extent3d {
-            width,
-            height,
-            depth_or_array_layers: 1,
-        },
-    );
-    let index = queue.submit([encoder.finish()]);
-    let slice = buffer.slice(..);
-    let (tx, rx) = std::sync::mpsc::channel();
-    slice.map_async(wgpu::MapMode::Read, move |r| {
-        let _ = tx.send(r);
-    });
-    device
-        .poll(wgpu::PollType::Wait {
-            submission_index: Some(index),
-            timeout: None,
-        })
-        .map_err(|e| RenderError::Device(format!("waiting for the frame: {e}")))?;
-    rx.recv()
-        .map_err(|e| RenderError::Device(format!("reading the frame back: {e}")))?
-        .map_err(|e| RenderError::Device(format!("reading the frame back: {e}")))?;
-    let mut rgba = Vec::with_capacity((width * height * 4) as usize);
-    {
-        let view = slice
-            .get_mapped_range()
-            .map_err(|e| RenderError::Device(format!("reading the frame back: {e}")))?;
-        for row in view.chunks(padded_row_bytes as usize) {
-            rgba.extend_from_slice(&row[..(width * 4) as usize]);
-        }
-    }
-    buffer.unmap();
-    Ok(rgba)
 }
 
 /// The vertex buffers of one frame with their vertex counts, and the part of the target it covers

@@ -9,11 +9,13 @@
 //!
 //! The same renderer serves headless runs (software adapters: lavapipe or llvmpipe) and windows.
 
+mod adapter;
 pub mod bench;
 pub mod camera;
 pub mod geometry;
 pub mod gpu;
 pub mod overlay;
+mod readback;
 
 pub use camera::{Bounds, Camera, CameraView};
 pub use geometry::SceneGeometry;
