@@ -18,7 +18,8 @@ const STRETCH_STEPS: u64 = 4096;
 /// 6.8 M, in 2 lanes 5.6 M (the lane a thread finished first left it idle, and a lane of several
 /// robots ran slower beside another than alone).
 const LANES_PER_THREAD: usize = 16;
-/// Robots a lane holds when there are enough: the analytic plant steps two robots at a time.
+/// Robots a lane holds when there are enough: the analytic plant steps two robots at a time (8
+/// robots on 2 cores: 8.3–8.6 M robot-steps/s in lanes of two, 6.7–6.8 M in lanes of four).
 const ROBOTS_PER_LANE: usize = 2;
 
 /// One tick of a stretch, planned by the calling thread.

@@ -160,6 +160,8 @@ impl Body {
 /// one kind ([`pair`]); stops at the first that diverges, leaving the ones after it unstepped, as
 /// stepping them one by one would.
 fn step_bodies(first: usize, bodies: &mut [Body], t_s: f64, dt_s: f64) -> Result<(), PlantError> {
+    // One robot straight to its step: with this (and `rk4_pair` kept out of line) a one-robot run
+    // measured 4.09–4.10 M steps/s against 3.98–4.03 M without (alternated runs).
     if let [b] = bodies {
         let next = rk4(b, dt_s);
         return b.commit(next, first, t_s, dt_s);
