@@ -4,8 +4,8 @@
 //! Plain IEEE arithmetic without FMA contraction, so results are deterministic on one machine;
 //! each is tested against the standard library for its stated absolute error.
 
-use bytemuck::cast;
-use wide::{f64x2, i64x2};
+use crate::simd::Lanes;
+use wide::f64x2;
 
 const LOG2_E: f64 = std::f64::consts::LOG2_E;
 /// The factor [`tanh2_scaled`] takes for tanh(x) itself: −2·log₂e.
@@ -39,14 +39,21 @@ pub fn tanh2_scaled(v: f64x2, c: f64) -> f64x2 {
 /// the result by a magnitude can give that magnitude v's sign beforehand, off the dependency chain.
 #[inline(always)]
 pub fn tanh2_scaled_abs(v: f64x2, c: f64x2) -> f64x2 {
+    tanh_scaled_abs(v, c)
+}
+
+/// [`tanh2_scaled_abs`] for a register of any width: lane by lane the same operations, so the
+/// same bits at every width.
+#[inline(always)]
+pub fn tanh_scaled_abs<const N: usize, L: Lanes<N>>(v: L, c: L) -> L {
     const SHIFTER: f64 = 6_755_399_441_055_744.0;
     // −2·20·log₂e: tanh(20) is 1 − 8e-18, which rounds to 1.
     const W_MIN: f64 = -40.0 * LOG2_E;
-    let s = f64x2::splat;
+    let t = v.token();
+    let s = |x: f64| L::splat(t, x);
     let w = (v.abs() * c).fast_max(s(W_MIN));
     let shifted = w + s(SHIFTER);
     let kf = shifted - s(SHIFTER);
-    let k = cast::<f64x2, i64x2>(shifted) - i64x2::splat(SHIFTER.to_bits() as i64);
     let f = w - kf;
     // 2^f = Σ (f·ln2)ⁿ/n!, the powers of ln2 folded into the coefficients.
     const L: [f64; 10] = {
@@ -62,8 +69,9 @@ pub fn tanh2_scaled_abs(v: f64x2, c: f64x2) -> f64x2 {
     let (f2, lin) = (f * f, |i: usize| s(L[i]) + s(L[i + 1]) * f);
     let f4 = f2 * f2;
     let p = (lin(0) + lin(2) * f2) + (lin(4) + lin(6) * f2) * f4 + lin(8) * (f4 * f4);
-    // 2^k with k ∈ [−58, 0] is a normal number: build it from its exponent bits.
-    let scale = cast::<i64x2, f64x2>((k + i64x2::splat(1023)) << 52u32);
+    // 2^k with k ∈ [−58, 0] is a normal number: build it from its exponent bits (k is the
+    // shifted sum's low bits less the shifter's).
+    let scale = shifted.exp2_from_bits(1023 - SHIFTER.to_bits() as i64);
     let e = p * scale;
     (s(1.0) - e) / (s(1.0) + e)
 }

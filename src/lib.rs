@@ -17,7 +17,8 @@
 //! - `report` (feature `render`): `omnibot paper`, the paper's experiments written up;
 //! - [`sweep`]: parameter sweeps over scene fields, sharded and resumable;
 //! - [`plots`]: PNG plots of a run's telemetry (paths, errors, voltages, estimates);
-//! - [`thin`]: series kept within a memory bound on long runs (trails, plots).
+//! - [`thin`]: series kept within a memory bound on long runs (trails, plots);
+//! - [`fastmath`], [`simd`]: the hot paths' tanh and sin/cos, and the registers they fill.
 
 #[cfg(feature = "app")]
 pub mod app;
@@ -39,6 +40,7 @@ pub mod robot;
 pub mod scene;
 pub mod sensor;
 pub mod sim;
+pub mod simd;
 pub mod snapshot;
 pub mod sweep;
 pub mod telemetry;

@@ -15,12 +15,13 @@ use super::*;
 const STRETCH_STEPS: u64 = 4096;
 /// Lanes per thread at most. Small lanes, taken by whichever thread is free, ran a fleet faster
 /// than one lane per thread: on 2 cores, 8 robots in 8 lanes 7.5 M robot-steps/s, in 4 lanes
-/// 6.8 M, in 2 lanes 5.6 M (the lane a thread finished first left it idle, and a lane of several
-/// robots ran slower beside another than alone).
+/// 6.8 M, in 2 lanes 5.6 M (the lane a thread finished first left it idle; measured before lanes
+/// held their robots in memory of their own, see [`Owned`]).
 const LANES_PER_THREAD: usize = 16;
-/// Robots a lane holds when there are enough: the analytic plant steps two robots at a time (8
-/// robots on 2 cores: 8.3–8.6 M robot-steps/s in lanes of two, 6.7–6.8 M in lanes of four).
-const ROBOTS_PER_LANE: usize = 2;
+/// Robots a lane holds when there are enough: the analytic plant steps four robots at a time in
+/// AVX2 (two in SSE2). 8 robots on 2 cores: 11.1–11.7 M robot-steps/s in two lanes of four, with
+/// the lanes' robots in memory of their own; 8.1–8.6 M in lanes of four, or of two, without.
+const ROBOTS_PER_LANE: usize = 4;
 
 /// One tick of a stretch, planned by the calling thread.
 #[derive(Clone, Copy)]
@@ -36,10 +37,121 @@ struct Tick {
 type Parts<'a> = (
     &'a RobotId,
     &'a mut Drive,
-    &'a Tracking,
+    &'a mut Tracking,
     &'a mut Sensed,
     &'a mut Log,
 );
+
+/// A robot's components moved out of the world for a stretch, into memory its lane's thread
+/// allocated. Where they stayed in the world's columns, a lane ran 25–45 % slower beside another
+/// than alone (its first robot's ticks up to four times as long, wherever every component was
+/// aligned or padded to 16 KiB; measured with cycle counters per robot), and moved out both ran
+/// at the speed of one alone.
+struct Owned {
+    id: RobotId,
+    drive: Drive,
+    tracking: Tracking,
+    sensed: Sensed,
+    log: Log,
+}
+
+/// Stands in for a robot's controller while its lane holds the real one; never asked.
+#[derive(Debug)]
+struct Vacant;
+
+impl Controller for Vacant {
+    fn update(&mut self, _: &ControlInput) -> ControlOutput {
+        ControlOutput::default()
+    }
+
+    fn kind(&self) -> &'static str {
+        "vacant"
+    }
+}
+
+impl Owned {
+    /// Moves the robot's components out, leaving empty ones (nothing allocated) in their place.
+    fn take((id, drive, tracking, sensed, log): &mut Parts) -> Owned {
+        let still = Reference::Pose(Vec3::zeros());
+        Owned {
+            id: **id,
+            drive: std::mem::replace(
+                drive,
+                Drive {
+                    controller: Box::new(Vacant),
+                    output: ControlOutput::default(),
+                    voltage_limit_v: 0.0,
+                    friction_scale: 1.0,
+                },
+            ),
+            tracking: std::mem::replace(
+                tracking,
+                Tracking {
+                    reference: still.clone(),
+                    scene_reference: still,
+                    goal: None,
+                    segment: None,
+                },
+            ),
+            sensed: std::mem::replace(
+                sensed,
+                Sensed {
+                    sensor: Sensor::Truth,
+                    state: RobotState::default(),
+                    measured: RobotState::default(),
+                    reference: RefSample::default(),
+                    height_m: None,
+                    realism: None,
+                },
+            ),
+            log: std::mem::replace(
+                log,
+                Log {
+                    metrics: Accumulator::default(),
+                    trail: Vec::new(),
+                    measured_trail: Vec::new(),
+                    trail_keep: crate::thin::Keep::new(2),
+                },
+            ),
+        }
+    }
+
+    /// Puts the components back where [`Owned::take`] found them.
+    fn put_back(self, (_, drive, tracking, sensed, log): &mut Parts) {
+        **drive = self.drive;
+        **tracking = self.tracking;
+        **sensed = self.sensed;
+        **log = self.log;
+    }
+
+    fn parts(&mut self) -> Parts<'_> {
+        (
+            &self.id,
+            &mut self.drive,
+            &mut self.tracking,
+            &mut self.sensed,
+            &mut self.log,
+        )
+    }
+}
+
+/// [`run_lane`] on the robots moved into this thread's memory for the stretch ([`Owned`]).
+fn run_lane_owned(
+    plant: &mut dyn Plant,
+    robots: &mut [Parts],
+    ticks: &[Tick],
+    dt_s: f64,
+) -> LaneRun {
+    let mut owned: Vec<Owned> = robots.iter_mut().map(Owned::take).collect();
+    let run = {
+        let mut parts: Vec<Parts> = owned.iter_mut().map(Owned::parts).collect();
+        run_lane(plant, &mut parts, ticks, dt_s)
+    };
+    for (robot, parts) in owned.into_iter().zip(robots.iter_mut()) {
+        robot.put_back(parts);
+    }
+    run
+}
 
 /// What a lane leaves after a stretch: its rows in order, and where its plant failed, if it did
 /// (the tick's index in the stretch; that tick wrote no rows).
@@ -64,6 +176,22 @@ pub(super) fn lane_count(robots: usize, independent: bool, one_of_many: bool) ->
         .div_ceil(ROBOTS_PER_LANE)
         .min(LANES_PER_THREAD * threads)
         .max(1)
+}
+
+/// Where each of (at most) `lanes` lanes of `robots` ends: whole batches of [`ROBOTS_PER_LANE`]
+/// robots each, as even as that allows, the last lane taking what remains (6 robots in two lanes:
+/// 4 and 2, not 3 and 3, which the plant would step as a pair and one alone).
+fn lane_ends(robots: usize, lanes: usize) -> Vec<usize> {
+    let per_lane = robots
+        .div_ceil(lanes.max(1))
+        .next_multiple_of(ROBOTS_PER_LANE)
+        .max(1);
+    let mut ends: Vec<usize> = (1..)
+        .map(|k| (k * per_lane).min(robots))
+        .take_while(|&e| e < robots)
+        .collect();
+    ends.push(robots);
+    ends
 }
 
 impl Sim {
@@ -114,9 +242,8 @@ impl Sim {
         let dt = self.clock.dt_s;
         let t = self.clock.time_s();
         let robots = self.names.len();
-        // At most one lane per robot already (`lane_count`).
-        let lanes = self.lanes;
-        let ends: Vec<usize> = (1..=lanes).map(|k| k * robots / lanes).collect();
+        let ends = lane_ends(robots, self.lanes);
+        let lanes = ends.len();
         events_system(
             &mut self.world,
             self.plant.as_mut(),
@@ -169,7 +296,9 @@ impl Sim {
         } else {
             rayon::scope(|scope| {
                 for ((mut plant, robots), out) in jobs {
-                    scope.spawn(move |_| *out = Some(run_lane(plant.as_mut(), robots, ticks, dt)));
+                    scope.spawn(move |_| {
+                        *out = Some(run_lane_owned(plant.as_mut(), robots, ticks, dt))
+                    });
                 }
             });
         }
@@ -255,4 +384,19 @@ fn run_lane(plant: &mut dyn Plant, robots: &mut [Parts], ticks: &[Tick], dt_s: f
         }
     }
     LaneRun { rows, failed: None }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn lanes_hold_whole_batches_of_robots() {
+        assert_eq!(super::lane_ends(8, 2), [4, 8]);
+        assert_eq!(super::lane_ends(6, 2), [4, 6]);
+        assert_eq!(super::lane_ends(9, 3), [4, 8, 9]);
+        assert_eq!(super::lane_ends(3, 1), [3]);
+        assert_eq!(super::lane_ends(1, 1), [1]);
+        // More lanes than whole batches fill: fewer lanes, none empty.
+        assert_eq!(super::lane_ends(130, 32).len(), 17);
+        assert_eq!(super::lane_ends(130, 32).last(), Some(&130));
+    }
 }

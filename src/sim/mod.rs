@@ -165,7 +165,7 @@ unsafe impl Send for Queries {}
 type TickQuery = PreparedQuery<(
     &'static RobotId,
     &'static mut Drive,
-    &'static Tracking,
+    &'static mut Tracking,
     &'static mut Sensed,
     &'static mut Log,
 )>;

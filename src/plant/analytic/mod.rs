@@ -5,7 +5,7 @@ use super::{ContactMark, Friction, Plant, PlantError, RobotState};
 use crate::fastmath::rotate_sin_cos;
 use crate::robot::{RobotParams, Vec3};
 
-mod pair;
+mod batch;
 mod step;
 
 #[cfg(test)]
@@ -74,7 +74,7 @@ fn wheel_increments(l: f64, r: f64, (s, c): (f64, f64), dz: &Vec3) -> [f64; 3] {
 }
 
 impl Body {
-    /// Takes the step that [`rk4`] (or [`pair::rk4_pair`]) computed: `next`, and (sin θ, cos θ)
+    /// Takes the step that [`rk4`] (or [`batch`]) computed: `next`, and (sin θ, cos θ)
     /// at its start; `robot` and `t_s` (the step's start) name it in an error.
     #[inline(always)]
     fn commit(
@@ -156,11 +156,11 @@ impl Body {
     }
 }
 
-/// One RK4 step of `bodies` (robots `first..`), two at a time where their friction laws are of
-/// one kind ([`pair`]); stops at the first that diverges, leaving the ones after it unstepped, as
-/// stepping them one by one would.
+/// One RK4 step of `bodies` (robots `first..`), four or two at a time where their friction laws
+/// are of one kind ([`batch`]); stops at the first that diverges, leaving the ones after it
+/// unstepped, as stepping them one by one would.
 fn step_bodies(first: usize, bodies: &mut [Body], t_s: f64, dt_s: f64) -> Result<(), PlantError> {
-    // One robot straight to its step: with this (and `rk4_pair` kept out of line) a one-robot run
+    // One robot straight to its step: with this (and the batches kept out of line) a one-robot run
     // measured 4.09–4.10 M steps/s against 3.98–4.03 M without (alternated runs).
     if let [b] = bodies {
         let next = rk4(b, dt_s);
@@ -168,14 +168,22 @@ fn step_bodies(first: usize, bodies: &mut [Body], t_s: f64, dt_s: f64) -> Result
     }
     let mut i = 0;
     while i < bodies.len() {
-        if let [a, b, ..] = &mut bodies[i..]
-            && let Some([na, nb]) = pair::rk4_pair(a, b, dt_s)
+        let rest = &mut bodies[i..];
+        if let [a, b, c, d, ..] = rest
+            && let Some(next) = batch::rk4_quad([&*a, &*b, &*c, &*d], dt_s)
+        {
+            for (k, (body, next)) in [a, b, c, d].into_iter().zip(next).enumerate() {
+                body.commit(next, first + i + k, t_s, dt_s)?;
+            }
+            i += 4;
+        } else if let [a, b, ..] = rest
+            && let Some([na, nb]) = batch::rk4_pair(a, b, dt_s)
         {
             a.commit(na, first + i, t_s, dt_s)?;
             b.commit(nb, first + i + 1, t_s, dt_s)?;
             i += 2;
         } else {
-            let b = &mut bodies[i];
+            let b = &mut rest[0];
             let next = rk4(b, dt_s);
             b.commit(next, first + i, t_s, dt_s)?;
             i += 1;
@@ -187,11 +195,21 @@ fn step_bodies(first: usize, bodies: &mut [Body], t_s: f64, dt_s: f64) -> Result
 /// A run of consecutive robots of an [`AnalyticPlant`], lent out as a plant of its own so that
 /// runs step on separate threads ([`Plant::split_independent`]). Robots keep their indices in the
 /// whole plant: this lane holds robots `first..first + len`, and asking it for any other panics.
+/// It steps copies of its bodies in an allocation of its own (stepped in place, beside the next
+/// lane's in one vector, a lane beside another ran slower than alone) and writes them back when
+/// it is dropped.
 #[derive(Debug)]
 struct AnalyticLane<'a> {
     first: usize,
-    bodies: &'a mut [Body],
+    home: &'a mut [Body],
+    bodies: Vec<Body>,
     t_s: f64,
+}
+
+impl Drop for AnalyticLane<'_> {
+    fn drop(&mut self) {
+        self.home.clone_from_slice(&self.bodies);
+    }
 }
 
 impl AnalyticPlant {
@@ -218,7 +236,7 @@ impl AnalyticLane<'_> {
     }
 
     fn all_bodies(&mut self) -> (usize, &mut [Body], &mut f64) {
-        (self.first, self.bodies, &mut self.t_s)
+        (self.first, &mut self.bodies, &mut self.t_s)
     }
 }
 
@@ -309,7 +327,8 @@ impl Plant for AnalyticPlant {
             let (lane, tail) = rest.split_at_mut(end.clamp(first, first + rest.len()) - first);
             lanes.push(Box::new(AnalyticLane {
                 first,
-                bodies: lane,
+                bodies: lane.to_vec(),
+                home: lane,
                 t_s: self.t_s,
             }));
             (rest, first) = (tail, end);
