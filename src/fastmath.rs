@@ -1,6 +1,7 @@
 //! Transcendental kernels for the per-step hot path (Coulomb friction and the controller's boundary
-//! layer need tanh, every room needs sin/cos of a heading): tanh two lanes at a time in an SSE2
-//! register (through `wide`), sin/cos, and sin/cos rotated by the small angle of an RK4 stage.
+//! layer need tanh, every room needs sin/cos of a heading): tanh lane by lane in a register of
+//! any width ([`crate::simd::Lanes`]: two in SSE2, four in AVX2), sin/cos, and sin/cos rotated by
+//! the small angle of an RK4 stage.
 //! Plain IEEE arithmetic without FMA contraction, so results are deterministic on one machine;
 //! each is tested against the standard library for its stated absolute error.
 

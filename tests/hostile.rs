@@ -404,7 +404,7 @@ fn a_run_past_a_billion_steps_is_refused_with_its_estimate_and_the_way_to_insist
         .expect("refused")
         .to_string();
     assert!(
-        e.contains("3.000e9 plant steps for 1 robot(s), about 17 min on the analytic plant"),
+        e.contains("3.000e9 plant steps for 1 robot(s), about 12 min on the analytic plant"),
         "{e}"
     );
     assert!(e.contains("--allow-long"), "{e}");

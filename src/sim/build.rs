@@ -1,0 +1,234 @@
+//! Building a [`Sim`] from a scene: the plant it asks for, one entity per robot, its events in
+//! time order, and the guard against runs too long to be meant (a step count, and a wall-time
+//! estimate from this machine's speed per plant). Reads the scene; touches nothing else.
+
+use super::*;
+
+/// The most plant steps a run may take without `--allow-long` (see [`Sim::new`]).
+pub const MAX_STEPS: f64 = 1e9;
+/// The longest estimated wall time a run may take without `--allow-long` (s).
+pub const MAX_ESTIMATED_S: f64 = 3600.0;
+
+/// Robot-steps per second of each plant on this project's 2-core reference machine (release
+/// build, `omnibot bench`), rounded up so that estimates err short.
+fn robot_steps_per_s(rapier: bool, rollers: bool) -> f64 {
+    match (rapier, rollers) {
+        // One robot 4.0–4.1 M; fleets, on every core, faster.
+        (false, _) => 4e6,
+        (true, false) => 1.5e5,
+        (true, true) => 4.2e4,
+    }
+}
+
+fn human_duration(s: f64) -> String {
+    if s < 120.0 {
+        format!("{s:.0} s")
+    } else if s < 7200.0 {
+        format!("{:.0} min", s / 60.0)
+    } else if s < 172800.0 {
+        format!("{:.1} h", s / 3600.0)
+    } else {
+        format!("{:.0} days", s / 86400.0)
+    }
+}
+
+impl Sim {
+    /// Builds a run of `scene`; `duration_s` overrides the scene's duration. A run of more than
+    /// [`MAX_STEPS`] plant steps, or estimated to take over an hour, is refused with the estimate
+    /// ([`SimError::TooLong`]); [`Sim::new_unbounded`] builds it anyway.
+    pub fn new(
+        scene: &Scene,
+        plant: PlantChoice,
+        duration_s: Option<f64>,
+    ) -> Result<Sim, SimError> {
+        Self::build(scene, plant, duration_s, true)
+    }
+
+    /// As [`Sim::new`], without the limit on the run's length.
+    pub fn new_unbounded(
+        scene: &Scene,
+        plant: PlantChoice,
+        duration_s: Option<f64>,
+    ) -> Result<Sim, SimError> {
+        Self::build(scene, plant, duration_s, false)
+    }
+
+    fn build(
+        scene: &Scene,
+        plant: PlantChoice,
+        duration_s: Option<f64>,
+        bounded: bool,
+    ) -> Result<Sim, SimError> {
+        let duration_s = duration_s.unwrap_or(scene.duration_s);
+        if !(duration_s.is_finite() && duration_s > 0.0) {
+            return Err(SimError::BadDuration(duration_s));
+        }
+        let rapier = match plant {
+            PlantChoice::Scene => matches!(scene.plant, PlantSpec::Rapier(_)),
+            PlantChoice::Analytic => false,
+            PlantChoice::Rapier => true,
+        };
+        // Scenes built or edited in code have not been through `Scene::parse`. `check` covers the
+        // Rapier rules of a Rapier scene; a scene run on Rapier by `--plant rapier` needs them too.
+        scene.check()?;
+        let settings = scene
+            .plant
+            .rapier_settings(scene.robots_collide, &scene.obstacles);
+        if rapier && !matches!(scene.plant, PlantSpec::Rapier(_)) {
+            scene.check_rapier(&settings)?;
+        }
+        let steps = (duration_s / scene.dt_s).round().max(1.0);
+        if bounded {
+            let rollers = rapier && settings.wheels == crate::plant::WheelModel::Rollers;
+            let robots = scene.robots.len();
+            let estimate_s = steps * robots as f64 / robot_steps_per_s(rapier, rollers);
+            if steps > MAX_STEPS || estimate_s > MAX_ESTIMATED_S {
+                return Err(SimError::TooLong {
+                    steps,
+                    robots,
+                    plant: match (rapier, rollers) {
+                        (false, _) => "analytic",
+                        (true, false) => "Rapier (contact wheels)",
+                        (true, true) => "Rapier (roller wheels)",
+                    },
+                    estimate: human_duration(estimate_s),
+                    max_steps: MAX_STEPS,
+                });
+            }
+        }
+        let names = scene.robot_names();
+        let friction = scene.plant.friction().to_friction();
+        let starts = scene.robots.iter().enumerate().map(|(i, r)| {
+            let k = crate::realism::Realism::friction_factor(&r.realism, scene.seed, i);
+            (
+                r.params.to_params(),
+                friction.scaled(k),
+                RobotState {
+                    pose: r.start.to_vec(),
+                    twist: Vec3::zeros(),
+                },
+            )
+        });
+        let plant: Box<dyn Plant> = if rapier && !scene.robots_collide && scene.robots.len() > 1 {
+            // Robots that cannot touch: a world per shard of them, on every core unless this run
+            // is itself one of many (a sweep's, on a pool's threads or in a worker process).
+            let threads = if rayon::current_thread_index().is_some() || ONE_OF_MANY.get() {
+                0
+            } else {
+                rayon::current_num_threads().saturating_sub(1)
+            };
+            Box::new(crate::plant::rapier_shards(
+                settings,
+                scene.dt_s,
+                starts.collect(),
+                threads,
+            ))
+        } else if rapier {
+            Box::new(RapierPlant::new(settings, scene.dt_s, starts))
+        } else if !scene.obstacles.is_empty() {
+            return Err(SimError::Scene(scene.invalid(
+                "obstacles",
+                format!(
+                    "the scene has {} obstacle(s), which only the Rapier plant simulates; run it with --plant rapier",
+                    scene.obstacles.len()
+                ),
+            )));
+        } else {
+            Box::new(AnalyticPlant::new(starts))
+        };
+        let events: Vec<Event> = scene
+            .event_order()
+            .into_iter()
+            .map(|i| &scene.events[i])
+            .map(|e| Event {
+                at_s: e.at_s,
+                robot: e
+                    .robot
+                    .as_ref()
+                    .and_then(|n| names.iter().position(|m| m == n)),
+                action: e.action.clone(),
+            })
+            .collect();
+        let mut world = World::new();
+        for (i, spec) in scene.robots.iter().enumerate() {
+            let params = spec.params.to_params();
+            let start = spec.start.to_vec();
+            let reference = match &spec.reference {
+                Some(r) => r.build(start).map_err(|source| SimError::Event {
+                    t_s: 0.0,
+                    robot: names[i].clone(),
+                    source,
+                })?,
+                None => Reference::Pose(start),
+            };
+            let goal = reference.goal();
+            let segment = goal.map(|g| ([start.x, start.y], [g.x, g.y]));
+            // Before the first tick the robot is where it starts: a picture at t = 0 shows that.
+            let at_rest = RobotState {
+                pose: start,
+                twist: Vec3::zeros(),
+            };
+            let reference_now = reference.sample(0.0);
+            let first_event_s = events
+                .iter()
+                .find(|e| e.robot.is_none_or(|r| r == i))
+                .map(|e| e.at_s);
+            world.spawn((
+                RobotId(i),
+                Name(names[i].clone()),
+                Drive {
+                    controller: build_controller(&spec.controller, &params),
+                    output: ControlOutput::default(),
+                    voltage_limit_v: params.voltage_limit_v,
+                    friction_scale: crate::realism::Realism::friction_factor(
+                        &spec.realism,
+                        scene.seed,
+                        i,
+                    ),
+                },
+                Tracking {
+                    scene_reference: reference.clone(),
+                    reference,
+                    goal,
+                    segment,
+                },
+                Sensed {
+                    sensor: spec.sensor.build(&params, start),
+                    state: at_rest,
+                    measured: at_rest,
+                    reference: reference_now,
+                    height_m: None,
+                    realism: crate::realism::Realism::new(spec.realism, scene.seed, i),
+                },
+                params,
+                Log {
+                    metrics: Accumulator::new(duration_s, first_event_s),
+                    trail: Vec::new(),
+                    measured_trail: Vec::new(),
+                    trail_keep: crate::thin::Keep::new(MAX_TRAIL_POINTS),
+                },
+            ));
+        }
+        Ok(Sim {
+            scene_name: scene.display_name().to_string(),
+            seed: scene.seed,
+            world,
+            names,
+            plant,
+            events,
+            next_event: 0,
+            queries: Queries::default(),
+            lanes: lanes::lane_count(scene.robots.len(), !rapier, ONE_OF_MANY.get()),
+            clock: Clock {
+                dt_s: scene.dt_s,
+                control_rate_hz: scene.control_rate_hz,
+                steps_per_control: scene.steps_per_control(),
+                steps_per_record: scene.steps_per_record(),
+                until_control: 0,
+                until_record: 0,
+                step: 0,
+                total_steps: steps as u64,
+            },
+        })
+    }
+}
