@@ -20,7 +20,7 @@ const STRETCH_STEPS: u64 = 4096;
 const LANES_PER_THREAD: usize = 16;
 /// Robots a lane holds when there are enough: the analytic plant steps four robots at a time in
 /// AVX2 (two in SSE2). 8 robots on 2 cores: 11.1–11.7 M robot-steps/s in two lanes of four, with
-/// the lanes' robots in memory of their own; 8.1–8.6 M in lanes of four, or of two, without.
+/// the lanes' robots in memory of their own; 7.7–8.6 M in lanes of four, or of two, without.
 const ROBOTS_PER_LANE: usize = 4;
 
 /// One tick of a stretch, planned by the calling thread.
