@@ -361,7 +361,8 @@ type Chunk<'a> = (
 mod tests {
     use super::*;
 
-    fn config() -> EnvConfig {
+    /// The default scene's goal task (the vector env's tests use it too).
+    pub(in crate::env) fn config() -> EnvConfig {
         let scene = Scene::parse(DEFAULT_SCENE, "kiwi-env.ron").expect("the default scene parses");
         EnvConfig::new(scene, PlantChoice::Scene, Task::Goal)
     }

@@ -177,12 +177,8 @@ const PARALLEL_ABOVE_NS: f64 = 30_000.0;
 
 #[cfg(test)]
 mod tests {
+    use super::super::tests::config;
     use super::*;
-
-    fn config() -> EnvConfig {
-        let scene = Scene::parse(DEFAULT_SCENE, "kiwi-env.ron").expect("the default scene parses");
-        EnvConfig::new(scene, PlantChoice::Scene, Task::Goal)
-    }
 
     #[test]
     fn the_vector_env_resets_an_ended_episode_on_the_next_step() {
