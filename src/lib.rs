@@ -9,6 +9,7 @@
 //! - [`plant`]: the `Plant` trait and the analytic model (4);
 //! - [`scene`]: RON scene files and their validation;
 //! - [`sim`]: the fixed-step loop tying them together;
+//! - [`agree`]: the plants side by side, open loop (`omnibot agree`);
 //! - [`metrics`], [`telemetry`]: what a run reports;
 //! - `app` (feature `app`): `omnibot drive`, the interactive window;
 //! - [`env`]: learning environments (episodes, observations, rewards; vectorised on every core);
@@ -20,6 +21,7 @@
 //! - [`thin`]: series kept within a memory bound on long runs (trails, plots);
 //! - [`fastmath`], [`simd`]: the hot paths' tanh and sin/cos, and the registers they fill.
 
+pub mod agree;
 #[cfg(feature = "app")]
 pub mod app;
 pub mod bench;

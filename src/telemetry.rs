@@ -7,7 +7,7 @@ use std::io::{self, Write};
 
 /// The header of telemetry.csv.
 pub const HEADER: &str = "t_s,robot,x_m,y_m,theta_rad,vx_mps,vy_mps,omega_rad_s,x_ref_m,y_ref_m,theta_ref_rad,\
-x_meas_m,y_meas_m,theta_meas_rad,e_x_m,e_y_m,e_theta_rad,u1_v,u2_v,u3_v,u1_req_v,u2_req_v,u3_req_v,over_limit,m_hat_kg,j_hat_kg_m2,k_hat_n,mass_kg,inertia_kg_m2";
+x_meas_m,y_meas_m,theta_meas_rad,e_x_m,e_y_m,e_theta_rad,u1_v,u2_v,u3_v,u1_req_v,u2_req_v,u3_req_v,over_limit,m_hat_kg,j_hat_kg_m2,k_hat_n,mass_kg,inertia_kg_m2,fw_hat_n,ft_hat_n";
 
 /// `text` as one CSV field (RFC 4180): quoted, with quotes doubled, when it holds a comma, a quote
 /// or a line break; as it is otherwise.
@@ -70,7 +70,11 @@ impl<W: Write> CsvWriter<W> {
             Some(e) => write!(self.out, ",{},{},{}", e.m_hat_kg, e.j_hat_kg_m2, e.k_hat_n)?,
             None => write!(self.out, ",,,")?,
         }
-        writeln!(self.out, ",{},{}", r.mass_kg, r.inertia_kg_m2)
+        write!(self.out, ",{},{}", r.mass_kg, r.inertia_kg_m2)?;
+        match r.friction_hat_n {
+            Some([fw, ft]) => writeln!(self.out, ",{fw},{ft}"),
+            None => writeln!(self.out, ",,"),
+        }
     }
 
     /// Flushes and returns the writer.

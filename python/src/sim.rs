@@ -430,6 +430,8 @@ impl PySim {
                 "k_hat_n" => col(&|r| est(r, 2)),
                 "mass_kg" => col(&|r| r.mass_kg),
                 "inertia_kg_m2" => col(&|r| r.inertia_kg_m2),
+                "fw_hat_n" => col(&|r| r.friction_hat_n.map_or(f64::NAN, |f| f[0])),
+                "ft_hat_n" => col(&|r| r.friction_hat_n.map_or(f64::NAN, |f| f[1])),
                 other => {
                     return Err(PyRuntimeError::new_err(format!(
                         "telemetry column {other} has no source (a bug)"

@@ -107,6 +107,8 @@ struct Sample {
     heading_deg: f64,
     u: [f64; 3],
     est: Option<[f64; 3]>,
+    /// (f̂_W, f̂_T) of a composite law.
+    fric: Option<[f64; 2]>,
     m: f64,
     j: f64,
 }
@@ -160,6 +162,7 @@ impl Panel {
             est: row
                 .estimates
                 .map(|e| [e.m_hat_kg, e.j_hat_kg_m2, e.k_hat_n]),
+            fric: row.friction_hat_n,
             m: row.mass_kg,
             j: row.inertia_kg_m2,
         });
@@ -206,6 +209,8 @@ impl Panel {
                 ("J est.", self.series(|s| s.est.map(|e| e[1]))),
                 ("J true", self.series(|s| Some(s.j))),
                 ("k est.", self.series(|s| s.est.map(|e| e[2]))),
+                ("f_W est.", self.series(|s| s.fric.map(|f| f[0]))),
+                ("f_T est.", self.series(|s| s.fric.map(|f| f[1]))),
             ],
         ]
     }

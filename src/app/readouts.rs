@@ -5,6 +5,21 @@
 use super::session::Session;
 use super::*;
 
+/// "robot: m̂ 35.2 kg (35.0), Ĵ 10.06 kg·m² (10.00), k̂ 0.1 N, f̂_W 4.9 N, f̂_T 5.1 N": the
+/// selected robot's estimates against the truth, on a line of their own.
+fn estimates_line(name: &str, v: &crate::sim::RobotView) -> String {
+    let Some(e) = v.estimates else {
+        return String::new();
+    };
+    let friction = v.friction_hat_n.map_or(String::new(), |[fw, ft]| {
+        format!(", f̂_W {fw:.1} N, f̂_T {ft:.1} N")
+    });
+    format!(
+        "\n{name}: m̂ {:.1} kg ({:.1}), Ĵ {:.2} kg·m² ({:.2}), k̂ {:.1} N{friction}",
+        e.m_hat_kg, v.mass_kg, e.j_hat_kg_m2, v.inertia_kg_m2, e.k_hat_n
+    )
+}
+
 impl Session {
     /// The panel's first lines: time, speed, frame rate, real-time factor.
     pub(super) fn status(&self) -> String {
@@ -35,8 +50,13 @@ impl Session {
             Some(e) => format!("{lag}\nreload failed: {e}"),
             None => lag,
         };
+        let est = self
+            .sim
+            .robot_index(&self.robot)
+            .and_then(|i| self.sim.robot_view(i))
+            .map_or(String::new(), |v| estimates_line(&self.robot, &v));
         format!(
-            "{} — t = {:.1} s{}\nspeed {}×, {:.0} fps ({:.1} ms), real-time factor {} (last {PACE_WINDOW_S:.0} s){lag}\n{} frame — H: help",
+            "{} — t = {:.1} s{}{est}\nspeed {}×, {:.0} fps ({:.1} ms), real-time factor {} (last {PACE_WINDOW_S:.0} s){lag}\n{} frame — H: help",
             self.scene.display_name(),
             self.sim.time_s(),
             if self.paused { " (paused)" } else { "" },

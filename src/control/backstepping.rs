@@ -303,7 +303,7 @@ impl Controller for Backstepping {
             );
         }
         if let Some(c) = &mut self.composite {
-            c.applied(u);
+            c.applied(u, over);
         }
         ControlOutput {
             applied_v: u.into(),
@@ -314,6 +314,14 @@ impl Controller for Backstepping {
 
     fn estimates(&self) -> Option<Estimates> {
         Some(self.est)
+    }
+
+    fn voltage_limit_v(&self) -> Option<f64> {
+        Some(self.model.voltage_limit_v)
+    }
+
+    fn friction_estimates(&self) -> Option<[f64; 2]> {
+        self.composite.as_ref().and_then(|c| c.identifies_friction().then(|| c.friction_n()))
     }
 
     fn kind(&self) -> &'static str {

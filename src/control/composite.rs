@@ -14,6 +14,10 @@
 use crate::robot::{RobotParams, Vec3, drive_direction_world, p_matrix, roller_axis_world};
 use nalgebra::{Matrix3, Matrix3x4, Matrix4, Vector4};
 
+/// The longest run of rejected samples (s): errors beyond `outlier_n` for longer are a change of
+/// the robot (a payload), which the estimator must follow, not a shove.
+const MAX_REJECT_S: f64 = 1.0;
+
 /// Settings of the composite estimator.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CompositeOptions {
@@ -30,6 +34,17 @@ pub struct CompositeOptions {
     pub friction: bool,
     /// v_s of the friction regressors' tanh(v/v_s) (m/s).
     pub smoothing_mps: f64,
+    /// Prediction errors (N at the wheels) beyond this are what model (4) cannot explain — a
+    /// shove, a collision: the sample is left out and the updates hold while the filters carry it.
+    /// `None`: no sample is left out.
+    pub outlier_n: Option<f64>,
+    /// Huber's bound on the prediction error (N at the wheels): a sample whose error is larger
+    /// counts with the weight bound/error, so that a slipping wheel or a payload put on moves the
+    /// estimates and shrinks the gain by a bounded amount. `None`: every sample counts fully.
+    pub huber_n: Option<f64>,
+    /// Leave the update out while the voltages are saturated and the error is beyond Huber's
+    /// bound (always while saturated, without a bound).
+    pub pause_saturated: bool,
 }
 
 impl Default for CompositeOptions {
@@ -41,6 +56,9 @@ impl Default for CompositeOptions {
             max_gain: 1.0e4,
             friction: true,
             smoothing_mps: 0.005,
+            outlier_n: Some(10.0),
+            huber_n: Some(2.0),
+            pause_saturated: true,
         }
     }
 }
@@ -58,8 +76,13 @@ pub struct Composite {
     p: Matrix4<f64>,
     /// (f̂_W, f̂_T) (N).
     friction_n: [f64; 2],
-    /// The voltages applied since the last tick.
+    /// The voltages applied since the last tick, and whether they were saturated.
     last_u: Vec3,
+    last_saturated: bool,
+    /// Time left before updates resume after a sample the model could not explain (s).
+    hold_s: f64,
+    /// How long the samples have been left out without a break (s).
+    rejected_s: f64,
     /// g_W, g_T of the newest sample, for the feed-forward of the same tick.
     last_g: (Vec3, Vec3),
     started: bool,
@@ -81,6 +104,9 @@ impl Composite {
             p,
             friction_n: [0.0; 2],
             last_u: Vec3::zeros(),
+            last_saturated: false,
+            hold_s: 0.0,
+            rejected_s: 0.0,
             last_g: (Vec3::zeros(), Vec3::zeros()),
             started: false,
         }
@@ -89,6 +115,11 @@ impl Composite {
     /// (f̂_W, f̂_T) (N).
     pub fn friction_n(&self) -> [f64; 2] {
         self.friction_n
+    }
+
+    /// Whether it identifies the friction (`CompositeOptions::friction`).
+    pub fn identifies_friction(&self) -> bool {
+        self.opts.friction
     }
 
     /// The friction regressors at heading `theta` and twist `z2`: f̄ = f_W·g_W + f_T·g_T.
@@ -118,9 +149,10 @@ impl Composite {
         gw * self.friction_n[0] + gt * self.friction_n[1]
     }
 
-    /// Remembers the voltages applied from now to the next tick.
-    pub fn applied(&mut self, u_v: Vec3) {
+    /// Remembers the voltages applied from now to the next tick, and whether they are saturated.
+    pub fn applied(&mut self, u_v: Vec3, saturated: bool) {
         self.last_u = u_v;
+        self.last_saturated = saturated;
     }
 
     /// One tick: filters the newest sample (twist `z2` at heading `theta`, the voltages applied
@@ -162,9 +194,38 @@ impl Composite {
         }
         let theta_hat = Vector4::new(m_j.0, m_j.1, self.friction_n[0], self.friction_n[1]);
         let err = self.q_f - y * theta_hat;
-        // RLS with forgetting ρ = e^(−dt/memory): K = P·Yᵀ·(I + Y·P·Yᵀ)⁻¹, P ← (P − K·Y·P)/ρ, the
-        // division skipped once P is as large as allowed (nothing excites it).
-        let s = Matrix3::identity() + y * self.p * y.transpose();
+        // Robust least squares (measured against each other in docs/model.md, "Estimates that
+        // survive transients"): the error in newtons at the wheels (the torque row over L) ...
+        let err_n = Vec3::new(err.x, err.y, err.z / model.base_radius_m).norm();
+        // ... rejects a sample beyond `outlier_n` and holds the updates while the filters still
+        // carry it (3/λ_f), unless the rejection has lasted `MAX_REJECT_S` (then it is a change
+        // of the robot, not a shove: the samples count again, bounded by Huber's weight);
+        if let Some(bound) = self.opts.outlier_n {
+            if err_n > bound && self.rejected_s < MAX_REJECT_S {
+                self.hold_s = 3.0 / lf;
+                self.rejected_s += dt_s;
+            } else if err_n <= bound {
+                self.rejected_s = 0.0;
+            }
+        }
+        if self.hold_s > 0.0 {
+            self.hold_s -= dt_s;
+            return (0.0, 0.0);
+        }
+        // ... pauses while the voltages are saturated and the error is beyond Huber's bound (the
+        // robot cannot follow: on ice, its wheels slip and the model's forces are not the ground's);
+        let beyond = self.opts.huber_n.is_none_or(|b| err_n > b);
+        if self.opts.pause_saturated && self.last_saturated && beyond {
+            return (0.0, 0.0);
+        }
+        // ... and weighs a sample beyond Huber's bound by bound/error.
+        let w = match self.opts.huber_n {
+            Some(bound) if err_n > bound => bound / err_n,
+            _ => 1.0,
+        };
+        // Weighted RLS with forgetting ρ = e^(−dt/memory): K = P·Yᵀ·(I/w + Y·P·Yᵀ)⁻¹,
+        // P ← (P − K·Y·P)/ρ, the division skipped once P is as large as allowed (nothing excites it).
+        let s = Matrix3::identity() / w + y * self.p * y.transpose();
         let Some(s_inv) = s.try_inverse() else {
             return (0.0, 0.0);
         };
@@ -214,7 +275,7 @@ mod tests {
             let (dm, dj) = est.observe(&p, s.pose.z, &s.twist, dt, (m, j));
             m += dm;
             j += dj;
-            est.applied(u);
+            est.applied(u, false);
             plant.set_voltages(0, u.into());
             plant.step(dt).unwrap();
         }

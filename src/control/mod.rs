@@ -60,6 +60,16 @@ pub trait Controller: Send + Sync + std::fmt::Debug {
     fn estimates(&self) -> Option<Estimates> {
         None
     }
+    /// The supply limit this controller keeps its voltages within (V), if it has one: what
+    /// realism's PWM quantises against.
+    fn voltage_limit_v(&self) -> Option<f64> {
+        None
+    }
+    /// The identified wheel friction (f̂_W, f̂_T) (N), for controllers that identify it (the
+    /// composite law).
+    fn friction_estimates(&self) -> Option<[f64; 2]> {
+        None
+    }
     /// A short name for tables ("adaptive", "fixed", "script", ...).
     fn kind(&self) -> &'static str;
     /// A pose goal arrived mid-run (a new reference); most controllers need do nothing.

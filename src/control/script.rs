@@ -49,6 +49,10 @@ impl VoltageScript {
 }
 
 impl Controller for VoltageScript {
+    fn voltage_limit_v(&self) -> Option<f64> {
+        Some(self.limit_v())
+    }
+
     fn update(&mut self, input: &ControlInput) -> ControlOutput {
         let req = self.voltages_at(input.t_s);
         let lim = self.limit_v();

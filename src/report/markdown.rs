@@ -459,3 +459,44 @@ mod tests {
         assert!(text.contains("from 2.000 to 4.000 mm"), "{text}");
     }
 }
+
+/// "The plants side by side, open loop": the table of `omnibot agree` on the ellipse scene's robot.
+pub(super) fn agreement(a: &Result<crate::agree::Agreement, String>) -> String {
+    let mut s = String::from("## The plants side by side, open loop
+
+");
+    let a = match a {
+        Ok(a) => a,
+        Err(e) => {
+            let _ = writeln!(s, "The open-loop runs failed: {e}\n");
+            return s;
+        }
+    };
+    let _ = writeln!(
+        s,
+        "Closed loop the controller hides how a plant differs; open loop nothing does. The ellipse\n\
+         scene's robot, its controller replaced by {} ({:.0} s at dt {} ms, the scene's friction), on model (4)\n\
+         and on both Rapier wheel models: the RMS of each twist component's difference from model (4),\n\
+         relative to its RMS on model (4) (`omnibot agree assets/scenes/paper-ellipse.ron`).\n\n\
+         | plant | ẋ | ẏ | θ̇ | end poses apart |\n|---|---|---|---|---|",
+        a.scripts.first().map_or("a voltage script", String::as_str),
+        a.duration_s,
+        a.dt_s * 1e3
+    );
+    for r in &a.rows {
+        let [x, y, w] = r.twist_rms_pct;
+        let _ = writeln!(
+            s,
+            "| {} ({}) | {x:.2} % | {y:.2} % | {w:.2} % | {:.1} mm, {:.2}° |",
+            r.plant,
+            r.robot,
+            r.end_apart_m * 1e3,
+            r.end_apart_rad.to_degrees()
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n![The twists open loop: model (4) dashed, contact and roller wheels solid](open-loop-twists.png)\n"
+    );
+    s
+}

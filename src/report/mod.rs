@@ -1,7 +1,8 @@
 //! `omnibot paper`: the three experiments of the paper's §4 run on each chosen plant, written up as
 //! DIR/report.md with its figures — the stabilization fan (Fig. 3), the heading for the π/2 goal
 //! (Fig. 4), the line (Fig. 5), the ellipse (Fig. 6), the estimates — beside the paper-faithful law,
-//! adaptive against fixed gains with and without a payload change, and a reading of which claims hold.
+//! adaptive against fixed gains with and without a payload change, the plants side by side open loop
+//! (`agree`), and a reading of which claims hold.
 //!
 //! Owns the experiment list and the report's wording; runs scenes through `sim`, draws with `plots`
 //! and `render`. The scenes are compiled in, so the command works from any directory.
@@ -325,8 +326,49 @@ pub fn write_report(
         }
     }
 
-    let text = markdown::markdown(kinds, &get);
+    // The plants side by side, open loop: only worth a section when a Rapier plant is in the report.
+    let agreement = if kinds.iter().any(|k| *k != PlantKind::Analytic) {
+        let scene = Experiment::Ellipse.scene()?;
+        let a = crate::agree::agree(&scene, None).map_err(|e| e.to_string());
+        if let Ok(a) = &a {
+            write_agreement_figure(dir, a)?;
+            progress("ran the plants side by side, open loop");
+        }
+        Some(a)
+    } else {
+        None
+    };
+    let mut text = markdown::markdown(kinds, &get);
+    if let Some(a) = &agreement {
+        text.push_str(&markdown::agreement(a));
+    }
     let path = dir.join("report.md");
     crate::files::write_whole(&path, text.as_bytes()).map_err(|e| io(&path, &e))?;
     Ok(path)
+}
+
+/// `open-loop-twists.png`: ẋ, ẏ and θ̇ of the first robot on each plant, open loop, in one chart.
+fn write_agreement_figure(dir: &Path, a: &crate::agree::Agreement) -> Result<(), ReportError> {
+    let mut lines = Vec::new();
+    for (k, component) in ["ẋ (m/s)", "ẏ (m/s)", "θ̇ (rad/s)"].iter().enumerate() {
+        for (p, (plant, per_robot)) in a.traces.iter().enumerate() {
+            let Some(trace) = per_robot.first() else {
+                continue;
+            };
+            lines.push(ChartLine {
+                label: format!("{component}, {plant}"),
+                points: trace.iter().map(|row| (row[0], row[k + 1])).collect(),
+                color: 3 * k + p,
+                dashed: p == 0,
+            });
+        }
+    }
+    line_chart(
+        &dir.join("open-loop-twists.png"),
+        &format!("{}: the same voltages open loop on each plant", a.scene),
+        "t (s)",
+        "twist",
+        &lines,
+    )?;
+    Ok(())
 }

@@ -29,6 +29,14 @@ pub struct CompositeSpec {
     pub friction: bool,
     #[serde(deserialize_with = "check::positive")]
     pub smoothing_mps: f64,
+    /// Prediction errors beyond this (N at the wheels) are left out; `None` keeps every sample.
+    #[serde(deserialize_with = "check::opt_positive")]
+    pub outlier_n: Option<f64>,
+    /// Huber's bound on the prediction error (N at the wheels); `None`: plain least squares.
+    #[serde(deserialize_with = "check::opt_positive")]
+    pub huber_n: Option<f64>,
+    /// No update while the voltages are saturated and the error is beyond Huber's bound.
+    pub pause_saturated: bool,
 }
 
 impl Default for CompositeSpec {
@@ -41,6 +49,9 @@ impl Default for CompositeSpec {
             max_gain: o.max_gain,
             friction: o.friction,
             smoothing_mps: o.smoothing_mps,
+            outlier_n: o.outlier_n,
+            huber_n: o.huber_n,
+            pause_saturated: o.pause_saturated,
         }
     }
 }
@@ -54,6 +65,9 @@ impl CompositeSpec {
             max_gain: self.max_gain,
             friction: self.friction,
             smoothing_mps: self.smoothing_mps,
+            outlier_n: self.outlier_n,
+            huber_n: self.huber_n,
+            pause_saturated: self.pause_saturated,
         }
     }
 }
@@ -66,6 +80,9 @@ const FIELDS: &[&str] = &[
     "max_gain",
     "friction",
     "smoothing_mps",
+    "outlier_n",
+    "huber_n",
+    "pause_saturated",
 ];
 
 // By hand so that a bare `Composite` (no parentheses) means its defaults, as `Composite()` does.

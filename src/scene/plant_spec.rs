@@ -45,7 +45,8 @@ impl PlantSpec {
 pub struct RapierSpec {
     #[serde(default)]
     pub wheels: WheelSpec,
-    /// F_W as a Coulomb torque on each hub (at the rim), F_T as the limit of the rollers' friction.
+    /// F_W as a torque on each hub, F_T across the rollers, both F·tanh(v/v_s) of the wheel's
+    /// speeds on the ground, as in model (4).
     #[serde(default)]
     pub friction: FrictionSpec,
     /// Ground friction coefficient: the wheels' grip, outside zones.

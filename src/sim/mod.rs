@@ -264,6 +264,10 @@ impl Sim {
             if n.0 == name
                 && let Some(c) = controller.take()
             {
+                // The PWM steps follow the new controller's supply (a limit changed in the panel).
+                if let Some(limit_v) = c.voltage_limit_v() {
+                    drive.voltage_limit_v = limit_v;
+                }
                 drive.controller = c;
             }
         }

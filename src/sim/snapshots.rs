@@ -19,6 +19,7 @@ impl Sim {
                     reference: tracking.reference.sample(t),
                     output: drive.output,
                     estimates: drive.controller.estimates(),
+                    friction_hat_n: drive.controller.friction_estimates(),
                     mass_kg,
                     inertia_kg_m2,
                 }

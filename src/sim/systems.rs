@@ -265,6 +265,7 @@ pub(super) fn record_robot(
         error,
         output: drive.output,
         estimates: drive.controller.estimates(),
+        friction_hat_n: drive.controller.friction_estimates(),
         mass_kg,
         inertia_kg_m2,
     })

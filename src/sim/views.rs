@@ -34,6 +34,8 @@ pub struct RobotView {
     /// The voltages held until the next control tick.
     pub output: ControlOutput,
     pub estimates: Option<Estimates>,
+    /// (f̂_W, f̂_T) (N) of a controller that identifies the friction.
+    pub friction_hat_n: Option<[f64; 2]>,
     pub mass_kg: f64,
     pub inertia_kg_m2: f64,
 }
@@ -52,6 +54,8 @@ pub struct Row {
     pub error: Vec3,
     pub output: ControlOutput,
     pub estimates: Option<Estimates>,
+    /// (f̂_W, f̂_T) (N) of a controller that identifies the friction.
+    pub friction_hat_n: Option<[f64; 2]>,
     pub mass_kg: f64,
     pub inertia_kg_m2: f64,
 }

@@ -9,6 +9,7 @@ macro_rules! outln {
     };
 }
 
+mod agree;
 mod bench;
 mod check;
 mod drive;
@@ -200,6 +201,17 @@ enum Command {
         #[arg(long, value_name = "SECONDS")]
         quit_after: Option<f64>,
     },
+    /// Run a scene's robots open loop (their scene's voltage script, or default sines) on model (4)
+    /// and on both Rapier wheel models, and print how far each Rapier plant's twist is from the model's.
+    Agree {
+        scene: PathBuf,
+        /// Simulated seconds (default: the scene's duration, at most 10 s).
+        #[arg(long, value_parser = positive_seconds)]
+        duration: Option<f64>,
+        /// Print the table as JSON on stdout and nothing else there.
+        #[arg(long)]
+        json: bool,
+    },
     /// Parse and validate a scene without running it.
     Check {
         scene: PathBuf,
@@ -372,6 +384,11 @@ fn main() -> ExitCode {
             allow_long,
         ),
         Command::Check { scene, allow_long } => check::check(&scene, allow_long),
+        Command::Agree {
+            scene,
+            duration,
+            json,
+        } => agree::agree(&scene, duration, json),
         Command::Drive {
             scene,
             plant,

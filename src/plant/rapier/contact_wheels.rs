@@ -36,8 +36,11 @@ impl RapierPlant {
                 )),
             Some(body),
         );
+        // x: the roller axis, F_T·tanh(v/v_s) as a force-based motor whose damping `drive` sets
+        // every step; y: the grip, a velocity constraint up to μ·N.
         let grip = GenericJointBuilder::new(JointAxesMask::empty())
-            .motor_velocity(JointAxis::LinX, 0.0, MOTOR_DAMPING)
+            .motor_model(JointAxis::LinX, MotorModel::ForceBased)
+            .motor_velocity(JointAxis::LinX, 0.0, 0.0)
             .motor_velocity(JointAxis::LinY, 0.0, MOTOR_DAMPING)
             .motor_max_force(JointAxis::LinX, 0.0)
             .motor_max_force(JointAxis::LinY, 0.0)

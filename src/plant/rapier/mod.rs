@@ -4,17 +4,18 @@
 //! Wheel i sits at L·(cos φ_i, sin φ_i) (docs/model.md). Its hub axis points inward (−t_i), so a positive
 //! hub spin ω drives the robot along +D_i and the rim speed is V_i = r·ω, as in eq. (1). The motor
 //! model (2) becomes a hub torque r·(α·U − β·r·ω), applied to the wheel and, reversed, to the chassis;
-//! the rolling friction F_W of the analytic model is a Coulomb torque r·F_W·tanh(r·ω/v_s) on the hub.
+//! the rolling friction F_W of the analytic model is a torque r·F_W·tanh(V_i/v_s) on the hub, V_i the
+//! wheel centre's speed along D_i (model (4)'s P(θ)·Z₂; see `drive` for why not the hub's spin).
 //!
 //! Wheel model `contact`: one ball collider per wheel whose contact with the ground is frictionless
 //! (combine rule `Min`); grip and roller friction come from a joint between the ground and the wheel,
-//! re-anchored at the contact point every step, with two force-limited velocity motors driving the
-//! contact point's slip to zero: along the rolling direction (limit μ·N, the grip) and along the roller
-//! axis t_i (limit min(F_T, μ·N), the rollers' friction). N is the wheel's normal force of the
+//! re-anchored at the contact point every step, with two velocity motors: along the rolling direction
+//! a velocity constraint up to μ·N (the grip), and along the roller axis t_i a force-based motor
+//! giving min(F_T, μ·N)·tanh(v/v_s) (the rollers' friction, as in model (4)). N is the wheel's normal force of the
 //! previous step; both motors are off while the wheel is in the air.
 //!
 //! Wheel model `rollers`: two staggered rows of four barrel rollers on each hub, each turning about
-//! its own axis against dry joint friction standing for F_T. Each wheel is one multibody — the hub
+//! its own axis against joint damping standing for F_T·tanh(v/v_s). Each wheel is one multibody — the hub
 //! as its root (tied to the chassis by an impulse joint) and one roller link a row, re-seated on the
 //! row's roller nearest the ground as the hub turns (the rollers off the ground spin down by
 //! themselves; see `roller_wheels`). The rollers' contacts with the ground are real Rapier contacts
@@ -220,15 +221,6 @@ impl std::fmt::Debug for RapierPlant {
             .field("robots", &self.robots.len())
             .field("t_s", &self.t_s)
             .finish()
-    }
-}
-
-/// F_T: the transverse (roller) friction of a friction model (N).
-fn transverse_friction_n(friction: Friction) -> f64 {
-    match friction {
-        Friction::None => 0.0,
-        Friction::Constant { force_n } => force_n,
-        Friction::Coulomb { transverse_n, .. } => transverse_n,
     }
 }
 

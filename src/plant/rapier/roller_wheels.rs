@@ -1,5 +1,5 @@
 //! `rollers` wheels: each wheel one multibody, the hub its root and two staggered rows of barrel
-//! rollers on revolute joints with dry joint friction standing for F_T (see the plant's module
+//! rollers on revolute joints whose damping stands for F_T·tanh(v/v_s) (see the plant's module
 //! docs). This file builds them, seats each row's link under the hub, sets their friction and
 //! turns the rollers that are off the ground; which roller touches the ground is the contact
 //! hook's (`hook.rs`).
@@ -42,8 +42,8 @@ pub(super) const ROLLER_SURFACE_MU: f32 = 100.0;
 
 impl RapierPlant {
     /// Two staggered rows of barrel rollers on the hub, each row one link on a revolute multibody
-    /// joint about the roller's own axis (the wheel's tangent there), with dry joint friction
-    /// standing for F_T. A roller's surface is the part of the sphere of radius r around the hub
+    /// joint about the roller's own axis (the wheel's tangent there), whose damping stands for
+    /// F_T (`set_roller_friction`). A roller's surface is the part of the sphere of radius r around the hub
     /// centre that its sector covers, ρ(s) = √(r² − s²) − R_c at distance s along its axis, so the
     /// wheel's envelope stays round.
     pub(super) fn add_rollers(
@@ -221,17 +221,24 @@ impl RapierPlant {
         }
     }
 
-    /// The rollers' joint friction of robot `ri`: F_T at the roller's contact, so a torque
-    /// F_T·ρ(s) where ρ(s) = r·cos γ − R_c is the roller's radius at the point under the hub (γ is
-    /// the roller centre's angle from straight down). A fixed torque would give a transverse force
-    /// that grows by a fifth towards the ends of the part of the roller that touches (measured: the
-    /// figure-eight then saturated 28 % of ticks against 15 % on the `contact` wheels).
+    /// The rollers' joint friction of robot `ri`: model (4)'s F_T·tanh(v/v_s) at the roller's
+    /// contact, as the joint's damping (Rapier integrates a multibody's joint damping implicitly,
+    /// so it cannot chatter), with v the wheel centre's speed along t_i (from the hub: the roller's
+    /// own spin lags after a hand-over) and the torque F_T·ρ(s) where ρ(s) = r·cos γ − R_c is the
+    /// roller's radius at the point under the hub (γ is the roller centre's angle from straight
+    /// down). A fixed torque would give a transverse force that grows by a fifth towards the ends
+    /// of the part of the roller that touches (measured: the figure-eight then saturated 28 % of
+    /// ticks against 15 % on the `contact` wheels). While the two rows share the ground at a
+    /// hand-over, each roller takes its share of the wheel's load of the last step: with the whole
+    /// F_T on each, the wheel dragged twice its friction for a degree of hub turn every 45°
+    /// (measured open loop: a saw-tooth in the twist, 2.3–2.6 % RMS off model (4) at F_T = 5 N).
     pub(super) fn set_roller_friction(&mut self, ri: usize) {
         let robot = &self.robots[ri];
-        let ft = transverse_friction_n(robot.friction);
+        let fr = drive::WheelFriction::of(robot.friction);
         let r = robot.params.wheel_radius_m;
         let rc = ROLLER_CENTRE_RADIUS * r;
         let rho_end = r * ROLLER_HALF_ANGLE_RAD.cos() - rc;
+        let dt = self.world.integration_parameters.dt;
         for w in &robot.wheels {
             let Some((mb, _)) = w
                 .roller_joint
@@ -240,11 +247,43 @@ impl RapierPlant {
                 continue;
             };
             let hub = &self.world.bodies[w.body];
-            for link in &w.row_links {
-                let cos_gamma =
-                    f64::from(cos_from_straight_down(hub, &self.world.bodies[link.body]));
+            let axis = *hub.rotation() * Vector::X;
+            let t = Vector::new(-axis.x, -axis.y, 0.0).normalize_or_zero();
+            let slide_v = f64::from(hub.linvel().dot(t));
+            // Each row's roller: its radius under the hub, nearness to straight down, and load.
+            let rows = w.row_links.iter().map(|link| {
+                let body = &self.world.bodies[link.body];
+                let cos_gamma = f64::from(cos_from_straight_down(hub, body));
+                // A roller past the hook's angle kept no solver contact: its manifold's impulse
+                // is the one of its last step on the ground.
+                let on_ground = cos_gamma >= KEEP_ANGLE_RAD.cos();
+                let load = body.colliders().first().filter(|_| on_ground).map_or(0.0, |&c| {
+                    self.world
+                        .narrow_phase
+                        .contact_pair(c, self.ground_collider)
+                        .map_or(0.0, |pair| f64::from(pair.total_impulse().z.abs() / dt.max(1e-9)))
+                });
+                (link.dof, cos_gamma, load)
+            });
+            let rows: Vec<_> = rows.collect();
+            let total: f64 = rows.iter().map(|row| row.2).sum();
+            let lowest = rows.iter().map(|row| row.1).fold(f64::MIN, f64::max);
+            for &(dof, cos_gamma, load) in &rows {
+                // Before the first contact (or in the air), the roller nearest the ground takes it.
+                let share = if total > 0.0 {
+                    load / total
+                } else if cos_gamma == lowest {
+                    1.0
+                } else {
+                    0.0
+                };
                 let rho = (r * cos_gamma - rc).max(rho_end);
-                mb.frictions_mut()[link.dof] = (ft * rho) as f32;
+                let c = share
+                    * rho
+                    * rho
+                    * drive::secant_damping(fr.transverse_n, slide_v, fr.smoothing_mps);
+                mb.frictions_mut()[dof] = 0.0;
+                mb.damping_mut()[dof] = c as f32;
             }
         }
     }
@@ -254,7 +293,7 @@ impl RapierPlant {
     /// end (an airborne roller is never nearer the bottom than 45°, where ρ is smaller).
     pub(super) fn turn_rollers(&mut self, ri: usize, dt_s: f64) {
         let robot = &mut self.robots[ri];
-        let ft = transverse_friction_n(robot.friction);
+        let ft = drive::WheelFriction::of(robot.friction).transverse_n;
         let r = robot.params.wheel_radius_m;
         let rho_end = r * ROLLER_HALF_ANGLE_RAD.cos() - ROLLER_CENTRE_RADIUS * r;
         let inertia = roller_inertia_kg_m2(r).0 + ROLLER_ARMATURE_KG_M2;
