@@ -537,3 +537,34 @@ fn exit_codes_follow_one_rule_bad_input_2_failed_output_1() {
     );
     assert!(out.stdout.is_empty());
 }
+
+/// `omnibot agree`: a table row per robot and Rapier plant, the same as JSON, and bad input as
+/// one located line with exit 2.
+#[test]
+fn agree_prints_the_open_loop_table_and_refuses_bad_scenes_with_their_place() {
+    let dir = temp_dir("agree");
+    let scene = dir.join("agree.ron");
+    std::fs::write(&scene, GOOD).unwrap();
+    let path = scene.to_str().unwrap();
+    let out = omnibot(&["agree", path, "--duration", "1.5"]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    assert!(text.contains("open loop for 1.5 s at dt 1 ms"), "{text}");
+    for plant in ["contact", "rollers"] {
+        let row = text
+            .lines()
+            .find(|l| l.starts_with("r ") && l.contains(plant))
+            .unwrap_or_else(|| panic!("no row for {plant}:\n{text}"));
+        assert_eq!(row.matches('%').count(), 3, "{row}");
+    }
+    assert!(text.contains("r: default sines voltage script"), "{text}");
+    let out = omnibot(&["agree", path, "--duration", "1.5", "--json"]);
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["rows"].as_array().unwrap().len(), 2);
+    assert_eq!(json["rows"][1]["plant"], "rollers");
+    let bad = dir.join("bad.ron");
+    std::fs::write(&bad, GOOD.replacen("35.0", "-35.0", 1)).unwrap();
+    let out = omnibot(&["agree", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_one_line_error(&String::from_utf8(out.stderr).unwrap(), &["bad.ron:6:31:", "`mass_kg`: expected a finite number > 0"]);
+}

@@ -449,17 +449,6 @@ fn payload_reading(
     }
 }
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn the_payload_reading_says_when_the_payload_changes_nothing() {
-        let text = super::payload_reading((0.0016, Some(35.2)), (0.00198, None), 0.0016, 0.00198);
-        assert!(text.contains("makes no measurable difference"), "{text}");
-        let text = super::payload_reading((0.0016, Some(50.0)), (0.004, None), 0.0015, 0.002);
-        assert!(text.contains("from 2.000 to 4.000 mm"), "{text}");
-    }
-}
-
 /// "The plants side by side, open loop": the table of `omnibot agree` on the ellipse scene's robot.
 pub(super) fn agreement(a: &Result<crate::agree::Agreement, String>) -> String {
     let mut s = String::from("## The plants side by side, open loop
@@ -499,4 +488,34 @@ pub(super) fn agreement(a: &Result<crate::agree::Agreement, String>) -> String {
         "\n![The twists open loop: model (4) dashed, contact and roller wheels solid](open-loop-twists.png)\n"
     );
     s
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_payload_reading_says_when_the_payload_changes_nothing() {
+        let text = super::payload_reading((0.0016, Some(35.2)), (0.00198, None), 0.0016, 0.00198);
+        assert!(text.contains("makes no measurable difference"), "{text}");
+        let text = super::payload_reading((0.0016, Some(50.0)), (0.004, None), 0.0015, 0.002);
+        assert!(text.contains("from 2.000 to 4.000 mm"), "{text}");
+    }
+
+    /// The section holds a table row per Rapier plant with three percentages, and the figure.
+    #[test]
+    fn the_open_loop_section_tables_both_rapier_plants() {
+        let text = include_str!("../../assets/scenes/paper-ellipse.ron");
+        let scene = crate::scene::Scene::parse(text, "paper-ellipse.ron").unwrap();
+        let a = crate::agree::agree(&scene, Some(2.0)).map_err(|e| e.to_string());
+        let md = super::agreement(&a);
+        for plant in ["contact", "rollers"] {
+            let row = md
+                .lines()
+                .find(|l| l.starts_with(&format!("| {plant} ")))
+                .unwrap_or_else(|| panic!("no {plant} row:\n{md}"));
+            assert_eq!(row.matches(" % |").count(), 3, "{row}");
+        }
+        assert!(md.contains("(open-loop-twists.png)"), "{md}");
+        let failed = super::agreement(&Err("robot 0 diverged".into()));
+        assert!(failed.contains("The open-loop runs failed: robot 0 diverged"), "{failed}");
+    }
 }
