@@ -16,13 +16,18 @@ use crate::scene::{
 use crate::sim::{PlantChoice, Sim, SimError};
 use serde::Serialize;
 
+/// Below this RMS on model (4) (m/s, rad/s) a component is not compared: a relative difference of
+/// next to nothing says nothing (a strafe along x at heading 0 has ẏ = 0).
+pub const MIN_RMS: f64 = 1e-3;
+
 /// The open-loop run of one robot on one Rapier plant against model (4).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RobotAgreement {
     pub robot: String,
     /// "contact" or "rollers".
     pub plant: String,
-    /// RMS of (ẋ, ẏ, θ̇) − model's, relative to the model's RMS (%).
+    /// RMS of (ẋ, ẏ, θ̇) − model's, relative to the model's RMS (%); NaN (null in JSON) for a
+    /// component whose RMS on the model is under [`MIN_RMS`].
     pub twist_rms_pct: [f64; 3],
     /// The model's RMS of (ẋ, ẏ, θ̇) (m/s, m/s, rad/s): how much there was to compare.
     pub model_rms: [f64; 3],
@@ -52,6 +57,7 @@ impl Agreement {
             .iter()
             .filter(|r| r.plant == plant)
             .flat_map(|r| r.twist_rms_pct)
+            .filter(|p| !p.is_nan())
             .fold(0.0, f64::max)
     }
 
@@ -69,9 +75,9 @@ impl Agreement {
             "robot", "plant", "vx", "vy", "ω"
         );
         for r in &self.rows {
-            let [x, y, z] = r.twist_rms_pct;
+            let [x, y, z] = r.twist_rms_pct.map(pct);
             out += &format!(
-                "{:<w$}  {:<8} {:>7.2}% {:>7.2}% {:>7.2}%   {:.1} mm, {:.2}°\n",
+                "{:<w$}  {:<8} {:>8} {:>8} {:>8}   {:.1} mm, {:.2}°\n",
                 r.robot,
                 r.plant,
                 x,
@@ -82,6 +88,15 @@ impl Agreement {
             );
         }
         out
+    }
+}
+
+/// "1.23%", or "—" for a component not compared.
+pub fn pct(p: f64) -> String {
+    if p.is_nan() {
+        "—".to_string()
+    } else {
+        format!("{p:.2}%")
     }
 }
 
@@ -164,7 +179,12 @@ pub fn agree(scene: &Scene, duration_s: Option<f64>) -> Result<Agreement, SimErr
                 let diff: f64 = a.iter().zip(b).map(|(p, q)| (p[k + 1] - q[k + 1]).powi(2)).sum();
                 let own: f64 = a.iter().map(|p| p[k + 1].powi(2)).sum();
                 rms[k] = (own / n).sqrt();
-                pct[k] = if own > 0.0 { 100.0 * (diff / own).sqrt() } else { 0.0 };
+                // A component the model hardly moves along has no relative difference to speak of.
+                pct[k] = if rms[k] >= MIN_RMS {
+                    100.0 * (diff / own).sqrt()
+                } else {
+                    f64::NAN
+                };
             }
             let d = ends[i] - model_ends[i];
             rows.push(RobotAgreement {

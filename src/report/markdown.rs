@@ -473,10 +473,10 @@ pub(super) fn agreement(a: &Result<crate::agree::Agreement, String>) -> String {
         a.dt_s * 1e3
     );
     for r in &a.rows {
-        let [x, y, w] = r.twist_rms_pct;
+        let [x, y, w] = r.twist_rms_pct.map(|p| crate::agree::pct(p).replace('%', " %"));
         let _ = writeln!(
             s,
-            "| {} ({}) | {x:.2} % | {y:.2} % | {w:.2} % | {:.1} mm, {:.2}° |",
+            "| {} ({}) | {x} | {y} | {w} | {:.1} mm, {:.2}° |",
             r.plant,
             r.robot,
             r.end_apart_m * 1e3,
