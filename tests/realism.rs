@@ -130,3 +130,32 @@ fn a_robots_drawn_friction_factor_holds_for_friction_set_by_events_too() {
     sim.run(&mut |_| {}).unwrap();
     assert_eq!(coulomb(sim.plant().friction(0)), (10.0, 2.5));
 }
+
+/// The PWM steps follow the supply of the controller driving the robot: a controller put in with
+/// a 12 V limit (the panel's "U max") quantises to 12 V/steps, not to the scene's 24 V/steps.
+#[test]
+fn pwm_steps_follow_a_new_controllers_voltage_limit() {
+    use omnibot::control::VoltageScript;
+    // 4.4 V rounds to 6 V in steps of 24/4 V, to 3 V in steps of 12/4 V.
+    let scene = |volts: f64, pwm_steps: u32| {
+        let text = format!(
+            "Scene(duration_s: 1.0, robots: [(name: \"r\", realism: (pwm_steps: {pwm_steps}), \
+             controller: VoltageScript(Piecewise([(at_s: 0.0, volts: ({volts}, {volts}, {volts}))])))])"
+        );
+        Scene::parse(&text, "pwm.ron").unwrap()
+    };
+    let turned = |sim: &mut Sim| {
+        sim.run(&mut |_| {}).unwrap();
+        sim.plant().state(0).pose.z
+    };
+    let at = |volts: f64| turned(&mut Sim::new(&scene(volts, 0), PlantChoice::Scene, None).unwrap());
+    let mut sim = Sim::new(&scene(4.4, 4), PlantChoice::Scene, None).unwrap();
+    assert_eq!(turned(&mut sim), at(6.0), "24 V supply: steps of 6 V");
+    let mut sim = Sim::new(&scene(4.4, 4), PlantChoice::Scene, None).unwrap();
+    let script = VoltageScript::Piecewise {
+        steps: vec![(0.0, [4.4; 3])],
+        limit_v: 12.0,
+    };
+    sim.set_controller("r", Box::new(script)).unwrap();
+    assert_eq!(turned(&mut sim), at(3.0), "12 V supply: steps of 3 V");
+}
