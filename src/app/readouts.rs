@@ -5,17 +5,18 @@
 use super::session::Session;
 use super::*;
 
-/// "robot: m̂ 35.2 kg (35.0), Ĵ 10.06 kg·m² (10.00), k̂ 0.1 N, f̂_W 4.9 N, f̂_T 5.1 N": the
-/// selected robot's estimates against the truth, on a line of their own.
+/// "robot estimates: m 35.2 kg (true 35.0), J 10.06 kg·m² (10.00), k 0.1 N, f_W 4.9 N, f_T 5.1 N":
+/// the selected robot's estimates against the truth, on a line of their own (the panel's font has
+/// no combining circumflex for m̂, k̂, f̂).
 fn estimates_line(name: &str, v: &crate::sim::RobotView) -> String {
     let Some(e) = v.estimates else {
         return String::new();
     };
     let friction = v.friction_hat_n.map_or(String::new(), |[fw, ft]| {
-        format!(", f̂_W {fw:.1} N, f̂_T {ft:.1} N")
+        format!(", f_W {fw:.1} N, f_T {ft:.1} N")
     });
     format!(
-        "\n{name}: m̂ {:.1} kg ({:.1}), Ĵ {:.2} kg·m² ({:.2}), k̂ {:.1} N{friction}",
+        "\n{name} estimates: m {:.1} kg (true {:.1}), J {:.2} kg·m² ({:.2}), k {:.1} N{friction}",
         e.m_hat_kg, v.mass_kg, e.j_hat_kg_m2, v.inertia_kg_m2, e.k_hat_n
     )
 }
