@@ -5,14 +5,11 @@
 //!
 //! Each robot keeps its scene's start, parameters, friction, events and realism; its controller
 //! becomes its scene's voltage script if it has one, else [`default_script`]. Every plant runs at
-//! the same step (the scene's, at most the rollers' [`ROLLERS_DT_S`]), and the twists are compared
+//! the same step (the scene's, at most the rollers' [`crate::plant::ROLLERS_DT_S`]), and the twists are compared
 //! at every telemetry row: for each component (ẋ, ẏ, θ̇, world frame), the RMS of the difference
 //! relative to the RMS on model (4).
 
-use crate::plant::ROLLERS_DT_S;
-use crate::scene::{
-    ControllerSpec, PlantSpec, RapierSpec, Scene, ScriptSpec, SineSpec, WheelSpec,
-};
+use crate::scene::{ControllerSpec, PlantSpec, Scene, ScriptSpec, SineSpec, WheelSpec};
 use crate::sim::{PlantChoice, Sim, SimError};
 use serde::Serialize;
 
@@ -69,7 +66,13 @@ impl Agreement {
             self.duration_s,
             self.dt_s * 1e3
         );
-        let w = self.rows.iter().map(|r| r.robot.len()).max().unwrap_or(5).max(5);
+        let w = self
+            .rows
+            .iter()
+            .map(|r| r.robot.len())
+            .max()
+            .unwrap_or(5)
+            .max(5);
         out += &format!(
             "{:<w$}  {:<8} {:>8} {:>8} {:>8}   end poses apart\n",
             "robot", "plant", "vx", "vy", "ω"
@@ -110,15 +113,20 @@ pub fn default_script(voltage_limit_v: f64) -> ScriptSpec {
         phase_rad,
         offset_v: 0.0,
     };
-    ScriptSpec::Sines([sine(20.0, 0.15, 0.0), sine(16.0, 0.25, 1.0), sine(22.0, 0.1, 2.0)])
+    ScriptSpec::Sines([
+        sine(20.0, 0.15, 0.0),
+        sine(16.0, 0.25, 1.0),
+        sine(22.0, 0.1, 2.0),
+    ])
 }
 
 /// `scene` open loop as [`Agreement`] describes it, for `duration_s` (default: the scene's, at
 /// most 10 s: open loop, a robot's path only drifts further).
 pub fn agree(scene: &Scene, duration_s: Option<f64>) -> Result<Agreement, SimError> {
     let duration_s = duration_s.unwrap_or(scene.duration_s.min(10.0));
-    let mut open = scene.clone();
-    open.dt_s = scene.dt_s.min(ROLLERS_DT_S);
+    // The scene on roller wheels: its own Rapier settings (or the defaults with its friction) at a
+    // step the rollers take; every plant runs at that step.
+    let mut open = scene.on_roller_wheels();
     // The control period must stay a whole number of the (perhaps finer) steps.
     let steps = (1.0 / (scene.control_rate_hz * open.dt_s)).round().max(1.0);
     open.control_rate_hz = 1.0 / (steps * open.dt_s);
@@ -132,13 +140,6 @@ pub fn agree(scene: &Scene, duration_s: Option<f64>) -> Result<Agreement, SimErr
             scripts.push("default sines".to_string());
         }
     }
-    let rapier = match &scene.plant {
-        PlantSpec::Rapier(r) => r.clone(),
-        PlantSpec::Analytic(a) => RapierSpec {
-            friction: a.friction,
-            ..RapierSpec::default()
-        },
-    };
     let names = scene.robot_names();
     let mut traces = Vec::new();
     for (label, wheels) in [
@@ -147,11 +148,9 @@ pub fn agree(scene: &Scene, duration_s: Option<f64>) -> Result<Agreement, SimErr
         ("rollers", Some(WheelSpec::Rollers)),
     ] {
         let mut s = open.clone();
-        if let Some(wheels) = wheels {
-            s.plant = PlantSpec::Rapier(RapierSpec {
-                wheels,
-                ..rapier.clone()
-            });
+        match (&mut s.plant, wheels) {
+            (PlantSpec::Rapier(r), Some(wheels)) => r.wheels = wheels,
+            _ => s.plant = scene.plant.clone(),
         }
         let choice = if wheels.is_some() {
             PlantChoice::Rapier
@@ -164,7 +163,9 @@ pub fn agree(scene: &Scene, duration_s: Option<f64>) -> Result<Agreement, SimErr
             let t = row.state.twist;
             per_robot[row.robot].push([row.t_s, t.x, t.y, t.z]);
         })?;
-        let ends: Vec<_> = (0..names.len()).map(|i| sim.plant().state(i).pose).collect();
+        let ends: Vec<_> = (0..names.len())
+            .map(|i| sim.plant().state(i).pose)
+            .collect();
         traces.push((label.to_string(), per_robot, ends));
     }
     let (model, model_ends) = (&traces[0].1, &traces[0].2);
@@ -176,7 +177,11 @@ pub fn agree(scene: &Scene, duration_s: Option<f64>) -> Result<Agreement, SimErr
             let mut pct = [0.0; 3];
             let mut rms = [0.0; 3];
             for k in 0..3 {
-                let diff: f64 = a.iter().zip(b).map(|(p, q)| (p[k + 1] - q[k + 1]).powi(2)).sum();
+                let diff: f64 = a
+                    .iter()
+                    .zip(b)
+                    .map(|(p, q)| (p[k + 1] - q[k + 1]).powi(2))
+                    .sum();
                 let own: f64 = a.iter().map(|p| p[k + 1].powi(2)).sum();
                 rms[k] = (own / n).sqrt();
                 // A component the model hardly moves along has no relative difference to speak of.

@@ -53,7 +53,12 @@ fn check(a: &Agreement, contact_pct: f64, rollers_pct: f64, what: &str) {
 fn open_loop_sines_under_rolling_and_roller_friction_agree_with_model_4() {
     for (fw, ft, theta) in [(5.0, 5.0, 0.0), (5.0, 0.5, 2.1), (1.0, 3.0, -1.2)] {
         let a = agree(&scene(fw, ft, SINES, theta), None).unwrap();
-        check(&a, 3.0, 6.0, &format!("sines, F_W {fw} N, F_T {ft} N, θ₀ {theta}"));
+        check(
+            &a,
+            3.0,
+            6.0,
+            &format!("sines, F_W {fw} N, F_T {ft} N, θ₀ {theta}"),
+        );
     }
 }
 
@@ -63,7 +68,12 @@ fn open_loop_sines_under_rolling_and_roller_friction_agree_with_model_4() {
 fn open_loop_voltage_steps_under_friction_agree_with_model_4() {
     for (fw, ft, theta) in [(4.0, 4.0, 0.7), (0.5, 2.0, -2.5)] {
         let a = agree(&scene(fw, ft, STEPS, theta), None).unwrap();
-        check(&a, 3.0, 6.0, &format!("steps, F_W {fw} N, F_T {ft} N, θ₀ {theta}"));
+        check(
+            &a,
+            3.0,
+            6.0,
+            &format!("steps, F_W {fw} N, F_T {ft} N, θ₀ {theta}"),
+        );
     }
 }
 

@@ -566,5 +566,8 @@ fn agree_prints_the_open_loop_table_and_refuses_bad_scenes_with_their_place() {
     std::fs::write(&bad, GOOD.replacen("35.0", "-35.0", 1)).unwrap();
     let out = omnibot(&["agree", bad.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
-    assert_one_line_error(&String::from_utf8(out.stderr).unwrap(), &["bad.ron:6:31:", "`mass_kg`: expected a finite number > 0"]);
+    assert_one_line_error(
+        &String::from_utf8(out.stderr).unwrap(),
+        &["bad.ron:6:31:", "`mass_kg`: expected a finite number > 0"],
+    );
 }

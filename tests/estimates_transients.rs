@@ -48,7 +48,10 @@ fn plausible(rows: &[[f64; 5]], what: &str) {
 }
 
 fn at(rows: &[[f64; 5]], t_s: f64) -> [f64; 5] {
-    *rows.iter().min_by(|a, b| (a[0] - t_s).abs().total_cmp(&(b[0] - t_s).abs())).unwrap()
+    *rows
+        .iter()
+        .min_by(|a, b| (a[0] - t_s).abs().total_cmp(&(b[0] - t_s).abs()))
+        .unwrap()
 }
 
 fn identified(rows: &[[f64; 5]], t_s: f64, what: &str) {

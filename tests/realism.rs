@@ -148,7 +148,8 @@ fn pwm_steps_follow_a_new_controllers_voltage_limit() {
         sim.run(&mut |_| {}).unwrap();
         sim.plant().state(0).pose.z
     };
-    let at = |volts: f64| turned(&mut Sim::new(&scene(volts, 0), PlantChoice::Scene, None).unwrap());
+    let at =
+        |volts: f64| turned(&mut Sim::new(&scene(volts, 0), PlantChoice::Scene, None).unwrap());
     let mut sim = Sim::new(&scene(4.4, 4), PlantChoice::Scene, None).unwrap();
     assert_eq!(turned(&mut sim), at(6.0), "24 V supply: steps of 6 V");
     let mut sim = Sim::new(&scene(4.4, 4), PlantChoice::Scene, None).unwrap();

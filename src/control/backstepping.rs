@@ -321,7 +321,9 @@ impl Controller for Backstepping {
     }
 
     fn friction_estimates(&self) -> Option<[f64; 2]> {
-        self.composite.as_ref().and_then(|c| c.identifies_friction().then(|| c.friction_n()))
+        self.composite
+            .as_ref()
+            .and_then(|c| c.identifies_friction().then(|| c.friction_n()))
     }
 
     fn kind(&self) -> &'static str {

@@ -451,9 +451,11 @@ fn payload_reading(
 
 /// "The plants side by side, open loop": the table of `omnibot agree` on the ellipse scene's robot.
 pub(super) fn agreement(a: &Result<crate::agree::Agreement, String>) -> String {
-    let mut s = String::from("## The plants side by side, open loop
+    let mut s = String::from(
+        "## The plants side by side, open loop
 
-");
+",
+    );
     let a = match a {
         Ok(a) => a,
         Err(e) => {
@@ -473,7 +475,9 @@ pub(super) fn agreement(a: &Result<crate::agree::Agreement, String>) -> String {
         a.dt_s * 1e3
     );
     for r in &a.rows {
-        let [x, y, w] = r.twist_rms_pct.map(|p| crate::agree::pct(p).replace('%', " %"));
+        let [x, y, w] = r
+            .twist_rms_pct
+            .map(|p| crate::agree::pct(p).replace('%', " %"));
         let _ = writeln!(
             s,
             "| {} ({}) | {x} | {y} | {w} | {:.1} mm, {:.2}° |",
@@ -516,6 +520,9 @@ mod tests {
         }
         assert!(md.contains("(open-loop-twists.png)"), "{md}");
         let failed = super::agreement(&Err("robot 0 diverged".into()));
-        assert!(failed.contains("The open-loop runs failed: robot 0 diverged"), "{failed}");
+        assert!(
+            failed.contains("The open-loop runs failed: robot 0 diverged"),
+            "{failed}"
+        );
     }
 }

@@ -24,7 +24,11 @@ use super::*;
 /// model (4)'s Coulomb friction, F/v_s at rest.
 pub(super) fn secant_damping(force_n: f64, v_mps: f64, smoothing_mps: f64) -> f64 {
     let x = v_mps.abs() / smoothing_mps;
-    let ratio = if x < 1e-4 { 1.0 - x * x / 3.0 } else { x.tanh() / x };
+    let ratio = if x < 1e-4 {
+        1.0 - x * x / 3.0
+    } else {
+        x.tanh() / x
+    };
     force_n / smoothing_mps * ratio
 }
 
@@ -160,7 +164,10 @@ mod tests {
     fn secant_damping_gives_the_models_tanh_friction() {
         for v in [-0.3, -0.01, -1e-7, 0.0, 2e-6, 0.004, 0.05, 2.0] {
             let c = secant_damping(5.0, v, 0.005);
-            assert!((c * v - 5.0 * (v / 0.005f64).tanh()).abs() < 1e-9, "v = {v}");
+            assert!(
+                (c * v - 5.0 * (v / 0.005f64).tanh()).abs() < 1e-9,
+                "v = {v}"
+            );
         }
         assert!((secant_damping(5.0, 0.0, 0.005) - 1000.0).abs() < 1e-9);
     }

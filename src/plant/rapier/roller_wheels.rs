@@ -238,7 +238,6 @@ impl RapierPlant {
         let r = robot.params.wheel_radius_m;
         let rc = ROLLER_CENTRE_RADIUS * r;
         let rho_end = r * ROLLER_HALF_ANGLE_RAD.cos() - rc;
-        let dt = self.world.integration_parameters.dt;
         for w in &robot.wheels {
             let Some((mb, _)) = w
                 .roller_joint
@@ -251,21 +250,29 @@ impl RapierPlant {
             let t = Vector::new(-axis.x, -axis.y, 0.0).normalize_or_zero();
             let slide_v = f64::from(hub.linvel().dot(t));
             // Each row's roller: its radius under the hub, nearness to straight down, and load.
-            let rows = w.row_links.iter().map(|link| {
-                let body = &self.world.bodies[link.body];
-                let cos_gamma = f64::from(cos_from_straight_down(hub, body));
-                // A roller past the hook's angle kept no solver contact: its manifold's impulse
-                // is the one of its last step on the ground.
-                let on_ground = cos_gamma >= KEEP_ANGLE_RAD.cos();
-                let load = body.colliders().first().filter(|_| on_ground).map_or(0.0, |&c| {
-                    self.world
-                        .narrow_phase
-                        .contact_pair(c, self.ground_collider)
-                        .map_or(0.0, |pair| f64::from(pair.total_impulse().z.abs() / dt.max(1e-9)))
-                });
-                (link.dof, cos_gamma, load)
-            });
-            let rows: Vec<_> = rows.collect();
+            let rows: Vec<_> = w
+                .row_links
+                .iter()
+                .map(|link| {
+                    let body = &self.world.bodies[link.body];
+                    let cos_gamma = f64::from(cos_from_straight_down(hub, body));
+                    // Its normal impulse of the last step (only shares matter: no division by dt). A
+                    // roller past the hook's angle kept no solver contact: its manifold's impulse is
+                    // the one of its last step on the ground.
+                    let on_ground = cos_gamma >= KEEP_ANGLE_RAD.cos();
+                    let load = body
+                        .colliders()
+                        .first()
+                        .filter(|_| on_ground)
+                        .map_or(0.0, |&c| {
+                            self.world
+                                .narrow_phase
+                                .contact_pair(c, self.ground_collider)
+                                .map_or(0.0, |pair| f64::from(pair.total_impulse().z.abs()))
+                        });
+                    (link.dof, cos_gamma, load)
+                })
+                .collect();
             let total: f64 = rows.iter().map(|row| row.2).sum();
             let lowest = rows.iter().map(|row| row.1).fold(f64::MIN, f64::max);
             for &(dof, cos_gamma, load) in &rows {
@@ -282,7 +289,6 @@ impl RapierPlant {
                     * rho
                     * rho
                     * drive::secant_damping(fr.transverse_n, slide_v, fr.smoothing_mps);
-                mb.frictions_mut()[dof] = 0.0;
                 mb.damping_mut()[dof] = c as f32;
             }
         }
