@@ -55,8 +55,8 @@ fn open_loop_sines_under_rolling_and_roller_friction_agree_with_model_4() {
         let a = agree(&scene(fw, ft, SINES, theta), None).unwrap();
         check(
             &a,
-            3.0,
-            6.0,
+            1.5,
+            2.5,
             &format!("sines, F_W {fw} N, F_T {ft} N, θ₀ {theta}"),
         );
     }
@@ -70,10 +70,42 @@ fn open_loop_voltage_steps_under_friction_agree_with_model_4() {
         let a = agree(&scene(fw, ft, STEPS, theta), None).unwrap();
         check(
             &a,
-            3.0,
-            6.0,
+            1.5,
+            2.5,
             &format!("steps, F_W {fw} N, F_T {ft} N, θ₀ {theta}"),
         );
+    }
+}
+
+/// Creeping at a few v_s against F_T, where the motors barely beat the friction: a spin that leaves
+/// the unpowered wheel wherever it stops (at a roller hand-over, now and then), then a strafe whose
+/// speed is the small difference of two large forces. With F_T on the roller under the load of the
+/// last step, and one solver substep, roller wheels slid at twice the model's speed for 0.4 s at a
+/// time (26 % off at 4 / 5 N), and contact wheels were 2.6 % off in slow steps.
+#[test]
+fn creeping_against_the_roller_friction_agrees_with_model_4() {
+    const CREEP: &str = "Piecewise([(at_s: 0.0, volts: (7.0, 7.0, 7.0)), \
+                         (at_s: 1.5, volts: (0.0, 9.0, -9.0)), (at_s: 4.0, volts: (-5.0, 9.0, -4.0)), \
+                         (at_s: 6.0, volts: (0.0, 0.0, 0.0))])";
+    for (fw, ft, theta) in [(4.0, 5.0, 2.0), (0.0, 5.0, -0.6), (3.0, 4.0, 0.9)] {
+        let what = format!("creep, F_W {fw} N, F_T {ft} N, θ₀ {theta}");
+        let a = agree(&scene(fw, ft, CREEP, theta), None).unwrap();
+        eprintln!("{what}\n{}", a.table());
+        for r in &a.rows {
+            let [vx, vy, _] = r.model_rms;
+            assert!(
+                vx.hypot(vy) > 0.002,
+                "{what}: the robot should creep: RMS {:?}",
+                r.model_rms
+            );
+        }
+        for (plant, most) in [("contact", 1.5), ("rollers", 2.5)] {
+            let worst = a.worst_pct(plant);
+            assert!(
+                worst <= most,
+                "{what}: {plant} wheels {worst:.2} % off model (4)"
+            );
+        }
     }
 }
 
@@ -84,5 +116,5 @@ fn robots_without_a_script_get_the_default_exciting_sines() {
     let a = agree(&scene, Some(4.0)).unwrap();
     assert_eq!(a.scripts, ["default sines", "default sines"]);
     assert_eq!(a.rows.len(), 4, "two robots on two Rapier plants");
-    check(&a, 3.0, 6.0, "adaptation.ron, default sines");
+    check(&a, 1.5, 2.5, "adaptation.ron, default sines");
 }

@@ -419,7 +419,7 @@ fn a_run_past_a_billion_steps_is_refused_with_its_estimate_and_the_way_to_insist
         .expect("refused")
         .to_string();
     assert!(
-        e.contains("about 79 min on the Rapier (roller wheels) plant"),
+        e.contains("about 2.6 h on the Rapier (roller wheels) plant"),
         "{e}"
     );
     assert!(Sim::new_unbounded(&s, PlantChoice::Scene, Some(0.01)).is_ok());

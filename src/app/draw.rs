@@ -17,7 +17,12 @@ pub(super) struct Gfx {
     pub(super) egui_state: egui_winit::State,
     pub(super) marks: Layer,
     pub(super) panel_cache: PanelCache,
+    /// Frames in a row whose lost surface could not be made anew.
+    pub(super) surface_failures: u32,
 }
+
+/// Frames a lost surface may fail to come back before the session ends with the error.
+const SURFACE_RETRIES: u32 = 30;
 
 impl App {
     pub(super) fn init_gfx(&mut self, el: &ActiveEventLoop) -> Result<(), AppError> {
@@ -105,6 +110,7 @@ impl App {
             egui_state,
             marks,
             panel_cache,
+            surface_failures: 0,
         });
         Ok(())
     }
@@ -160,8 +166,20 @@ impl App {
                     .create_surface(g.window.clone())
                     .map_err(|e| AppError::Window(format!("the window's surface was lost: {e}")))?;
                 g.surface.configure(g.renderer.device(), &g.config);
-                g.renderer
-                    .device_error("configuring the window's new surface")?;
+                // Lost because the window was destroyed from outside an instant ago, the new
+                // surface cannot be configured either, and winit's `Destroyed` follows: wait for
+                // it a few frames before calling it an error.
+                if let Err(e) = g
+                    .renderer
+                    .device_error("configuring the window's new surface")
+                {
+                    g.surface_failures += 1;
+                    if g.surface_failures > SURFACE_RETRIES {
+                        return Err(e.into());
+                    }
+                } else {
+                    g.surface_failures = 0;
+                }
                 return Ok(());
             }
             // Minimised, occluded or slow: skip this frame.

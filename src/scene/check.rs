@@ -164,6 +164,14 @@ pub fn at_least_one_pose<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
     }
 }
 
+/// An optional [`whole`] number.
+pub fn opt_whole<'de, D: Deserializer<'de>, T: TryFrom<u64>>(d: D) -> Result<Option<T>, D::Error> {
+    #[derive(serde::Deserialize)]
+    #[serde(transparent, bound = "T: TryFrom<u64>")]
+    struct Whole<T>(#[serde(deserialize_with = "whole")] T);
+    Ok(Option::<Whole<T>>::deserialize(d)?.map(|w| w.0))
+}
+
 /// A whole number ≥ 0 that fits `T`, read from any number so that `1.5` or `-1` is reported as
 /// such rather than as RON's confusion at the `.` or the `-`.
 pub fn whole<'de, D: Deserializer<'de>, T: TryFrom<u64>>(d: D) -> Result<T, D::Error> {

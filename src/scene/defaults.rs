@@ -44,9 +44,6 @@ pub fn ground_mu() -> f64 {
 pub fn wheel_mass_kg() -> f64 {
     0.5
 }
-pub fn substeps() -> u8 {
-    1
-}
 pub fn pulses_per_rev() -> u32 {
     300
 }

@@ -64,9 +64,14 @@ pub struct RapierSpec {
         deserialize_with = "check::positive"
     )]
     pub wheel_mass_kg: f64,
-    /// Rapier substeps per plant step.
-    #[serde(default = "defaults::substeps", deserialize_with = "check::whole")]
-    pub substeps: u8,
+    /// Rapier substeps per plant step; unset, the wheel model's own (2 for `Contact`, 3 for
+    /// `Rollers`: see `WheelModel::default_substeps`).
+    #[serde(
+        default,
+        deserialize_with = "check::opt_whole",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub substeps: Option<u8>,
 }
 
 impl Default for RapierSpec {
@@ -77,7 +82,7 @@ impl Default for RapierSpec {
             ground_mu: defaults::ground_mu(),
             zones: Vec::new(),
             wheel_mass_kg: defaults::wheel_mass_kg(),
-            substeps: defaults::substeps(),
+            substeps: None,
         }
     }
 }
@@ -100,7 +105,7 @@ impl RapierSpec {
                 })
                 .collect(),
             wheel_mass_kg: self.wheel_mass_kg,
-            substeps: usize::from(self.substeps.max(1)),
+            substeps: self.substeps.map(usize::from),
             robots_collide,
             obstacles: Vec::new(),
         }

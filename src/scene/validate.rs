@@ -342,13 +342,14 @@ impl Scene {
             ));
         }
         if let PlantSpec::Rapier(r) = &self.plant
-            && !(1..=MAX_SUBSTEPS).contains(&r.substeps)
+            && let Some(substeps) = r.substeps
+            && !(1..=MAX_SUBSTEPS).contains(&substeps)
         {
             return Err(self.invalid(
                 "plant.substeps",
                 format!(
                     "{}: from 1 to {MAX_SUBSTEPS} solver iterations a step",
-                    r.substeps
+                    substeps
                 ),
             ));
         }

@@ -10,14 +10,16 @@ pub const MAX_STEPS: f64 = 1e9;
 pub const MAX_ESTIMATED_S: f64 = 3600.0;
 
 /// Robot-steps per second of each plant on this project's 2-core reference machine (release
-/// build, `omnibot bench`), rounded up so that estimates err short.
-fn robot_steps_per_s(rapier: bool, rollers: bool) -> f64 {
-    match (rapier, rollers) {
+/// build, `omnibot bench`), rounded up so that estimates err short. On Rapier, at one substep;
+/// each more costs about half a step (measured: contact wheels 0.65× at 2, rollers 0.48× at 3).
+fn robot_steps_per_s(rapier: bool, rollers: bool, substeps: usize) -> f64 {
+    let one_substep = match (rapier, rollers) {
         // One robot 4.0–4.1 M; fleets, on every core, faster.
-        (false, _) => 4e6,
-        (true, false) => 1.5e5,
+        (false, _) => return 4e6,
+        (true, false) => 2.2e5,
         (true, true) => 4.2e4,
-    }
+    };
+    one_substep * 2.0 / (1.0 + substeps as f64)
 }
 
 fn human_duration(s: f64) -> String {
@@ -81,7 +83,10 @@ impl Sim {
         if bounded {
             let rollers = rapier && settings.wheels == crate::plant::WheelModel::Rollers;
             let robots = scene.robots.len();
-            let estimate_s = steps * robots as f64 / robot_steps_per_s(rapier, rollers);
+            let substeps = settings
+                .substeps
+                .unwrap_or(settings.wheels.default_substeps());
+            let estimate_s = steps * robots as f64 / robot_steps_per_s(rapier, rollers, substeps);
             if steps > MAX_STEPS || estimate_s > MAX_ESTIMATED_S {
                 return Err(SimError::TooLong {
                     steps,

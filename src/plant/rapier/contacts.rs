@@ -1,6 +1,7 @@
 //! What the robots touch after a step, for drawing: each contact point of the narrow phase with the
-//! force it carried, and for `contact` wheels the grip joint's force at the wheel's contact point
-//! (their ball touches the ground frictionlessly; the joint is their friction).
+//! force it carried, for `contact` wheels the grip joint's force at the wheel's contact point
+//! (their ball touches the ground frictionlessly; the joint is their friction), and for `rollers`
+//! the slide joint's F_T under the hub.
 
 use super::{ContactMark, RapierPlant};
 use rapier3d::prelude::*;
@@ -11,6 +12,14 @@ impl RapierPlant {
         if dt <= 0.0 {
             return Vec::new();
         }
+        // A joint motor's impulse and a contact's friction impulse are the last substep's (with n
+        // substeps, the forces read as m·a/n); a contact's normal impulse is the whole step's.
+        let substep = dt
+            / self
+                .world
+                .integration_parameters
+                .num_solver_iterations
+                .max(1) as f32;
         let mut robot_body = std::collections::HashSet::new();
         for r in &self.robots {
             robot_body.insert(r.chassis);
@@ -36,11 +45,30 @@ impl RapierPlant {
                 let frame = j.data.local_frame1;
                 let m = &j.data.motors;
                 let lin = Vector::new(m[0].impulse, m[1].impulse, 0.0);
-                let grip = -(frame.rotation * lin) / dt;
+                let grip = -(frame.rotation * lin) / substep;
                 let p = frame.translation;
                 marks.push(ContactMark {
                     point_m: [p.x, p.y, p.z].map(f64::from),
                     force_n: [grip.x, grip.y, grip.z + cw.normal_n].map(f64::from),
+                });
+            }
+        }
+        for r in &self.robots {
+            for slide in r.wheels.iter().filter_map(|w| w.slide.as_ref()) {
+                let Some(j) = self.world.impulse_joints.get(slide.joint) else {
+                    continue;
+                };
+                if slide.normal_n <= 0.0 {
+                    continue;
+                }
+                // As the grip joint above: x is the roller axis, and the ground is the first body.
+                let frame = j.data.local_frame1;
+                let f =
+                    -(frame.rotation * Vector::new(j.data.motors[0].impulse, 0.0, 0.0)) / substep;
+                let p = frame.translation;
+                marks.push(ContactMark {
+                    point_m: [p.x, p.y, p.z].map(f64::from),
+                    force_n: [f.x, f.y, f.z].map(f64::from),
                 });
             }
         }
@@ -65,9 +93,9 @@ impl RapierPlant {
                     }
                     // The impulse pushes the colliders apart along the normal (from 1 towards
                     // 2); friction is given as applied to the first body.
-                    let on_2 =
-                        m.data.normal * point.data.impulse - point.data.warmstart_tangent_world;
-                    let f = if on2 { on_2 } else { -on_2 } / dt;
+                    let on_2 = m.data.normal * point.data.impulse / dt
+                        - point.data.warmstart_tangent_world / substep;
+                    let f = if on2 { on_2 } else { -on_2 };
                     let p = c1.position() * point.local_p1;
                     marks.push(ContactMark {
                         point_m: [p.x, p.y, p.z].map(f64::from),

@@ -1,8 +1,8 @@
 //! The motors, before each step: the hub torques of motor model (2) less the rolling friction F_W,
 //! on the wheel and reversed on the chassis, and the transverse friction F_T where each wheel
 //! model puts it: the `contact` wheels' grip joints (re-anchored at their contact points, beside
-//! the grip μ·N along the rolling direction) and the `rollers` wheels' roller joints
-//! (`roller_wheels`).
+//! the grip μ·N along the rolling direction) and the `rollers` wheels' slide joints between the
+//! ground and the hub (`RollerSlide`).
 //!
 //! Both frictions follow model (4)'s F·tanh(v/v_s) of the wheel's own speeds, V_i = P(θ)·Z₂ along
 //! the rolling direction and t_i·ṗ across it, read from the chassis (a heavy body whose speed is
@@ -84,7 +84,6 @@ impl RapierPlant {
         for ri in 0..self.robots.len() {
             if self.settings.wheels == WheelModel::Rollers {
                 self.seat_rollers(ri);
-                self.set_roller_friction(ri);
             }
             let robot = &self.robots[ri];
             let chassis = &self.world.bodies[robot.chassis];
@@ -109,7 +108,13 @@ impl RapierPlant {
                 let torque = axis * (r * force) as f32;
                 chassis_torque -= torque;
                 torques.push((w.body, torque));
-                let Some(cw) = &w.contact else { continue };
+                // The friction joint: the grip joint of a `contact` wheel (with the grip μ·N along
+                // D_i) or the slide joint of a `rollers` wheel (whose rollers give the grip).
+                let (joint, normal_n, grips_rolling) = match (&w.contact, &w.slide) {
+                    (Some(cw), _) => (cw.grip, cw.normal_n, true),
+                    (None, Some(slide)) => (slide.joint, slide.normal_n, false),
+                    (None, None) => continue,
+                };
                 let centre = wheel.translation();
                 let contact = Vector::new(centre.x, centre.y, (centre.z - r as f32).max(0.0));
                 // Friction frame: x along the roller axis, y along the rolling direction.
@@ -119,16 +124,17 @@ impl RapierPlant {
                 );
                 let frame_wheel = wheel.position().inverse() * frame_world;
                 let mu = self.ground_mu(f64::from(contact.x), f64::from(contact.y));
-                let n = f64::from(cw.normal_n.max(0.0));
+                let n = f64::from(normal_n.max(0.0));
                 let transverse_max = fr.transverse_n.min(mu * n);
                 let slide_v = f64::from(hub_v.dot(t_axis));
+                let grip_max = if grips_rolling { mu * n } else { 0.0 };
                 grips.push((
-                    cw.grip,
+                    joint,
                     frame_world,
                     frame_wheel,
                     secant_damping(transverse_max, slide_v, fr.smoothing_mps) as f32,
                     transverse_max as f32,
-                    (mu * n) as f32,
+                    grip_max as f32,
                 ));
             }
             let chassis = robot.chassis;

@@ -14,8 +14,9 @@
 //! giving min(F_T, μ·N)·tanh(v/v_s) (the rollers' friction, as in model (4)). N is the wheel's normal force of the
 //! previous step; both motors are off while the wheel is in the air.
 //!
-//! Wheel model `rollers`: two staggered rows of four barrel rollers on each hub, each turning about
-//! its own axis against joint damping standing for F_T·tanh(v/v_s). Each wheel is one multibody — the hub
+//! Wheel model `rollers`: two staggered rows of four barrel rollers on each hub, each turning freely
+//! about its own axis; F_T·tanh(v/v_s) is a joint between the ground and the hub as on `contact`
+//! wheels (without the grip, which the rollers' contacts give). Each wheel is one multibody — the hub
 //! as its root (tied to the chassis by an impulse joint) and one roller link a row, re-seated on the
 //! row's roller nearest the ground as the hub turns (the rollers off the ground spin down by
 //! themselves; see `roller_wheels`). The rollers' contacts with the ground are real Rapier contacts
@@ -73,6 +74,19 @@ impl WheelModel {
         };
         (dt_s > max_s * (1.0 + 1e-9)).then_some(max_s)
     }
+
+    /// Rapier substeps per plant step unless a scene says otherwise. With one, the solver leaves
+    /// the soft hub joints and roller contacts loose enough that a wheel bounces (its normal force
+    /// 0–300 N from step to step against 114 N) and a robot creeping at a few v_s against F_T moves
+    /// unlike model (4): measured open loop (steps of 4–10 V, F_W / F_T = 4 / 4 N, three start
+    /// headings), the worst twist component 2.6 % RMS off the model on `contact` wheels at one
+    /// substep and 1.0 % at two; 7.0 % on rollers at two and 1.1 % at three (docs/model.md).
+    pub fn default_substeps(self) -> usize {
+        match self {
+            WheelModel::Contact => 2,
+            WheelModel::Rollers => 3,
+        }
+    }
 }
 
 /// The chassis's mass (kg) and inertia about the vertical (kg·m²) of a robot whose wheels weigh
@@ -116,8 +130,9 @@ pub struct RapierSettings {
     pub zones: Vec<Zone>,
     /// Mass of each wheel (kg), part of the robot's total mass m.
     pub wheel_mass_kg: f64,
-    /// Rapier substeps per step (`num_solver_iterations`).
-    pub substeps: usize,
+    /// Rapier substeps per step (`num_solver_iterations`); `None`: the wheel model's
+    /// [`WheelModel::default_substeps`].
+    pub substeps: Option<usize>,
     /// Whether robots collide with each other.
     pub robots_collide: bool,
     /// Static boxes and walls; robots' chassis and wheels collide with them.
@@ -131,7 +146,7 @@ impl Default for RapierSettings {
             ground_mu: 1.0,
             zones: Vec::new(),
             wheel_mass_kg: 0.5,
-            substeps: 1,
+            substeps: None,
             robots_collide: true,
             obstacles: Vec::new(),
         }
@@ -156,6 +171,8 @@ struct Wheel {
     /// The hub body (for `rollers`, the root of the wheel's multibody).
     body: RigidBodyHandle,
     contact: Option<ContactWheel>,
+    /// For `rollers`: the joint that carries F_T between the ground and the hub.
+    slide: Option<RollerSlide>,
     /// The wheel's rollers (empty for `contact`), row by row.
     rollers: Vec<Roller>,
     /// One multibody link a row, seated on the roller of its row nearest the ground.
@@ -238,7 +255,10 @@ impl RapierPlant {
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -9.81);
         world.integration_parameters.dt = dt_s as f32;
-        world.integration_parameters.num_solver_iterations = settings.substeps.max(1);
+        world.integration_parameters.num_solver_iterations = settings
+            .substeps
+            .unwrap_or(settings.wheels.default_substeps())
+            .max(1);
         // Rapier lets contacts sink by this much (default 5 mm) before pushing back; the wheels'
         // rolling radius is their centre height, so keep it small.
         world.integration_parameters.normalized_allowed_linear_error = ALLOWED_PENETRATION_M;
@@ -393,6 +413,7 @@ impl RapierPlant {
             let mut wheel = Wheel {
                 body,
                 contact: None,
+                slide: None,
                 rollers: Vec::new(),
                 row_links: Vec::new(),
                 roller_joint: None,
@@ -459,6 +480,7 @@ impl Plant for RapierPlant {
         self.t_s += dt_s;
         if self.settings.wheels == WheelModel::Rollers {
             for ri in 0..self.robots.len() {
+                self.read_roller_normals(ri, dt_s as f32);
                 self.turn_rollers(ri, dt_s);
             }
         }
@@ -527,7 +549,7 @@ impl Plant for RapierPlant {
     }
 
     fn set_friction(&mut self, robot: usize, friction: Friction) {
-        // The rollers' joint friction follows before the next step.
+        // The hub torques and friction motors follow before the next step.
         self.robots[robot].friction = friction;
     }
 

@@ -1,8 +1,9 @@
 //! `rollers` wheels: each wheel one multibody, the hub its root and two staggered rows of barrel
-//! rollers on revolute joints whose damping stands for F_T·tanh(v/v_s) (see the plant's module
-//! docs). This file builds them, seats each row's link under the hub, sets their friction and
-//! turns the rollers that are off the ground; which roller touches the ground is the contact
-//! hook's (`hook.rs`).
+//! rollers turning freely on revolute joints, and a joint between the ground and the hub that
+//! carries F_T·tanh(v/v_s) (see [`RollerSlide`] and the plant's module docs). This file builds
+//! them, seats each row's link under the hub, reads the wheel's normal force for the friction's
+//! limit and turns the rollers that are off the ground; which roller touches the ground is the
+//! contact hook's (`hook.rs`).
 //!
 //! A wheel has eight rollers but its multibody only two roller links, one per row: the link stands
 //! for whichever roller of its row is nearest straight down, and is re-seated on the next roller of
@@ -40,10 +41,31 @@ pub(super) const ROLLER_ROW_OFFSET_M: f64 = 0.0;
 /// Roller surface friction; combined by `Min`, the ground's μ decides.
 pub(super) const ROLLER_SURFACE_MU: f32 = 100.0;
 
+/// The transverse friction of a `rollers` wheel: a joint between the ground and the hub with a
+/// force-based velocity motor along the roller axis t_i, min(F_T, μ·N)·tanh(v/v_s) as on `contact`
+/// wheels, re-anchored under the hub every step, while the rollers themselves turn freely.
+///
+/// It was the roller joints' damping before (F_T·ρ² times the secant, each roller its share of the
+/// wheel's load of the last step). At a hand-over, with both rows' rollers 22–23° from the bottom,
+/// Rapier's solver moves the load from one roller to the other from step to step (shares 1/0, ½/½,
+/// 0/1 in consecutive steps): the damping sat on the roller that had carried the load, often not
+/// the one carrying it now, and a wheel resting there lost about half its F_T. Measured open loop
+/// on a robot whose unpowered wheel stopped at a hand-over after a spin (0 / 8 / −8 V, F = 4 / 5 N):
+/// 26 % RMS off model (4), the robot sliding at twice the model's speed for 0.4 s at a time.
+/// The time constant of the normal force a `rollers` wheel's F_T limit μ·N uses (s).
+const NORMAL_SMOOTHING_S: f32 = 0.01;
+
+#[derive(Debug)]
+pub(super) struct RollerSlide {
+    pub(super) joint: ImpulseJointHandle,
+    /// The wheel's normal force of the last step (N), from its rollers' contacts.
+    pub(super) normal_n: f32,
+}
+
 impl RapierPlant {
     /// Two staggered rows of barrel rollers on the hub, each row one link on a revolute multibody
-    /// joint about the roller's own axis (the wheel's tangent there), whose damping stands for
-    /// F_T (`set_roller_friction`). A roller's surface is the part of the sphere of radius r around the hub
+    /// joint about the roller's own axis (the wheel's tangent there), free, and the wheel's
+    /// [`RollerSlide`]. A roller's surface is the part of the sphere of radius r around the hub
     /// centre that its sector covers, ρ(s) = √(r² − s²) − R_c at distance s along its axis, so the
     /// wheel's envelope stays round.
     pub(super) fn add_rollers(
@@ -137,8 +159,21 @@ impl RapierPlant {
                 )),
             Some(wheel.body),
         );
-        // Zero damping (Rapier gives multibody joints 0.1, which stops free rollers) and the spin
-        // armature; the joints' dry friction is set before every step (`set_roller_friction`).
+        // F_T between the ground and the hub, as on `contact` wheels: a force-based motor along the
+        // roller axis whose damping and limit `drive` sets every step (see `RollerSlide`).
+        let joint = GenericJointBuilder::new(JointAxesMask::empty())
+            .motor_model(JointAxis::LinX, MotorModel::ForceBased)
+            .motor_velocity(JointAxis::LinX, 0.0, 0.0)
+            .motor_max_force(JointAxis::LinX, 0.0)
+            .contacts_enabled(true)
+            .build();
+        wheel.slide = Some(RollerSlide {
+            joint: self
+                .world
+                .insert_impulse_joint(self.ground, wheel.body, joint),
+            normal_n: (params.mass_kg * 9.81 / 3.0) as f32,
+        });
+        // Free rollers: zero damping (Rapier gives multibody joints 0.1) and the spin armature.
         let Some((mb, _)) = wheel
             .roller_joint
             .and_then(|h| self.world.multibody_joints.get_mut(h))
@@ -221,82 +256,39 @@ impl RapierPlant {
         }
     }
 
-    /// The rollers' joint friction of robot `ri`: model (4)'s F_T·tanh(v/v_s) at the roller's
-    /// contact, as the joint's damping (Rapier integrates a multibody's joint damping implicitly,
-    /// so it cannot chatter), with v the wheel centre's speed along t_i (from the hub: the roller's
-    /// own spin lags after a hand-over) and the torque F_T·ρ(s) where ρ(s) = r·cos γ − R_c is the
-    /// roller's radius at the point under the hub (γ is the roller centre's angle from straight
-    /// down). A fixed torque would give a transverse force that grows by a fifth towards the ends
-    /// of the part of the roller that touches (measured: the figure-eight then saturated 28 % of
-    /// ticks against 15 % on the `contact` wheels). While the two rows share the ground at a
-    /// hand-over, each roller takes its share of the wheel's load of the last step: with the whole
-    /// F_T on each, the wheel dragged twice its friction for a degree of hub turn every 45°
-    /// (measured open loop: a saw-tooth in the twist, 2.3–2.6 % RMS off model (4) at F_T = 5 N).
-    pub(super) fn set_roller_friction(&mut self, ri: usize) {
-        let robot = &self.robots[ri];
-        let fr = drive::WheelFriction::of(robot.friction);
-        let r = robot.params.wheel_radius_m;
-        let rc = ROLLER_CENTRE_RADIUS * r;
-        let rho_end = r * ROLLER_HALF_ANGLE_RAD.cos() - rc;
-        for w in &robot.wheels {
-            let Some((mb, _)) = w
-                .roller_joint
-                .and_then(|h| self.world.multibody_joints.get_mut(h))
-            else {
+    /// The normal force on each wheel of robot `ri` from this step's roller contacts, for the next
+    /// step's F_T limit μ·N. Only the rollers inside the hook's angle count: a roller past it kept
+    /// no solver contact, and its manifold keeps the impulse of its last step on the ground.
+    pub(super) fn read_roller_normals(&mut self, ri: usize, dt: f32) {
+        let cos_keep = KEEP_ANGLE_RAD.cos() as f32;
+        let world = &self.world;
+        for w in &mut self.robots[ri].wheels {
+            let Some(slide) = w.slide.as_mut() else {
                 continue;
             };
-            let hub = &self.world.bodies[w.body];
-            let axis = *hub.rotation() * Vector::X;
-            let t = Vector::new(-axis.x, -axis.y, 0.0).normalize_or_zero();
-            let slide_v = f64::from(hub.linvel().dot(t));
-            // Each row's roller: its radius under the hub, nearness to straight down, and load.
-            let rows: Vec<_> = w
+            let hub = &world.bodies[w.body];
+            let impulse: f32 = w
                 .row_links
                 .iter()
-                .map(|link| {
-                    let body = &self.world.bodies[link.body];
-                    let cos_gamma = f64::from(cos_from_straight_down(hub, body));
-                    // Its normal impulse of the last step (only shares matter: no division by dt). A
-                    // roller past the hook's angle kept no solver contact: its manifold's impulse is
-                    // the one of its last step on the ground.
-                    let on_ground = cos_gamma >= KEEP_ANGLE_RAD.cos();
-                    let load = body
-                        .colliders()
-                        .first()
-                        .filter(|_| on_ground)
-                        .map_or(0.0, |&c| {
-                            self.world
-                                .narrow_phase
-                                .contact_pair(c, self.ground_collider)
-                                .map_or(0.0, |pair| f64::from(pair.total_impulse().z.abs()))
-                        });
-                    (link.dof, cos_gamma, load)
-                })
-                .collect();
-            let total: f64 = rows.iter().map(|row| row.2).sum();
-            let lowest = rows.iter().map(|row| row.1).fold(f64::MIN, f64::max);
-            for &(dof, cos_gamma, load) in &rows {
-                // Before the first contact (or in the air), the roller nearest the ground takes it.
-                let share = if total > 0.0 {
-                    load / total
-                } else if cos_gamma == lowest {
-                    1.0
-                } else {
-                    0.0
-                };
-                let rho = (r * cos_gamma - rc).max(rho_end);
-                let c = share
-                    * rho
-                    * rho
-                    * drive::secant_damping(fr.transverse_n, slide_v, fr.smoothing_mps);
-                mb.damping_mut()[dof] = c as f32;
-            }
+                .map(|link| &world.bodies[link.body])
+                .filter(|body| cos_from_straight_down(hub, body) >= cos_keep)
+                .filter_map(|body| body.colliders().first())
+                .filter_map(|&c| world.narrow_phase.contact_pair(c, self.ground_collider))
+                .filter(|pair| pair.has_any_active_contact())
+                .map(|pair| pair.total_impulse().z.abs())
+                .sum();
+            // Smoothed: the solver moves the load between the two rows' rollers and the wheel
+            // bounces on them from step to step (0–300 N a step against 114 N on average,
+            // measured at a hand-over), and a step at N = 0 would lose F_T for that step.
+            let a = (dt / NORMAL_SMOOTHING_S).min(1.0);
+            slide.normal_n += a * (impulse / dt - slide.normal_n);
         }
     }
 
     /// After a step: each roller's angle about its own axis, read from its link for the seated
-    /// ones; the rollers off the ground spin down under their joint friction, F_T·ρ at the roller's
-    /// end (an airborne roller is never nearer the bottom than 45°, where ρ is smaller).
+    /// ones; the rollers off the ground spin down as a bearing friction F_T·ρ at the roller's end
+    /// would stop them (an airborne roller is never nearer the bottom than 45°, where ρ is
+    /// smaller), so that a roller meets the ground again with the spin a real one would have.
     pub(super) fn turn_rollers(&mut self, ri: usize, dt_s: f64) {
         let robot = &mut self.robots[ri];
         let ft = drive::WheelFriction::of(robot.friction).transverse_n;
