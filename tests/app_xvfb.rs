@@ -335,6 +335,50 @@ fn every_robot_follows_its_scene_reference_until_the_user_takes_it() {
     }
 }
 
+/// Two robots with controllers of their own: the paper's law on 24 V, and a composite estimator
+/// on a 12 V supply without e-modification on k̂.
+const OWN_LAWS: &str = r#"Scene(
+    duration_s: 60.0,
+    robots: [
+        (name: "a", start: (x: -0.5, y: 0.0, theta: 0.0), controller: Adaptive(estimator: Paper),
+         reference: Goal(pose: (x: -0.5, y: 0.6, theta: 0.0))),
+        (name: "b", start: (x: 0.5, y: 0.0, theta: 0.0), params: (voltage_limit_v: 12.0),
+         controller: Adaptive(estimator: Composite(huber_n: 3.0), tau_k: None, m_hat0: 30.0),
+         reference: Goal(pose: (x: 0.5, y: 0.6, theta: 0.0))),
+    ],
+)"#;
+
+/// The panel shows the selected robot's own controller, and Tab (which goes through the panel's
+/// code) changes only the law: the composite robot on 12 V stays a composite robot on 12 V
+/// (it once came back with the paper's estimator and the first robot's 24 V).
+#[test]
+fn the_panel_and_tab_keep_the_selected_robots_own_controller() {
+    let dir = temp_dir("own-laws");
+    let state = drive_scene(
+        &dir,
+        OWN_LAWS,
+        "xdotool key n\nsleep 1\nxdotool key Tab\nsleep 1\nxdotool key Tab\nsleep 1",
+    );
+    assert_eq!(state["selected"], "b", "{state}");
+    assert_eq!(state["controller"], "adaptive", "{state}");
+    let b = &state["robots"][1]["controller"];
+    assert_eq!(b["voltage_limit_v"], 12.0, "{state}");
+    let spec = &b["spec"]["Adaptive"];
+    assert_eq!(spec["estimator"]["Composite"]["huber_n"], 3.0, "{state}");
+    assert!(spec["tau_k"].is_null(), "{state}");
+    let shown = &state["panel"]["loaded"];
+    assert_eq!(shown["composite"], true, "{state}");
+    assert_eq!(shown["tau_k_on"], false, "{state}");
+    assert_eq!(shown["voltage_limit_v"], 12.0, "{state}");
+    // The other robot untouched, and the estimates carried through the switches.
+    assert_eq!(
+        state["robots"][0]["controller"]["spec"]["Adaptive"]["estimator"], "Paper",
+        "{state}"
+    );
+    let m_hat = state["robots"][1]["estimates"][0].as_f64().unwrap();
+    assert!((25.0..45.0).contains(&m_hat), "m̂ = {m_hat}: {state}");
+}
+
 #[test]
 fn tab_switches_the_controller_and_the_hotkeys_still_work_after_it() {
     let dir = temp_dir("tab");

@@ -14,17 +14,19 @@ mod marks;
 mod panel;
 mod readouts;
 mod session;
+mod settings;
 mod timeline;
 
-use crate::control::Estimates;
 use crate::render::{AdapterChoice, RenderError, Renderer, wgpu, write_png};
 use crate::robot::Vec3;
-use crate::scene::{ActionSpec, LimitsSpec, PoseSpec, Scene, SceneError};
+use crate::scene::{
+    ActionSpec, AdaptiveSpec, ControllerSpec, LimitsSpec, PoseSpec, Scene, SceneError,
+};
 use crate::sim::{PlantChoice, Sim, SimError};
 use crate::snapshot::Snapshot;
 use camera::OrbitCamera;
 use draw::Gfx;
-use panel::Panel;
+use panel::{Law, Panel, Settings};
 use session::Session;
 use std::path::PathBuf;
 use std::sync::Arc;

@@ -1,10 +1,13 @@
 //! The sandbox's egui side panel: controller gains, voltage limit, sensor and wheel model; live
 //! plots of the errors, the voltages and the estimates; frame rate and real-time factor; the help.
 //!
-//! Holds the settings the user is editing and the recent telemetry; the session applies them.
+//! Holds the selected robot's settings as the user is editing them (and as they were when read
+//! from the robot, so that only the user's changes are applied) and its recent telemetry; the
+//! session applies them.
 
-use crate::scene::{AdaptiveSpec, ControllerSpec, EstimatorSpec, FixedSpec, SignSpec};
+pub use super::settings::{Law, Settings};
 use crate::sim::Row;
+use egui::SliderClamping;
 use egui_plot::{Legend, Line, Plot, PlotPoints};
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
@@ -22,82 +25,6 @@ const WINDOW_S: f64 = 30.0;
 /// panel draws exactly what it drew before, so the window copies it instead of drawing it again
 /// (`layers`); a widget the user touches still answers at once.
 const REFRESH: Duration = Duration::from_millis(100);
-
-/// What the user edits in the panel.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Settings {
-    pub adaptive: bool,
-    pub k_p: f64,
-    pub k: f64,
-    pub lambda_m: f64,
-    pub lambda_j: f64,
-    pub lambda_k: f64,
-    pub epsilon: f64,
-    pub e_mod: bool,
-    pub tau: f64,
-    pub voltage_limit_v: f64,
-    pub encoders: bool,
-    pub rollers: bool,
-    /// The composite estimator (tracking + prediction error), else the paper's (12)–(13).
-    pub composite: bool,
-}
-
-impl Default for Settings {
-    fn default() -> Self {
-        let a = AdaptiveSpec::default();
-        Self {
-            adaptive: true,
-            k_p: a.k_p[0],
-            k: a.k[0],
-            lambda_m: a.lambda_m,
-            lambda_j: a.lambda_j,
-            lambda_k: a.lambda_k,
-            epsilon: 0.01,
-            e_mod: false,
-            tau: 0.05,
-            voltage_limit_v: 24.0,
-            encoders: false,
-            rollers: false,
-            composite: false,
-        }
-    }
-}
-
-impl Settings {
-    /// The controller these settings describe, starting from estimates (m̂, Ĵ, k̂).
-    pub fn controller(&self, est: [f64; 3]) -> ControllerSpec {
-        if self.adaptive {
-            ControllerSpec::Adaptive(AdaptiveSpec {
-                k_p: [self.k_p; 3],
-                k: [self.k; 3],
-                sign: SignSpec::Sat(self.epsilon),
-                lambda_m: self.lambda_m,
-                lambda_j: self.lambda_j,
-                lambda_k: self.lambda_k,
-                tau: self.e_mod.then_some(self.tau),
-                estimator: if self.composite {
-                    EstimatorSpec::Composite(Default::default())
-                } else {
-                    EstimatorSpec::Paper
-                },
-                m_hat0: Some(est[0]),
-                j_hat0: Some(est[1]),
-                k_hat0: est[2],
-                ..AdaptiveSpec::default()
-            })
-        } else {
-            ControllerSpec::Fixed(FixedSpec {
-                k_p: [self.k_p; 3],
-                k: [self.k; 3],
-                sign: SignSpec::Sat(self.epsilon),
-                m_hat: Some(est[0]),
-                j_hat: Some(est[1]),
-                k_hat: est[2],
-                ..FixedSpec::default()
-            })
-        }
-    }
-}
 
 /// One row of the plots.
 #[derive(Debug, Clone, Copy)]
@@ -140,7 +67,10 @@ struct Shown {
 
 #[derive(Debug, Default)]
 pub struct Panel {
+    /// The selected robot's settings, as the user is editing them.
     pub settings: Settings,
+    /// The same as read from the robot (`Session::sync_panel`): what the edits are measured against.
+    pub loaded: Settings,
     pub show_help: bool,
     /// G hides and shows the panel.
     pub hidden: bool,
@@ -262,6 +192,7 @@ impl Panel {
         };
         let status = shown.status.as_str();
         let span_s = shown.span_s;
+        let loaded_law = self.loaded.law;
         let s = &mut self.settings;
         let response = egui::Panel::right("omnibot-panel")
             .resizable(false)
@@ -271,41 +202,72 @@ impl Panel {
                     ui.label(status);
                     // The timeline: 0 is now, the far end the oldest instant kept.
                     let mut back = back_s;
-                    let slider = egui::Slider::new(&mut back, 0.0..=span_s.max(0.1))
+                    let timeline = egui::Slider::new(&mut back, 0.0..=span_s.max(0.1))
                         .text("look back (s)")
                         .max_decimals(1);
-                    if ui.add(slider).changed() {
+                    if ui.add(timeline).changed() {
                         req.look_back_s = Some(back);
                     }
                     ui.separator();
                     ui.horizontal(|ui| {
-                        ui.radio_value(&mut s.adaptive, true, "adaptive");
-                        ui.radio_value(&mut s.adaptive, false, "fixed gains");
+                        ui.radio_value(&mut s.law, Law::Adaptive, "adaptive");
+                        ui.radio_value(&mut s.law, Law::Fixed, "fixed gains");
+                        if loaded_law == Law::Script {
+                            ui.radio_value(&mut s.law, Law::Script, "voltage script");
+                        }
+                    });
+                    let closed = s.law != Law::Script;
+                    let adapts = s.law == Law::Adaptive;
+                    ui.add_enabled_ui(adapts, |ui| {
+                        ui.horizontal(|ui| {
+                            ui.label("estimator:");
+                            ui.radio_value(&mut s.composite, false, "paper (12)–(13)");
+                            ui.radio_value(&mut s.composite, true, "composite");
+                        });
+                    });
+                    ui.add_enabled(closed, slider(&mut s.k_p, 0.5..=20.0, "K_p"));
+                    ui.add_enabled(
+                        closed,
+                        slider(&mut s.k, 10.0..=1000.0, "K").logarithmic(true),
+                    );
+                    ui.add_enabled(adapts, slider(&mut s.lambda_m, 0.0..=50.0, "λ_m"));
+                    ui.add_enabled(adapts, slider(&mut s.lambda_j, 0.0..=50.0, "λ_J"));
+                    ui.add_enabled(adapts, slider(&mut s.lambda_k, 0.0..=50.0, "λ_k"));
+                    ui.horizontal(|ui| {
+                        let mut layer = s.epsilon.is_some();
+                        if ui
+                            .add_enabled(closed, egui::Checkbox::new(&mut layer, "ε"))
+                            .changed()
+                        {
+                            s.epsilon = layer.then_some(s.epsilon.unwrap_or(0.01));
+                        }
+                        match &mut s.epsilon {
+                            Some(e) => {
+                                ui.add_enabled(
+                                    closed,
+                                    slider(e, 0.001..=0.2, "boundary layer").logarithmic(true),
+                                );
+                            }
+                            None => {
+                                ui.label("exact sign");
+                            }
+                        }
                     });
                     ui.horizontal(|ui| {
-                        ui.label("estimator:");
-                        ui.radio_value(&mut s.composite, false, "paper (12)–(13)");
-                        ui.radio_value(&mut s.composite, true, "composite");
+                        ui.add_enabled(adapts, egui::Checkbox::new(&mut s.e_mod, "e-mod"));
+                        ui.add_enabled(adapts && s.e_mod, slider(&mut s.tau, 0.0..=1.0, "τ"));
                     });
-                    ui.add(egui::Slider::new(&mut s.k_p, 0.5..=20.0).text("K_p"));
-                    ui.add(
-                        egui::Slider::new(&mut s.k, 10.0..=1000.0)
-                            .logarithmic(true)
-                            .text("K"),
-                    );
-                    ui.add(egui::Slider::new(&mut s.lambda_m, 0.0..=50.0).text("λ_m"));
-                    ui.add(egui::Slider::new(&mut s.lambda_j, 0.0..=50.0).text("λ_J"));
-                    ui.add(egui::Slider::new(&mut s.lambda_k, 0.0..=50.0).text("λ_k"));
-                    ui.add(
-                        egui::Slider::new(&mut s.epsilon, 0.001..=0.2)
-                            .logarithmic(true)
-                            .text("ε"),
-                    );
                     ui.horizontal(|ui| {
-                        ui.checkbox(&mut s.e_mod, "e-mod");
-                        ui.add_enabled(s.e_mod, egui::Slider::new(&mut s.tau, 0.0..=1.0).text("τ"));
+                        ui.add_enabled(adapts, egui::Checkbox::new(&mut s.tau_k_on, "e-mod on k"));
+                        ui.add_enabled(
+                            adapts && s.tau_k_on,
+                            slider(&mut s.tau_k, 0.0..=1.0, "τ_k"),
+                        );
                     });
-                    ui.add(egui::Slider::new(&mut s.voltage_limit_v, 6.0..=48.0).text("U max (V)"));
+                    ui.add_enabled(
+                        closed,
+                        slider(&mut s.voltage_limit_v, 6.0..=48.0, "U max (V)"),
+                    );
                     if ui.button("apply to the controller").clicked() {
                         req.apply_controller = true;
                     }
@@ -338,6 +300,18 @@ impl Panel {
     }
 }
 
+/// A slider that shows a value outside its range as it is (`Edits`): clamping a robot's own value
+/// on sight would count as a change.
+fn slider<'a>(
+    v: &'a mut f64,
+    range: std::ops::RangeInclusive<f64>,
+    text: &str,
+) -> egui::Slider<'a> {
+    egui::Slider::new(v, range)
+        .text(text)
+        .clamping(SliderClamping::Edits)
+}
+
 fn plot_all(ui: &mut egui::Ui, [errors, voltages, mass, inertia]: &[PlotLines; 4]) {
     ui.label("position error (mm), heading error (°)");
     Panel::plot(ui, "errors", errors);
@@ -348,21 +322,4 @@ fn plot_all(ui: &mut egui::Ui, [errors, voltages, mass, inertia]: &[PlotLines; 4
     Panel::plot(ui, "mass", mass);
     ui.label("inertia (kg·m²): estimate and truth; k est. (N)");
     Panel::plot(ui, "inertia", inertia);
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_panel_picks_the_estimator() {
-        let mut s = Settings::default();
-        let est = |s: &Settings| match s.controller([35.0, 10.0, 5.0]) {
-            ControllerSpec::Adaptive(a) => a.estimator,
-            other => panic!("{other:?}"),
-        };
-        assert_eq!(est(&s), EstimatorSpec::Paper);
-        s.composite = true;
-        assert!(matches!(est(&s), EstimatorSpec::Composite(_)));
-    }
 }

@@ -111,10 +111,10 @@ impl Session {
             } else {
                 "world frame"
             },
-            if self.adaptive {
-                "adaptive"
-            } else {
-                "fixed gains"
+            match self.control().map(|c| &c.spec) {
+                Some(ControllerSpec::Adaptive(_)) | None => "adaptive",
+                Some(ControllerSpec::Fixed(_)) => "fixed gains",
+                Some(ControllerSpec::VoltageScript(_)) => "voltage script",
             },
             fps
         )
@@ -133,7 +133,13 @@ impl Session {
             "paused": self.paused,
             "looking_back_s": self.timeline.back_s(),
             "speed": SPEEDS[self.speed_index],
-            "controller": if self.adaptive { "adaptive" } else { "fixed" },
+            "controller": match self.control().map(|c| &c.spec) {
+                Some(ControllerSpec::Adaptive(_)) | None => "adaptive",
+                Some(ControllerSpec::Fixed(_)) => "fixed",
+                Some(ControllerSpec::VoltageScript(_)) => "script",
+            },
+            // The panel: the selected robot's settings as shown, and as read from it.
+            "panel": {"settings": self.panel.settings, "loaded": self.panel.loaded},
             "last_goal": self.last_goal,
             "selected": self.robot,
             "spring": self.spring.as_ref().map(|(n, a)| serde_json::json!({"robot": n, "anchor": a})),
@@ -152,7 +158,7 @@ impl Session {
             "mean_frame_ms": self.frame_ms.iter().sum::<f64>() / self.frame_ms.len().max(1) as f64,
             "real_time_factor": (self.sim.time_s() - self.sim_time_at_start) / wall.max(1e-9),
             "recent_real_time_factor": self.recent_real_time_factor(),
-            "robots": snap.robots.iter().map(|r| serde_json::json!({
+            "robots": snap.robots.iter().enumerate().map(|(i, r)| serde_json::json!({
                 "name": r.name,
                 "pose": r.pose,
                 "goal": r.goal,
@@ -160,6 +166,10 @@ impl Session {
                 "mass_kg": r.mass_kg,
                 "payloads": r.payloads.len(),
                 "estimates": r.estimates.map(|e| [e.m_hat_kg, e.j_hat_kg_m2, e.k_hat_n]),
+                "controller": self.controls.get(i).map(|c| serde_json::json!({
+                    "spec": c.spec,
+                    "voltage_limit_v": c.voltage_limit_v,
+                })),
             })).collect::<Vec<_>>(),
         })
     }
