@@ -379,6 +379,32 @@ fn the_panel_and_tab_keep_the_selected_robots_own_controller() {
     assert!((25.0..45.0).contains(&m_hat), "m̂ = {m_hat}: {state}");
 }
 
+/// Shift+P takes the last payload off, or says there is none: it once took 10 kg off the robot
+/// itself (two presses: 35 → 15 kg; four: −5 kg, the robot chattering at ±24 V).
+#[test]
+fn shift_p_takes_a_payload_off_and_never_the_robots_own_mass() {
+    let dir = temp_dir("shift-p");
+    let none = drive(
+        &dir,
+        "xdotool key shift+p\nsleep 0.5\nxdotool key shift+p\nsleep 0.5\nxdotool key shift+p\nsleep 0.5",
+    );
+    let robot = &none["robots"][0];
+    assert_eq!(robot["mass_kg"], 35.0, "{none}");
+    let notice = none["notice"].as_str().unwrap_or_default();
+    assert!(notice.contains("no payload to take off"), "{none}");
+    let on_off = drive(
+        &dir,
+        "xdotool key p\nsleep 0.5\nxdotool key p\nsleep 0.5\nxdotool key shift+p\nsleep 0.5",
+    );
+    // Two on, the last one off.
+    let robot = &on_off["robots"][0];
+    assert!(
+        (robot["mass_kg"].as_f64().unwrap() - 45.0).abs() < 1e-9,
+        "{on_off}"
+    );
+    assert!(on_off["notice"].is_null(), "{on_off}");
+}
+
 #[test]
 fn tab_switches_the_controller_and_the_hotkeys_still_work_after_it() {
     let dir = temp_dir("tab");

@@ -211,6 +211,7 @@ fn hand_made() -> Vec<(String, String)> {
         ("substeps-max", r("plant: Rapier(substeps: 255), duration_s: 1.0, robots: [()]")),
         ("rollers-light-wheels", r("plant: Rapier(wheels: Rollers, wheel_mass_kg: 0.01), duration_s: 1.0, robots: [()]")),
         ("payload-negative-rapier", r("plant: Rapier(), duration_s: 2.0, robots: [()], events: [(at_s: 0.5, action: AddPayload(mass_kg: -34.0))]")),
+        ("payload-off-none", r("duration_s: 2.0, robots: [()], events: [(at_s: 0.5, action: AddPayload(mass_kg: 5.0)), (at_s: 1.0, action: RemovePayload), (at_s: 1.5, action: RemovePayload)]")),
         ("obstacle-analytic", r("duration_s: 1.0, robots: [()],\n obstacles: [Box(center_m: (1.0, 0.0), size_m: (0.1, 0.1, 0.1))]")),
         ("deep", format!("Scene(duration_s: 1.0, robots: [()], description: {}1{})", "(".repeat(5000), ")".repeat(5000))),
     ]
@@ -375,6 +376,10 @@ fn the_hand_made_cases_are_refused_or_handled_as_asked() {
     refuse("substeps-max", "plant.substeps: 255");
     refuse("rollers-light-wheels", "plant.wheel_mass_kg");
     refuse("payload-negative-rapier", "events[0].action:");
+    refuse(
+        "payload-off-none",
+        "events[2].action: robot \"robot\" carries no payload to take off at t = 1.5 s",
+    );
     refuse(
         "tiny-dt",
         "dt_s: 0.000000001 s is finer than the finest step",

@@ -32,20 +32,13 @@ impl Session {
             KeyCode::KeyG => self.panel.hidden = !self.panel.hidden,
             KeyCode::KeyI => self.toggle_ice(),
             KeyCode::KeyK => self.show_contacts = !self.show_contacts,
-            KeyCode::KeyP => {
-                let sign = if self.modifiers.shift_key() {
-                    -1.0
-                } else {
-                    1.0
-                };
-                self.sim.schedule(
-                    Some(&self.robot),
-                    ActionSpec::AddPayload {
-                        mass_kg: sign * PAYLOAD_KG,
-                        inertia_kg_m2: sign * PAYLOAD_INERTIA,
-                    },
-                )?;
-            }
+            // Shift+P takes the last payload off (or says there is none), never the robot's own
+            // mass.
+            KeyCode::KeyP if self.modifiers.shift_key() => self.act(ActionSpec::RemovePayload)?,
+            KeyCode::KeyP => self.act(ActionSpec::AddPayload {
+                mass_kg: PAYLOAD_KG,
+                inertia_kg_m2: PAYLOAD_INERTIA,
+            })?,
             KeyCode::Tab => self.switch_controller()?,
             KeyCode::KeyO => {
                 self.sim.restore_reference(&self.robot)?;

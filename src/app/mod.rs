@@ -160,6 +160,8 @@ const DRIVE_ACCEL: [f64; 3] = [0.5, 0.5, 1.5];
 /// A payload box dropped with P (kg, kg·m²).
 const PAYLOAD_KG: f64 = 10.0;
 const PAYLOAD_INERTIA: f64 = 0.3;
+/// How long the panel shows what the window refused.
+const NOTICE_SHOWN: Duration = Duration::from_secs(6);
 const SPEEDS: [f64; 6] = [0.25, 0.5, 1.0, 2.0, 4.0, 8.0];
 /// The real-time factor shown is over this many wall seconds.
 const PACE_WINDOW_S: f64 = 3.0;
@@ -176,7 +178,7 @@ omnibot drive — keys and mouse
   T                     top view / orbit view (same zoom)     C  follow the robot
   N                     act on the next robot (or click a robot)
   ctrl + left drag      pull a robot with a spring
-  P                     drop a 10 kg payload on the robot (shift+P: take one off)
+  P                     drop a 10 kg payload on the robot (shift+P: the last one off)
   I                     take the ice off the floor / put it back
   K                     contacts: dot ∝ load, arrow = force along the ground (1 cm per N);
                         each friction zone's μ

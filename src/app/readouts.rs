@@ -51,6 +51,10 @@ impl Session {
             Some(e) => format!("{lag}\nreload failed: {e}"),
             None => lag,
         };
+        let lag = match &self.notice {
+            Some((n, at)) if at.elapsed() < NOTICE_SHOWN => format!("{lag}\n{n}"),
+            _ => lag,
+        };
         let est = self
             .sim
             .robot_index(&self.robot)
@@ -141,6 +145,7 @@ impl Session {
             // The panel: the selected robot's settings as shown, and as read from it.
             "panel": {"settings": self.panel.settings, "loaded": self.panel.loaded},
             "last_goal": self.last_goal,
+            "notice": self.notice.as_ref().map(|(n, _)| n),
             "selected": self.robot,
             "spring": self.spring.as_ref().map(|(n, a)| serde_json::json!({"robot": n, "anchor": a})),
             "following": self.following,

@@ -38,6 +38,8 @@ pub(super) struct Session {
     pub(super) watched: Option<Watched>,
     /// Why the last reload of the scene file failed.
     pub(super) reload_error: Option<String>,
+    /// What the window refused to do last (a payload off a robot that has none), and when.
+    pub(super) notice: Option<(String, Instant)>,
     /// Ctrl+drag: the robot pulled, and the ground point its spring is anchored to.
     pub(super) spring: Option<(String, [f64; 2])>,
     /// Whole-window screenshots asked for (shift+F12).
@@ -125,6 +127,7 @@ impl Session {
                 checked: Instant::now(),
             }),
             reload_error: None,
+            notice: None,
             pace: Default::default(),
             right_drag: None,
             middle_drag: None,
@@ -494,6 +497,19 @@ impl Session {
         }
         self.last_goal = Some(pose);
         Ok(())
+    }
+
+    /// Asks `action` of the selected robot; one the simulation refuses (it would leave the robot
+    /// impossible) is said in the panel, and the session goes on.
+    pub(super) fn act(&mut self, action: ActionSpec) -> Result<(), AppError> {
+        match self.sim.schedule(Some(&self.robot), action) {
+            Err(e @ SimError::Refused { .. }) => {
+                eprintln!("drive: refused: {e}");
+                self.notice = Some((format!("refused: {e}"), Instant::now()));
+                Ok(())
+            }
+            other => Ok(other?),
+        }
     }
 
     /// The selected robot's index in scene order.

@@ -126,6 +126,11 @@ pub trait Plant: Send {
         let (m, j) = self.mass_properties(robot);
         self.set_mass_properties(robot, m + mass_kg, j + inertia_kg_m2);
     }
+    /// The mass (kg) of each wheel body, for plants that simulate wheels as bodies of their own
+    /// inside the robot's mass: the chassis keeps what is left ([`chassis_share`]).
+    fn wheel_mass_kg(&self) -> Option<f64> {
+        None
+    }
     /// The payload boxes on robot `robot`, for plants that simulate them as bodies.
     fn payloads(&self, _robot: usize) -> Vec<PayloadBox> {
         Vec::new()

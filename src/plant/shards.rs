@@ -279,6 +279,11 @@ impl Plant for ShardedPlant {
         p.payloads(i)
     }
 
+    fn wheel_mass_kg(&self) -> Option<f64> {
+        let (p, _) = self.shard(0);
+        p.wheel_mass_kg()
+    }
+
     fn set_friction(&mut self, robot: usize, friction: Friction) {
         let (mut p, i) = self.shard(robot);
         p.set_friction(i, friction);

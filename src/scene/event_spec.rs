@@ -25,13 +25,16 @@ pub enum ActionSpec {
     SetMass(#[serde(deserialize_with = "check::positive")] f64),
     /// Set the true moment of inertia (kg·m²).
     SetInertia(#[serde(deserialize_with = "check::positive")] f64),
-    /// Add a payload (negative values take one off).
+    /// Add a payload (negative values take one off: the last payload of that mass, else the
+    /// chassis's own mass).
     AddPayload {
         #[serde(deserialize_with = "check::finite")]
         mass_kg: f64,
         #[serde(default, deserialize_with = "check::finite")]
         inertia_kg_m2: f64,
     },
+    /// Take the last payload put on the robot off (refused when it carries none).
+    RemovePayload,
     /// Change the friction under the robot.
     SetFriction(FrictionSpec),
     /// A shove: a horizontal impulse (N·s) on the chassis, in world x and y.
@@ -64,6 +67,7 @@ impl EventSpec {
                 format!("−{:.4} kg", -mass_kg)
             }
             ActionSpec::AddPayload { mass_kg, .. } => format!("+{mass_kg:.4} kg"),
+            ActionSpec::RemovePayload => "payload off".into(),
             ActionSpec::SetFriction(_) => "friction".into(),
             ActionSpec::Push { .. } => "push".into(),
             ActionSpec::NewGoal { .. } => "goal".into(),

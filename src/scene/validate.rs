@@ -292,6 +292,7 @@ impl Scene {
         for (r, name) in self.robots.iter().zip(&names) {
             let p = r.params.to_params();
             let (mut m, mut j) = (p.mass_kg, p.inertia_kg_m2);
+            let mut payloads: Vec<(f64, f64)> = Vec::new();
             for &i in &order {
                 let e = &self.events[i];
                 if e.robot.as_ref().is_some_and(|n| n != name) {
@@ -306,6 +307,33 @@ impl Scene {
                     } => {
                         m += mass_kg;
                         j += inertia_kg_m2;
+                        if mass_kg > 0.0 && inertia_kg_m2 < 0.0 {
+                            return Err(self.invalid(
+                                format!("events[{i}].action.inertia_kg_m2"),
+                                format!("a payload put on has inertia >= 0, got {inertia_kg_m2}"),
+                            ));
+                        }
+                        if mass_kg > 0.0 {
+                            payloads.push((mass_kg, inertia_kg_m2));
+                        } else if payloads
+                            .last()
+                            .is_some_and(|&(lm, _)| (lm + mass_kg).abs() < 1e-9)
+                        {
+                            payloads.pop();
+                        }
+                    }
+                    ActionSpec::RemovePayload => {
+                        let Some((pm, pj)) = payloads.pop() else {
+                            return Err(self.invalid(
+                                format!("events[{i}].action"),
+                                format!(
+                                    "robot \"{name}\" carries no payload to take off at t = {} s",
+                                    e.at_s
+                                ),
+                            ));
+                        };
+                        m -= pm;
+                        j -= pj;
                     }
                     _ => {}
                 }
@@ -412,6 +440,14 @@ impl Scene {
                             && (lm + mass_kg).abs() < 1e-9
                         {
                             payloads.pop();
+                            pm -= lm;
+                            pj -= lj;
+                        }
+                    }
+                    ActionSpec::RemovePayload => {
+                        if let Some((lm, lj)) = payloads.pop() {
+                            p.mass_kg -= lm;
+                            p.inertia_kg_m2 -= lj;
                             pm -= lm;
                             pj -= lj;
                         }

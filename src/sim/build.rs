@@ -190,6 +190,7 @@ impl Sim {
                         scene.seed,
                         i,
                     ),
+                    payloads: Vec::new(),
                 },
                 Tracking {
                     scene_reference: reference.clone(),

@@ -82,6 +82,7 @@ impl Owned {
                     output: ControlOutput::default(),
                     voltage_limit_v: 0.0,
                     friction_scale: 1.0,
+                    payloads: Vec::new(),
                 },
             ),
             tracking: std::mem::replace(

@@ -7,6 +7,7 @@
 //! end (CLI, tests, benchmarks) drives this `Sim`. It owns time, events, the zero-order hold of the
 //! controllers and the metrics; the plant owns the physics.
 
+mod actions;
 mod build;
 mod lanes;
 mod snapshots;
@@ -64,6 +65,10 @@ pub enum SimError {
     Scene(#[from] crate::scene::SceneError),
     #[error("no robot named \"{0}\" in the scene")]
     UnknownRobot(String),
+    /// An action asked of a running robot (from the window, code or Python) that would leave it
+    /// impossible, checked as a scene file's events are.
+    #[error("robot \"{robot}\": {reason}")]
+    Refused { robot: String, reason: String },
     #[error("event at t = {t_s} s for robot \"{robot}\": {source}")]
     Event {
         t_s: f64,
@@ -88,6 +93,8 @@ struct Drive {
     voltage_limit_v: f64,
     /// Its friction factor drawn from `realism.friction_scale`, for friction set by events too.
     friction_scale: f64,
+    /// The payloads put on it (kg, kg·m²), last on last: what `RemovePayload` takes off.
+    payloads: Vec<(f64, f64)>,
 }
 
 /// What the robot follows: its reference, and for pose goals the goal (settling) and the start–goal
@@ -279,6 +286,12 @@ impl Sim {
 
     /// Makes `action` happen to the robot named `robot` (every robot: `None`) at the next tick, as
     /// a scene event would: a payload, a push, a new goal or path, a friction change.
+    ///
+    /// The action is checked as a scene file's events are, against what the robot is now and the
+    /// scene's events still to come: a mass or inertia that would not stay > 0 (or, on Rapier,
+    /// leave the chassis nothing once its wheels and payloads are counted), a payload taken off a
+    /// robot that carries none, a NaN or a negative friction is refused ([`SimError::Refused`]),
+    /// and nothing happens.
     pub fn schedule(&mut self, robot: Option<&str>, action: ActionSpec) -> Result<(), SimError> {
         let index = match robot {
             None => None,
@@ -289,6 +302,7 @@ impl Sim {
                     .ok_or_else(|| SimError::UnknownRobot(n.to_string()))?,
             ),
         };
+        self.check_action(index, &action)?;
         self.events.insert(
             self.next_event,
             Event {

@@ -548,6 +548,10 @@ impl Plant for RapierPlant {
         self.payload_boxes(robot)
     }
 
+    fn wheel_mass_kg(&self) -> Option<f64> {
+        Some(self.settings.wheel_mass_kg)
+    }
+
     fn set_friction(&mut self, robot: usize, friction: Friction) {
         // The hub torques and friction motors follow before the next step.
         self.robots[robot].friction = friction;

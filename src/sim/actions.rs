@@ -1,0 +1,239 @@
+//! The checks an action asked of a running robot goes through before it is scheduled: the same
+//! rules a scene file's events meet (`scene::validate`), against what the robot is now and the
+//! events still to come. Reads the robots and the plant; changes nothing.
+
+use super::*;
+use crate::scene::FrictionSpec;
+
+impl Sim {
+    /// Refuses `action` for robot `index` (every robot: `None`) when it, or a scene event after
+    /// it, would leave a robot impossible.
+    pub(super) fn check_action(
+        &self,
+        index: Option<usize>,
+        action: &ActionSpec,
+    ) -> Result<(), SimError> {
+        let name = |i: usize| self.names.get(i).cloned().unwrap_or_default();
+        let refuse = |i: Option<usize>, reason: String| SimError::Refused {
+            robot: i.map_or_else(|| "every robot".to_string(), name),
+            reason,
+        };
+        check_values(action).map_err(|r| refuse(index, r))?;
+        let wheel_mass_kg = self.plant.wheel_mass_kg();
+        for (id, drive, params) in self
+            .world
+            .query::<(&RobotId, &Drive, &RobotParams)>()
+            .iter()
+        {
+            let i = id.0;
+            if index.is_some_and(|k| k != i) {
+                continue;
+            }
+            let (mut m, mut j) = self.plant.mass_properties(i);
+            let mut payloads = drive.payloads.clone();
+            if matches!(action, ActionSpec::RemovePayload) && payloads.is_empty() {
+                return Err(refuse(
+                    Some(i),
+                    "it carries no payload to take off".to_string(),
+                ));
+            }
+            let pending = self.events[self.next_event..]
+                .iter()
+                .filter(|e| e.robot.is_none_or(|r| r == i))
+                .map(|e| (Some(e.at_s), &e.action));
+            for (at_s, a) in std::iter::once((None, action)).chain(pending) {
+                match a {
+                    ActionSpec::SetMass(v) => m = *v,
+                    ActionSpec::SetInertia(v) => j = *v,
+                    ActionSpec::AddPayload {
+                        mass_kg,
+                        inertia_kg_m2,
+                    } => {
+                        m += mass_kg;
+                        j += inertia_kg_m2;
+                        systems::track_payload(&mut payloads, *mass_kg, *inertia_kg_m2);
+                    }
+                    ActionSpec::RemovePayload => {
+                        if let Some((pm, pj)) = payloads.pop() {
+                            m -= pm;
+                            j -= pj;
+                        }
+                    }
+                    _ => continue,
+                }
+                let when = at_s.map_or_else(String::new, |t| {
+                    format!(" by the scene's event at t = {t} s")
+                });
+                if !(m > 0.0 && j > 0.0 && m.is_finite() && j.is_finite()) {
+                    return Err(refuse(
+                        Some(i),
+                        format!(
+                            "it would be left with mass {m} kg and inertia {j} kg·m²{when}; both must stay > 0"
+                        ),
+                    ));
+                }
+                if let Some(m_w) = wheel_mass_kg {
+                    let (pm, pj) = payloads
+                        .iter()
+                        .fold((0.0, 0.0), |(a, b), (pm, pj)| (a + pm, b + pj));
+                    let total = RobotParams {
+                        mass_kg: m,
+                        inertia_kg_m2: j,
+                        ..*params
+                    };
+                    let (m_c, j_c) = crate::plant::chassis_share(&total, m_w, pm, pj);
+                    if m_c <= 0.0 || j_c <= 0.0 {
+                        return Err(refuse(
+                            Some(i),
+                            format!(
+                                "mass {m} kg and inertia {j} kg·m²{when} would leave its chassis {m_c:.4} kg and {j_c:.4} kg·m² once its three {m_w} kg wheels and payloads are counted; the Rapier plant needs both > 0"
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The action's own numbers, as a scene file's parser checks them.
+fn check_values(action: &ActionSpec) -> Result<(), String> {
+    let finite = |what: &str, v: f64| {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(format!("{what} must be a finite number, got {v}"))
+        }
+    };
+    let positive = |what: &str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(format!("{what} must be a finite number > 0, got {v}"))
+        }
+    };
+    let non_negative = |what: &str, v: f64| {
+        if v.is_finite() && v >= 0.0 {
+            Ok(())
+        } else {
+            Err(format!("{what} must be a finite number >= 0, got {v}"))
+        }
+    };
+    match action {
+        ActionSpec::SetMass(v) => positive("SetMass", *v),
+        ActionSpec::SetInertia(v) => positive("SetInertia", *v),
+        ActionSpec::AddPayload {
+            mass_kg,
+            inertia_kg_m2,
+        } => {
+            finite("AddPayload.mass_kg", *mass_kg)?;
+            finite("AddPayload.inertia_kg_m2", *inertia_kg_m2)?;
+            if *mass_kg > 0.0 && *inertia_kg_m2 < 0.0 {
+                return Err(format!(
+                    "a payload put on has inertia >= 0, got {inertia_kg_m2} kg·m²"
+                ));
+            }
+            Ok(())
+        }
+        ActionSpec::RemovePayload => Ok(()),
+        ActionSpec::SetFriction(f) => match f {
+            FrictionSpec::None => Ok(()),
+            FrictionSpec::Constant(v) => non_negative("SetFriction(Constant)", *v),
+            FrictionSpec::Coulomb {
+                wheel_n,
+                transverse_n,
+                smoothing_mps,
+            } => {
+                non_negative("SetFriction.wheel_n", *wheel_n)?;
+                non_negative("SetFriction.transverse_n", *transverse_n)?;
+                positive("SetFriction.smoothing_mps", *smoothing_mps)
+            }
+        },
+        ActionSpec::Push { impulse_n_s } => {
+            finite("Push.impulse_n_s", impulse_n_s.0)?;
+            finite("Push.impulse_n_s", impulse_n_s.1)
+        }
+        ActionSpec::NewGoal { pose, .. } => {
+            let v = pose.to_vec();
+            (0..3).try_for_each(|k| finite("NewGoal.pose", v[k]))
+        }
+        ActionSpec::NewPath { poses, .. } => {
+            if poses.is_empty() {
+                return Err("a new path needs at least one pose".to_string());
+            }
+            poses.iter().try_for_each(|p| {
+                let v = p.to_vec();
+                (0..3).try_for_each(|k| finite("NewPath.poses", v[k]))
+            })
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::scene::{ActionSpec, Scene};
+    use crate::sim::{PlantChoice, Sim, SimError};
+
+    fn sim(plant: &str, events: &str) -> Sim {
+        let text = format!(
+            "Scene(plant: {plant}, duration_s: 40.0, robots: [(name: \"r\")], events: [{events}])"
+        );
+        Sim::new(
+            &Scene::parse(&text, "t.ron").unwrap(),
+            PlantChoice::Scene,
+            None,
+        )
+        .unwrap()
+    }
+
+    fn refused(sim: &mut Sim, action: ActionSpec) -> String {
+        match sim.schedule(Some("r"), action) {
+            Err(e @ SimError::Refused { .. }) => e.to_string(),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_payload_comes_off_only_when_there_is_one() {
+        for plant in ["Analytic()", "Rapier()"] {
+            let mut s = sim(plant, "");
+            assert_eq!(
+                refused(&mut s, ActionSpec::RemovePayload),
+                "robot \"r\": it carries no payload to take off"
+            );
+            let payload = ActionSpec::AddPayload {
+                mass_kg: 10.0,
+                inertia_kg_m2: 0.4,
+            };
+            s.schedule(Some("r"), payload).unwrap();
+            s.advance(&mut |_| {}).unwrap();
+            assert_eq!(s.plant().mass_properties(0).0, 45.0);
+            s.schedule(Some("r"), ActionSpec::RemovePayload).unwrap();
+            s.advance(&mut |_| {}).unwrap();
+            assert_eq!(s.plant().mass_properties(0), (35.0, 10.0));
+            assert!(s.plant().payloads(0).is_empty());
+        }
+    }
+
+    #[test]
+    fn no_action_leaves_a_robot_without_mass_or_chassis() {
+        let mut s = sim("Analytic()", "");
+        let off = |m: f64| ActionSpec::AddPayload {
+            mass_kg: -m,
+            inertia_kg_m2: 0.0,
+        };
+        assert!(refused(&mut s, off(40.0)).contains("mass -5 kg"));
+        assert!(refused(&mut s, ActionSpec::SetMass(f64::NAN)).contains("NaN"));
+        let mut r = sim("Rapier()", "");
+        assert!(refused(&mut r, off(34.0)).contains("chassis"));
+        // A scene event still to come counts: at 30 s it takes 20 kg off.
+        let mut s = sim(
+            "Analytic()",
+            "(at_s: 30.0, action: AddPayload(mass_kg: -20.0))",
+        );
+        let e = refused(&mut s, ActionSpec::SetMass(15.0));
+        assert!(e.contains("by the scene's event at t = 30 s"), "{e}");
+        s.schedule(Some("r"), ActionSpec::SetMass(25.0)).unwrap();
+    }
+}
