@@ -302,6 +302,41 @@ fn holding_d_drives_the_robot_along_plus_x() {
     screenshot(&dir);
 }
 
+/// Keys that stop when let go: Q held 0.8 s turns the robot about 0.3 rad, and it stops there (it
+/// once went on turning to 0.6 rad, its reference easing to a stop over two seconds).
+#[test]
+fn a_released_turn_key_stops_the_robot_where_it_was_let_go() {
+    let dir = temp_dir("turn-stop");
+    let state = drive(
+        &dir,
+        "xdotool keydown q\nsleep 0.8\nxdotool keyup q\nsleep 3",
+    );
+    let p = pose(&state);
+    assert!(
+        p[2] > 0.1 && p[2] < 0.45,
+        "heading {:.3} rad after a 0.8 s turn: {state}",
+        p[2]
+    );
+    assert!(p[0].abs() < 0.02 && p[1].abs() < 0.02, "{p:?}");
+}
+
+/// In the robot's frame (F), W drives along the heading mark, its +x: it once drove 90° off it.
+#[test]
+fn robot_frame_w_drives_along_the_heading_mark() {
+    let dir = temp_dir("robot-frame");
+    let state = drive(
+        &dir,
+        "xdotool key f\nsleep 0.3\nxdotool keydown w\nsleep 1\nxdotool keyup w\nsleep 2",
+    );
+    let p = pose(&state);
+    assert!(
+        p[0] > 0.1,
+        "robot moved only {:.3} m along its heading: {p:?}",
+        p[0]
+    );
+    assert!(p[1].abs() < 0.03, "robot drifted sideways: {p:?}");
+}
+
 /// Two robots on ellipses of their own, the first adaptive, the second with fixed gains.
 const ELLIPSES: &str = r#"Scene(
     name: "two-ellipses",

@@ -31,7 +31,11 @@ fn a_new_goal_mid_run_is_reached_and_payloads_add_mass() {
     let before = rows.iter().find(|row| row.t_s >= 11.9).unwrap();
     assert!((before.reference.z.x - 0.5).abs() < 1e-9 && before.reference.z.y.abs() < 1e-9);
     // The new leg is judged on its own segment: from (0.5, 0) to (0.5, 0.5).
-    assert!(r.figures.max_path_deviation_m.unwrap() < 0.01);
+    assert!(
+        r.figures.max_path_deviation_m.unwrap() < 0.01,
+        "{:?}",
+        r.figures.max_path_deviation_m
+    );
     assert!(r.figures.rms_position_error_after_event_m.is_some());
 }
 

@@ -110,3 +110,61 @@ fn hand_driving_never_saturates_and_the_robot_stays_on_its_reference() {
         }
     }
 }
+
+/// A goal clicked far away runs at what the motors can do and cruises: 2.4 m took ~30 s and
+/// covered 0.28 m in its first 9 s (a rest-to-rest quintic at the scene's default limits). Now it
+/// arrives within 1 cm in under 21 s, more than 0.8 m on after 9 s, without saturating for long,
+/// on both plants and with a payload.
+#[test]
+fn a_far_goal_is_reached_at_the_robots_pace() {
+    for (plant, payload) in [("Analytic()", 0.0), ("Rapier()", 0.0), ("Rapier()", 20.0)] {
+        let s = scene(plant, payload);
+        let mut sim = Sim::new(&s, PlantChoice::Scene, Some(30.0)).unwrap();
+        // Let the payload land, then click 2.4 m away along a diagonal, heading kept.
+        for _ in 0..500 {
+            sim.advance(&mut |_| {}).unwrap();
+        }
+        let goal = Vector3::new(1.7, 1.7, 0.4);
+        let limits = sim.reachable_limits("robot", &[goal]).unwrap();
+        let start_s = sim.time_s();
+        sim.schedule(
+            Some("robot"),
+            omnibot::scene::ActionSpec::NewGoal {
+                pose: omnibot::scene::PoseSpec {
+                    x: goal.x,
+                    y: goal.y,
+                    theta: goal.z,
+                },
+                limits,
+            },
+        )
+        .unwrap();
+        let (mut at_9, mut arrived, mut saturated, mut ticks) = (0.0, None, 0, 0);
+        sim.run(&mut |row| {
+            let d = (row.state.pose.xy() - goal.xy()).norm();
+            let t = row.t_s - start_s;
+            if (t - 9.0).abs() < 5e-4 {
+                at_9 = (row.state.pose.xy() - Vector3::new(0.0, 0.0, 0.0).xy()).norm();
+            }
+            if d < 0.01 && arrived.is_none() {
+                arrived = Some(t);
+            }
+            ticks += 1;
+            saturated += usize::from(row.output.over_limit);
+        })
+        .unwrap();
+        let what = format!("{plant} with {payload} kg: {limits:?}");
+        eprintln!(
+            "{what}: {at_9:.3} m after 9 s, arrived {arrived:?} s, saturated {saturated} of {ticks}"
+        );
+        assert!(at_9 > 0.8, "{what}: {at_9:.3} m after 9 s");
+        let arrived = arrived.unwrap_or(f64::INFINITY);
+        assert!(arrived < 21.0, "{what}: arrived after {arrived:.1} s");
+        let share = saturated as f64 / ticks as f64;
+        assert!(
+            share < 0.02,
+            "{what}: saturated {:.1} % of ticks",
+            100.0 * share
+        );
+    }
+}

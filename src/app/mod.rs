@@ -19,9 +19,7 @@ mod timeline;
 
 use crate::render::{AdapterChoice, RenderError, Renderer, wgpu, write_png};
 use crate::robot::Vec3;
-use crate::scene::{
-    ActionSpec, AdaptiveSpec, ControllerSpec, LimitsSpec, PoseSpec, Scene, SceneError,
-};
+use crate::scene::{ActionSpec, AdaptiveSpec, ControllerSpec, PoseSpec, Scene, SceneError};
 use crate::sim::{PlantChoice, Sim, SimError};
 use crate::snapshot::Snapshot;
 use camera::OrbitCamera;
@@ -173,7 +171,8 @@ omnibot drive — keys and mouse
   left click            send the robot to that point (drag before releasing: its heading)
   shift + left click    add a waypoint to a path (release shift to keep adding)
   W A S D, Q E          drive by hand (translate, rotate; as fast as the motors allow with
-                        headroom to correct); F: world / robot frame
+                        headroom to correct); F: world / robot frame (W: up
+                        the screen / along the heading mark)
   right drag            orbit          middle drag  pan          wheel  zoom
   T                     top view / orbit view (same zoom)     C  follow the robot
   N                     act on the next robot (or click a robot)

@@ -396,19 +396,25 @@ impl Session {
         if self.robot_frame
             && let Some(p) = snap_robot
         {
+            // In the robot's frame W drives along its heading mark (its +x), D to its right.
+            let (fwd, left) = (v.y, -v.x);
             let (s, c) = p[2].sin_cos();
-            v = Vec3::new(c * v.x - s * v.y, s * v.x + c * v.y, v.z);
+            v = Vec3::new(c * fwd - s * left, s * fwd + c * left, v.z);
         }
         if driving {
             self.hand_driven = true;
         }
         if driving || (self.hand_driven && self.teleop_moving()) {
             self.last_goal = None;
+            // Keys held: reach the asked velocity within 0.3 s. Let go: brake at the full
+            // deceleration, so that the robot stops where it was let go (with 0.3 s it crept on:
+            // 0.37 rad more in 3 s after Q was released).
+            let horizon_s = if driving { 0.3 } else { STEER_PERIOD_S };
             self.sim.steer(
                 &self.robot,
                 v,
                 Vec3::new(DRIVE_ACCEL[0], DRIVE_ACCEL[1], DRIVE_ACCEL[2]),
-                0.3,
+                horizon_s,
             )?;
         }
         Ok(())
@@ -478,22 +484,23 @@ impl Session {
                 self.waypoints.clear();
             }
             self.waypoints.push(pose);
-            self.sim.schedule(
-                Some(&self.robot),
-                ActionSpec::NewPath {
-                    poses: self.waypoints.iter().map(|&p| spec(p)).collect(),
-                    limits: LimitsSpec::default(),
-                },
-            )?;
+            // At what the motors can do: the scene's default limits are for any direction and
+            // turn, and crawl.
+            let poses: Vec<Vec3> = self.waypoints.iter().map(|&p| Vec3::from(p)).collect();
+            let limits = self.sim.reachable_limits(&self.robot, &poses)?;
+            self.act(ActionSpec::NewPath {
+                poses: self.waypoints.iter().map(|&p| spec(p)).collect(),
+                limits,
+            })?;
         } else {
             self.waypoints.clear();
-            self.sim.schedule(
-                Some(&self.robot),
-                ActionSpec::NewGoal {
-                    pose: spec(pose),
-                    limits: LimitsSpec::default(),
-                },
-            )?;
+            let limits = self
+                .sim
+                .reachable_limits(&self.robot, &[Vec3::from(pose)])?;
+            self.act(ActionSpec::NewGoal {
+                pose: spec(pose),
+                limits,
+            })?;
         }
         self.last_goal = Some(pose);
         Ok(())

@@ -4,6 +4,7 @@
 //! away from a saturated robot is not what the user asked for). Knows no controller.
 
 use super::{AnalyticPlant, Friction};
+use crate::reference::Limits;
 use crate::robot::{RobotParams, Vec3, p_transpose_inverse};
 
 /// Share of the voltage limit a steady hand-driven twist may use.
@@ -58,17 +59,94 @@ pub fn feasible_drive(
         }
         v_cmd * lo
     };
-    // The voltages M·a alone needs, by law (8)'s map (Pᵀ)⁻¹·α⁻¹.
+    // The voltages M·a needs on top of holding v_now, by law (8)'s map (Pᵀ)⁻¹·α⁻¹: braking
+    // takes less than holding the speed (friction and back-EMF brake too), speeding up more.
     let pti = p_transpose_inverse(theta_rad, params.base_radius_m);
-    let need =
-        (pti * params.mass_matrix_diag().component_mul(&accel) / params.alpha_n_per_v).amax();
-    let budget = (TOTAL_SHARE * limit - peak(&v_now)).max(ACCEL_SHARE * limit);
-    let a = if need > budget {
-        accel * (budget / need)
-    } else {
+    let hold = steady_voltages(params, friction, theta_rad, &v_now);
+    let push = pti * params.mass_matrix_diag().component_mul(&accel) / params.alpha_n_per_v;
+    let fits = |s: f64| {
+        (hold + push * s).amax() <= TOTAL_SHARE * limit || (push * s).amax() <= ACCEL_SHARE * limit
+    };
+    let a = if fits(1.0) {
         accel
+    } else {
+        let (mut lo, mut hi) = (0.0, 1.0);
+        for _ in 0..40 {
+            let mid = 0.5 * (lo + hi);
+            if fits(mid) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        accel * lo
     };
     (v, a)
+}
+
+/// Share of the voltage limit a goal path's cruise may take: more than a hand-driven twist's (a
+/// planned path asks no sudden changes), with a tenth left to correct errors.
+pub const GOAL_SHARE: f64 = 0.85;
+
+/// Limits for a goal path from `from` to `to` (poses) that the robot can follow at its mass and
+/// friction: along the goal's own line in (x, y, θ), at every heading it passes, the fastest rate
+/// whose holding needs `GOAL_SHARE` of the supply, and the acceleration that, at half that rate,
+/// fits in `TOTAL_SHARE`. Goals the user clicks use them with [`Limits`]' cruise path: the
+/// path then runs at what the motors can do in that direction, not at a scene's defaults.
+pub fn goal_limits(params: &RobotParams, friction: Friction, from: Vec3, to: Vec3) -> Limits {
+    let limit = params.voltage_limit_v;
+    let turn = crate::robot::wrap_angle(to.z - from.z);
+    let delta = Vec3::new(to.x - from.x, to.y - from.y, turn);
+    let (d, a) = (delta.xy().norm(), turn.abs());
+    if d == 0.0 && a == 0.0 {
+        return Limits::default();
+    }
+    // Unit rate: the whole move in a second; headings sampled along the way.
+    let headings: Vec<f64> = (0..=8)
+        .map(|k| from.z + turn * f64::from(k) / 8.0)
+        .collect();
+    let need = |rate: f64, accel: f64| {
+        headings
+            .iter()
+            .map(|&theta| {
+                let hold = steady_voltages(params, friction, theta, &(delta * rate));
+                let pti = p_transpose_inverse(theta, params.base_radius_m);
+                let push = pti * params.mass_matrix_diag().component_mul(&(delta * accel))
+                    / params.alpha_n_per_v;
+                (hold + push).amax().max((hold - push).amax())
+            })
+            .fold(0.0, f64::max)
+    };
+    let largest = |fits: &dyn Fn(f64) -> bool| {
+        let (mut lo, mut hi) = (0.0, 1e3);
+        for _ in 0..60 {
+            let mid = 0.5 * (lo + hi);
+            if fits(mid) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    };
+    let rate = largest(&|r| need(r, 0.0) <= GOAL_SHARE * limit);
+    let accel = largest(&|q| need(0.5 * rate, q) <= TOTAL_SHARE * limit);
+    // A supply too weak for the friction still gets a crawl, which the law follows as it can.
+    let floor = Limits {
+        speed_mps: 0.01,
+        accel_mps2: 0.01,
+        turn_rate_rad_s: 0.02,
+        turn_accel_rad_s2: 0.02,
+    };
+    let per = |x: f64, min: f64| if x > 0.0 { x.max(min) } else { f64::MAX };
+    let cap = Limits::default();
+    Limits {
+        speed_mps: per(rate * d, floor.speed_mps).min(10.0 * cap.speed_mps),
+        accel_mps2: per(accel * d, floor.accel_mps2).min(10.0 * cap.accel_mps2),
+        turn_rate_rad_s: per(rate * a, floor.turn_rate_rad_s).min(10.0 * cap.turn_rate_rad_s),
+        turn_accel_rad_s2: per(accel * a, floor.turn_accel_rad_s2)
+            .min(10.0 * cap.turn_accel_rad_s2),
+    }
 }
 
 #[cfg(test)]
@@ -80,6 +158,28 @@ mod tests {
         transverse_n: 5.0,
         smoothing_mps: 0.005,
     };
+
+    /// A goal's limits: holding the cruise needs `GOAL_SHARE` of the supply in the goal's own
+    /// direction (with its turn), and a weaker supply goes slower.
+    #[test]
+    fn goal_limits_are_what_the_motors_can_do_along_the_goal() {
+        let p = RobotParams::PAPER;
+        let (from, to) = (Vec3::new(0.0, 0.0, 0.3), Vec3::new(2.4, 0.5, 0.3));
+        let l = goal_limits(&p, COULOMB, from, to);
+        let dir = (to - from).xy().normalize();
+        let cruise = Vec3::new(dir.x, dir.y, 0.0) * l.speed_mps;
+        let u = steady_voltages(&p, COULOMB, 0.3, &cruise).amax();
+        assert!((u - GOAL_SHARE * 24.0).abs() < 1e-3, "{u} V at {l:?}");
+        assert!(l.accel_mps2 > 0.1, "{l:?}");
+        let weak = RobotParams {
+            voltage_limit_v: 12.0,
+            ..p
+        };
+        assert!(goal_limits(&weak, COULOMB, from, to).speed_mps < 0.7 * l.speed_mps);
+        // A goal that turns as it goes: the turn shares the supply.
+        let turning = goal_limits(&p, COULOMB, from, Vec3::new(2.4, 0.5, 2.3));
+        assert!(turning.speed_mps < l.speed_mps && turning.turn_rate_rad_s > 0.0);
+    }
 
     #[test]
     fn steady_voltages_hold_the_twist_in_model_4() {

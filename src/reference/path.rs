@@ -110,6 +110,42 @@ impl Path {
         Ok(Self::build(&unwrapped, &durations, start_s))
     }
 
+    /// A goal from `from` to `to` in the least time the limits allow with a C² reference: along
+    /// the straight line in (x, y, θ) (θ the shorter turn), speeding up, cruising at the limit and
+    /// braking, each ramp a smoothstep in speed (its peak acceleration 1.5× the mean). The
+    /// rest-to-rest quintic of [`Path::through`] spends little time near its peak speed: it takes
+    /// 1.875·d/v, against d/v + v/a here (2.4 m at 0.15 m/s and 0.2 m/s²: 30 s against 16.8 s).
+    pub fn cruise(from: Vec3, to: Vec3, limits: Limits, start_s: f64) -> Result<Path, PathError> {
+        // The checks of `through`, and the pose pair unwrapped.
+        let check = Self::through(&[from, to], limits, start_s)?;
+        let (p0, p1) = (check.start_pose(), check.end_pose());
+        let delta = p1 - p0;
+        let (d, a) = (delta.xy().norm(), delta[2].abs());
+        if d == 0.0 && a == 0.0 {
+            return Ok(check);
+        }
+        // s ∈ [0, 1] along the line: its top rate and the time a ramp takes per unit of rate.
+        let rate = (limits.speed_mps / d).min(limits.turn_rate_rad_s / a);
+        let ramp_per_rate = 1.5 * (d / limits.accel_mps2).max(a / limits.turn_accel_rad_s2);
+        // Each ramp covers rate·t_ramp/2 of s; without room to cruise, the top rate is lower.
+        let rate = rate.min((1.0 / ramp_per_rate).sqrt());
+        let ramp_s = ramp_per_rate * rate;
+        let ramp_share = 0.5 * rate * ramp_s;
+        let cruise_s = (1.0 - 2.0 * ramp_share) / rate;
+        let at = |share: f64| p0 + delta * share;
+        let v = delta * rate;
+        let mut knots = vec![(p0, Vec3::zeros(), 0.0), (at(ramp_share), v, ramp_s)];
+        if cruise_s > 1e-9 {
+            knots.push((at(1.0 - ramp_share), v, cruise_s));
+        }
+        knots.push((p1, Vec3::zeros(), ramp_s));
+        let poses: Vec<Vec3> = knots.iter().map(|k| k.0).collect();
+        let vel: Vec<Vec3> = knots.iter().map(|k| k.1).collect();
+        let durations: Vec<f64> = knots[1..].iter().map(|k| k.2).collect();
+        let acc = vec![Vec3::zeros(); poses.len()];
+        Ok(Self::build_with(&poses, &vel, &acc, &durations, start_s))
+    }
+
     fn build(poses: &[Vec3], durations: &[f64], start_s: f64) -> Path {
         let n = poses.len();
         let chord: Vec<Vec3> = (0..n - 1)
@@ -122,6 +158,18 @@ impl Path {
             vel[i] = (chord[i - 1] * t1 + chord[i] * t0) / (t0 + t1);
             acc[i] = (chord[i] - chord[i - 1]) * (2.0 / (t0 + t1));
         }
+        Self::build_with(poses, &vel, &acc, durations, start_s)
+    }
+
+    /// Quintic Hermite segments through `poses` with these knot velocities and accelerations.
+    fn build_with(
+        poses: &[Vec3],
+        vel: &[Vec3],
+        acc: &[Vec3],
+        durations: &[f64],
+        start_s: f64,
+    ) -> Path {
+        let n = poses.len();
         let mut knot_t_s = Vec::with_capacity(n);
         knot_t_s.push(start_s);
         let mut coeffs = Vec::with_capacity(n - 1);
@@ -235,6 +283,40 @@ mod tests {
             Vec3::new(1.5, -0.5, -2.5),
             Vec3::new(0.0, -1.0, 3.0),
         ]
+    }
+
+    /// A long goal cruises at its speed limit, meets every limit, and takes d/v + v/a.
+    #[test]
+    fn a_cruise_goal_meets_its_limits_in_about_d_over_v_plus_v_over_a() {
+        let limits = Limits {
+            speed_mps: 0.25,
+            accel_mps2: 0.3,
+            turn_rate_rad_s: 0.8,
+            turn_accel_rad_s2: 1.0,
+        };
+        let (from, to) = (Vec3::new(0.2, -0.1, 0.3), Vec3::new(2.6, 0.5, 1.0));
+        let p = Path::cruise(from, to, limits, 1.0).unwrap();
+        let d = (to - from).xy().norm();
+        let (v, a, w, dw) = p.peaks();
+        assert!(v <= 0.25 + 1e-9 && v > 0.2499, "{v}");
+        assert!(
+            a <= 0.3 + 1e-9 && w <= 0.8 + 1e-9 && dw <= 1.0 + 1e-9,
+            "{a} {w} {dw}"
+        );
+        let t = p.end_s() - 1.0;
+        let ideal = d / 0.25 + 0.25 / 0.3;
+        assert!(t >= ideal && t < ideal * 1.3, "{t} s against {ideal} s");
+        assert!((p.sample(p.end_s()).z - to).norm() < 1e-12);
+        assert_eq!(p.sample(1.0).dz, Vec3::zeros());
+        // C²: no jump in the acceleration at the knots.
+        for &k in &p.knot_t_s[1..p.knot_t_s.len() - 1] {
+            let (l, r) = (p.sample(k - 1e-7), p.sample(k + 1e-7));
+            assert!((l.ddz - r.ddz).norm() < 1e-4, "{:?} {:?}", l.ddz, r.ddz);
+        }
+        // A short goal has no room to cruise and stays within the limits too.
+        let short = Path::cruise(from, from + Vec3::new(0.05, 0.0, 0.0), limits, 0.0).unwrap();
+        let (v, a, _, _) = short.peaks();
+        assert!(v < 0.25 && a <= 0.3 + 1e-9, "{v} {a}");
     }
 
     #[test]

@@ -25,6 +25,11 @@ pub struct LimitsSpec {
         deserialize_with = "check::positive"
     )]
     pub turn_accel_rad_s2: f64,
+    /// A goal (of one pose) speeds up, cruises at these limits and brakes, in the least time a C²
+    /// reference takes ([`Path::cruise`]), instead of the rest-to-rest quintic, which reaches its
+    /// peak speed only midway (1.875·d/v against d/v + v/a). Paths of several poses ignore it.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub cruise: bool,
 }
 
 impl Default for LimitsSpec {
@@ -35,6 +40,7 @@ impl Default for LimitsSpec {
             accel_mps2: l.accel_mps2,
             turn_rate_rad_s: l.turn_rate_rad_s,
             turn_accel_rad_s2: l.turn_accel_rad_s2,
+            cruise: false,
         }
     }
 }
@@ -140,6 +146,16 @@ impl ReferenceSpec {
         let v2 = |p: (f64, f64)| Vector2::new(p.0, p.1);
         Ok(match self {
             ReferenceSpec::Pose(p) => Reference::Pose(p.to_vec()),
+            ReferenceSpec::Goal {
+                pose,
+                limits,
+                start_s,
+            } if limits.cruise => Reference::Path(Path::cruise(
+                start,
+                pose.to_vec(),
+                limits.to_limits(),
+                *start_s,
+            )?),
             ReferenceSpec::Goal {
                 pose,
                 limits,

@@ -6,6 +6,57 @@ use super::*;
 use crate::scene::FrictionSpec;
 
 impl Sim {
+    /// Limits for a goal or path from the robot named `name`'s reference now through `poses` that
+    /// its motors can follow at its mass and friction now (`plant::reach::goal_limits`, the
+    /// tightest leg's), for goals the user clicks.
+    pub fn reachable_limits(
+        &self,
+        name: &str,
+        poses: &[Vec3],
+    ) -> Result<crate::scene::LimitsSpec, SimError> {
+        let t = self.time_s();
+        for (id, n, tracking, params) in self
+            .world
+            .query::<(&RobotId, &Name, &Tracking, &RobotParams)>()
+            .iter()
+        {
+            if n.0 != name {
+                continue;
+            }
+            let (mass_kg, inertia_kg_m2) = self.plant.mass_properties(id.0);
+            let now = RobotParams {
+                mass_kg,
+                inertia_kg_m2,
+                ..*params
+            };
+            let friction = self.plant.friction(id.0);
+            let mut from = tracking.reference.sample(t).z;
+            let mut tight: Option<crate::reference::Limits> = None;
+            for &to in poses {
+                let l = crate::plant::reach::goal_limits(&now, friction, from, to);
+                tight = Some(match tight {
+                    None => l,
+                    Some(t) => crate::reference::Limits {
+                        speed_mps: t.speed_mps.min(l.speed_mps),
+                        accel_mps2: t.accel_mps2.min(l.accel_mps2),
+                        turn_rate_rad_s: t.turn_rate_rad_s.min(l.turn_rate_rad_s),
+                        turn_accel_rad_s2: t.turn_accel_rad_s2.min(l.turn_accel_rad_s2),
+                    },
+                });
+                from = to;
+            }
+            let l = tight.unwrap_or_default();
+            return Ok(crate::scene::LimitsSpec {
+                speed_mps: l.speed_mps,
+                accel_mps2: l.accel_mps2,
+                turn_rate_rad_s: l.turn_rate_rad_s,
+                turn_accel_rad_s2: l.turn_accel_rad_s2,
+                cruise: true,
+            });
+        }
+        Err(SimError::UnknownRobot(name.to_string()))
+    }
+
     /// Refuses `action` for robot `index` (every robot: `None`) when it, or a scene event after
     /// it, would leave a robot impossible.
     pub(super) fn check_action(

@@ -81,7 +81,8 @@ pub(super) fn track_payload(payloads: &mut Vec<(f64, f64)>, mass_kg: f64, inerti
     }
 }
 
-/// A robot's new reference: a C² path from its current reference pose through `poses`.
+/// A robot's new reference from its current reference pose: a C² path through `poses`, or for
+/// one goal with `limits.cruise`, [`Path::cruise`].
 #[allow(clippy::too_many_arguments)]
 pub(super) fn new_path(
     tracking: &mut Tracking,
@@ -97,7 +98,13 @@ pub(super) fn new_path(
     let mut all = Vec::with_capacity(poses.len() + 1);
     all.push(from);
     all.extend_from_slice(poses);
-    let path = Path::through(&all, limits.to_limits(), t).map_err(|source| SimError::Event {
+    // A goal with `cruise` speeds up, cruises at its limits and brakes; otherwise the C² spline
+    // through the poses (for one goal, the rest-to-rest quintic).
+    let path = match poses {
+        [goal] if limits.cruise => Path::cruise(from, *goal, limits.to_limits(), t),
+        _ => Path::through(&all, limits.to_limits(), t),
+    }
+    .map_err(|source| SimError::Event {
         t_s: t,
         robot: name.to_string(),
         source,
