@@ -320,6 +320,60 @@ fn a_released_turn_key_stops_the_robot_where_it_was_let_go() {
     assert!(p[0].abs() < 0.02 && p[1].abs() < 0.02, "{p:?}");
 }
 
+/// Driving with the keys keeps the floor as it was: the hand-driven reference was once drawn 90 s
+/// ahead at constant acceleration, a dark line kilometres long from the robot to the edge of the
+/// screen, and the grid coarsened to match.
+#[test]
+fn keyboard_driving_keeps_the_floor_grid_and_draws_no_line_off_the_screen() {
+    let dir = temp_dir("keys-grid");
+    drive_until(
+        &dir,
+        SCENE,
+        "xdotool key F12\nsleep 0.5\nxdotool keydown d\nsleep 0.7\nxdotool key F12\nsleep 0.5",
+        "xdotool keyup d\nsleep 0.3\nxdotool key Escape",
+    );
+    let mut shots: Vec<_> = std::fs::read_dir(dir.join("shots"))
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
+    shots.sort();
+    assert_eq!(shots.len(), 2, "{shots:?}");
+    let [before, driving] = [&shots[0], &shots[1]].map(|p| image::open(p).unwrap().to_rgba8());
+    let luma =
+        |p: &image::Rgba<u8>| (u32::from(p[0]) * 3 + u32::from(p[1]) * 6 + u32::from(p[2])) / 10;
+    // Grid lines: pixels a little darker than the floor, away from the robot in the middle.
+    let grid = |img: &image::RgbaImage| {
+        let (w, h) = img.dimensions();
+        img.enumerate_pixels()
+            .filter(|(x, y, _)| {
+                let (dx, dy) = (
+                    f64::from(*x) - f64::from(w) / 2.0,
+                    f64::from(*y) - f64::from(h) / 2.0,
+                );
+                dx.hypot(dy) > f64::from(h) / 3.0
+            })
+            .filter(|(_, _, p)| (150..215).contains(&luma(p)))
+            .count()
+    };
+    let (g0, g1) = (grid(&before), grid(&driving));
+    assert!(
+        g1 as f64 > 0.6 * g0 as f64 && (g1 as f64) < 1.6 * g0 as f64,
+        "grid pixels {g0} before driving, {g1} while driving"
+    );
+    // Nothing dark and grey (not the red and green axes) on the frame's edges: the robot, 0.1 m
+    // on, is well inside.
+    let (w, h) = driving.dimensions();
+    let dark_edge = driving
+        .enumerate_pixels()
+        .filter(|(x, y, _)| *x < 2 || *y < 2 || *x + 2 >= w || *y + 2 >= h)
+        .filter(|(_, _, p)| {
+            let (hi, lo) = (p[0].max(p[1]).max(p[2]), p[0].min(p[1]).min(p[2]));
+            luma(p) < 120 && hi - lo < 40
+        })
+        .count();
+    assert_eq!(dark_edge, 0, "dark pixels on the edge while driving");
+}
+
 /// In the robot's frame (F), W drives along the heading mark, its +x: it once drove 90° off it.
 #[test]
 fn robot_frame_w_drives_along_the_heading_mark() {

@@ -181,6 +181,8 @@ type TickQuery = PreparedQuery<(
 
 /// Points of the reference drawn in a snapshot.
 const REFERENCE_PATH_POINTS: usize = 400;
+/// How far ahead a snapshot draws a hand-driven reference (s).
+const TELEOP_LOOKAHEAD_S: f64 = 0.5;
 /// How far before and after now a snapshot samples the reference (s).
 const REFERENCE_WINDOW_S: f64 = 90.0;
 

@@ -105,20 +105,24 @@ impl Sim {
                     } else {
                         Vec::new()
                     },
-                    reference_path: (0..=REFERENCE_PATH_POINTS)
-                        .take_while(|_| paths)
-                        .map(|k| {
-                            let z = tracking
-                                .reference
-                                .sample(
-                                    window.0
-                                        + (window.1 - window.0) * k as f64
-                                            / REFERENCE_PATH_POINTS as f64,
-                                )
-                                .z;
-                            [z.x, z.y]
-                        })
-                        .collect(),
+                    reference_path: {
+                        // A hand-driven reference is one stretch of constant acceleration,
+                        // replaced every 10 ms: it has no past, and its far future runs off to
+                        // kilometres (once drawn as a black line to the edge of the screen, the
+                        // floor grid coarsened to match). Only its next moment is drawn.
+                        let (t0, t1) = match tracking.reference {
+                            Reference::Teleop(_) => (now, now + TELEOP_LOOKAHEAD_S),
+                            _ => window,
+                        };
+                        (0..=REFERENCE_PATH_POINTS)
+                            .take_while(|_| paths)
+                            .map(|k| {
+                                let t = t0 + (t1 - t0) * k as f64 / REFERENCE_PATH_POINTS as f64;
+                                let z = tracking.reference.sample(t).z;
+                                [z.x, z.y]
+                            })
+                            .collect()
+                    },
                     estimates: drive.controller.estimates(),
                     mass_kg: self.plant.mass_properties(id.0).0,
                     payloads: self.plant.payloads(id.0),
@@ -148,6 +152,9 @@ impl Sim {
             let Some(r) = snap.robots.get_mut(id.0) else {
                 continue;
             };
+            if matches!(tracking.reference, Reference::Teleop(_)) {
+                continue;
+            }
             r.reference_path = (0..=n)
                 .map(|k| {
                     let z = tracking
