@@ -88,3 +88,124 @@ fn every_shipped_scene_survives_a_round_trip_through_the_sweep_tree() {
         }
     }
 }
+
+/// Scene values the docs give as alternatives in comments (`// or Fixed(…)`, `// also
+/// SetInertia(12.0), …`) parse as what they stand for: one once read `Sines([(…), (…), (…)])`,
+/// which the parser refuses (it takes `Sines((…), (…), (…))`). Elided ones (`Rapier(..)`) are
+/// left out.
+#[test]
+fn every_alternative_in_a_snippets_comments_parses() {
+    use omnibot::scene::{
+        ActionSpec, ControllerSpec, EstimatorSpec, FrictionSpec, PlantSpec, ReferenceSpec,
+        ScriptSpec, SensorSpec,
+    };
+    const NAMES: &[&str] = &[
+        "Adaptive",
+        "Fixed",
+        "VoltageScript",
+        "Sines",
+        "Piecewise",
+        "Pose",
+        "Path",
+        "Line",
+        "Ellipse",
+        "FigureEight",
+        "Goal",
+        "Encoders",
+        "Constant",
+        "Coulomb",
+        "SetMass",
+        "SetInertia",
+        "AddPayload",
+        "SetFriction",
+        "Push",
+        "NewGoal",
+        "NewPath",
+        "Rapier",
+        "Analytic",
+        "Composite",
+    ];
+    let options = ron::Options::default().with_default_extension(
+        ron::extensions::Extensions::IMPLICIT_SOME
+            | ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES,
+    );
+    fn parses<T: serde::de::DeserializeOwned>(o: &ron::Options, s: &str) -> bool {
+        o.from_str::<T>(s).is_ok()
+    }
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut docs = vec![root.join("README.md")];
+    if let Ok(dir) = std::fs::read_dir(root.join("docs")) {
+        docs.extend(
+            dir.filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "md")),
+        );
+    }
+    let mut count = 0;
+    for doc in docs {
+        let text = std::fs::read_to_string(&doc).unwrap();
+        for (line, block) in ron_blocks(&text) {
+            // The comments of the block, one string, with where each line starts.
+            let mut comments = String::new();
+            let mut starts = Vec::new();
+            for (k, l) in block.lines().enumerate() {
+                if let Some(c) = l.split_once("//").map(|(_, c)| c) {
+                    starts.push((comments.len(), line + k));
+                    comments.push_str(c);
+                    comments.push(' ');
+                }
+            }
+            let bytes = comments.as_bytes();
+            let mut i = 0;
+            while i < bytes.len() {
+                let at_word = i == 0 || !bytes[i - 1].is_ascii_alphanumeric();
+                let name = NAMES
+                    .iter()
+                    .find(|n| at_word && bytes[i..].starts_with(format!("{n}(").as_bytes()));
+                let Some(name) = name else {
+                    i += 1;
+                    continue;
+                };
+                // The balanced expression from the name on (across comment lines).
+                let (mut depth, mut end) = (0, None);
+                for (j, b) in bytes.iter().enumerate().skip(i + name.len()) {
+                    match b {
+                        b'(' | b'[' => depth += 1,
+                        b')' | b']' => {
+                            depth -= 1;
+                            if depth == 0 {
+                                end = Some(j + 1);
+                                break;
+                            }
+                        }
+                        _ => {}
+                    }
+                }
+                let at = starts
+                    .iter()
+                    .rev()
+                    .find(|(s, _)| *s <= i)
+                    .map_or(line, |s| s.1);
+                let end =
+                    end.unwrap_or_else(|| panic!("{}:{at}: unbalanced {name}(", doc.display()));
+                let expr = &comments[i..end];
+                // `Rapier(..)`, `[(…), ..]`: elided on purpose, shown in full elsewhere.
+                if expr.contains("..") {
+                    i = end;
+                    continue;
+                }
+                let ok = parses::<ControllerSpec>(&options, expr)
+                    || parses::<ReferenceSpec>(&options, expr)
+                    || parses::<SensorSpec>(&options, expr)
+                    || parses::<FrictionSpec>(&options, expr)
+                    || parses::<ActionSpec>(&options, expr)
+                    || parses::<PlantSpec>(&options, expr)
+                    || parses::<EstimatorSpec>(&options, expr)
+                    || parses::<ScriptSpec>(&options, expr);
+                assert!(ok, "{}:{at}: `{expr}` does not parse", doc.display());
+                count += 1;
+                i = end;
+            }
+        }
+    }
+    assert!(count >= 10, "only {count} alternatives found");
+}

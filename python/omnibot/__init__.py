@@ -13,7 +13,16 @@ physics, driven from Python:
   executor (Dask, Ray, a process pool) or on all local cores.
 """
 
-from ._native import (  # noqa: F401
+import os as _os
+
+# Headless (no XDG_RUNTIME_DIR), Mesa's Vulkan device-select layer probes Wayland and prints
+# "error: XDG_RUNTIME_DIR is invalid or not set" on every renderer made; omnibot picks its adapter
+# itself, so the layer has nothing to add (the CLI does the same). Set before the native module
+# loads, from Python, so no thread reads the environment meanwhile.
+if "XDG_RUNTIME_DIR" not in _os.environ:
+    _os.environ.setdefault("NODEVICE_SELECT", "1")
+
+from ._native import (  # noqa: F401, E402
     OBS_DIM,
     PD,
     TELEMETRY_COLUMNS,

@@ -93,6 +93,7 @@ class KiwiEnv(gym.Env):
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         a = np.asarray(action, dtype=np.float64).reshape(3)
+        _check_finite(a)
         obs, reward, terminated, truncated = self._env.step(a[0], a[1], a[2])
         return obs, reward, terminated, truncated, {}
 
@@ -186,6 +187,7 @@ class KiwiVectorEnv(VectorEnv):
         self, actions: Any
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         a = np.ascontiguousarray(actions, dtype=np.float64).reshape(self.num_envs, 3)
+        _check_finite(a)
         obs, rewards, terminated, truncated = self._v.step(a)
         return obs, rewards, terminated, truncated, {}
 
@@ -194,6 +196,13 @@ class KiwiVectorEnv(VectorEnv):
             return None
         w, h, camera = self._size
         return tuple(self._v.render(i, w, h, camera)[..., :3] for i in range(self.num_envs))
+
+
+def _check_finite(a: np.ndarray) -> None:
+    """Refuses NaN or infinite voltages, as ``Sim.set_voltages`` does (they were once held at 0 V
+    silently); voltages beyond the supply are clipped to it by the plant's saturation."""
+    if not np.isfinite(a).all():
+        raise ValueError(f"actions must be finite voltages (V), got {a.tolist()}")
 
 
 def register_envs() -> None:

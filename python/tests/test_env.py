@@ -105,6 +105,17 @@ def test_track_episodes_follow_the_scene_reference_from_drawn_phases(scenes):
     assert not np.allclose(poses[0], poses[1])
 
 
+def test_nan_actions_are_refused_not_held_at_zero_volts():
+    env = gym.make("omnibot/Kiwi-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="finite voltages"):
+        env.step(np.array([0.0, np.nan, 1.0]))
+    envs = gym.make_vec("omnibot/Kiwi-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    envs.reset(seed=0)
+    with pytest.raises(ValueError, match="finite voltages"):
+        envs.step(np.array([[0.0, 0.0, 0.0], [np.inf, 0.0, 0.0]]))
+
+
 def test_render_rgb_array():
     env = gym.make("omnibot/Kiwi-v0", render_mode="rgb_array", width=200, height=100)
     env.reset(seed=0)

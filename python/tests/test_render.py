@@ -28,3 +28,21 @@ def test_render_refuses_bad_arguments():
         sim.render(0, 64)
     with pytest.raises(ValueError):
         sim.render(100_000, 100_000)
+
+
+def test_render_headless_prints_no_device_select_error():
+    # Headless, Mesa's device-select layer once printed "error: XDG_RUNTIME_DIR is invalid or not
+    # set" twice on every render from Python (the CLI already kept it quiet).
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("XDG_RUNTIME_DIR", "NODEVICE_SELECT")}
+    code = (
+        "import omnibot\n"
+        "sim = omnibot.Sim(omnibot.Scene.from_str('Scene(duration_s: 1.0, robots: [()])'))\n"
+        "assert sim.render(64, 48).shape == (48, 64, 4)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "XDG_RUNTIME_DIR" not in out.stderr, out.stderr

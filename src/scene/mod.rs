@@ -60,7 +60,56 @@ pub enum SceneError {
 }
 
 /// `file:line:column`; text parsed without a file name (`file` empty) is `line:column`.
-fn located(file: &str, at: Option<(usize, usize)>) -> String {
+/// What the parts of a scene are called in a scene file, for the Rust types serde names in its
+/// errors ("Unexpected field named `foo` in `RobotSpec`" becomes "… in a robot").
+const SCENE_WORDS: &[(&str, &str)] = &[
+    ("`Scene`", "the scene"),
+    ("`RobotSpec`", "a robot (robots: [(…)])"),
+    ("`ParamsSpec`", "a robot's params"),
+    (
+        "`ControllerSpec`",
+        "a controller (Adaptive, Fixed or VoltageScript)",
+    ),
+    ("`AdaptiveSpec`", "Adaptive(…)"),
+    ("`FixedSpec`", "Fixed(…)"),
+    ("`ScriptSpec`", "a voltage script (Piecewise or Sines)"),
+    (
+        "`ScriptStep`",
+        "a step of Piecewise([(at_s: …, volts: (…)), …])",
+    ),
+    ("`SineSpec`", "a sine of Sines((…), (…), (…))"),
+    ("`SignSpec`", "sign (Exact, Tanh(ε) or Sat(ε))"),
+    ("`EstimatorSpec`", "estimator (Paper or Composite)"),
+    ("`CompositeSpec`", "Composite(…)"),
+    ("`SensorSpec`", "sensor (Truth or Encoders)"),
+    ("`ReferenceSpec`", "a reference"),
+    ("`HeadingSpec`", "heading (Fixed, Tangent or …)"),
+    ("`LimitsSpec`", "limits"),
+    ("`PoseSpec`", "a pose (x: …, y: …, theta: …)"),
+    ("`PlantSpec`", "plant (Analytic or Rapier)"),
+    ("`AnalyticSpec`", "Analytic(…)"),
+    ("`RapierSpec`", "Rapier(…)"),
+    ("`WheelSpec`", "wheels (Contact or Rollers)"),
+    ("`FrictionSpec`", "friction (None, Constant or Coulomb)"),
+    ("`ZoneSpec`", "a zone"),
+    ("`ObstacleSpec`", "an obstacle"),
+    ("`EventSpec`", "an event (at_s: …, action: …)"),
+    ("`ActionSpec`", "an event's action"),
+    ("`RealismSpec`", "realism"),
+    ("`Saturation`", "saturation"),
+    ("`AntiWindup`", "anti_windup"),
+];
+
+/// `reason` with the Rust types it names written as the scene's own words.
+fn in_scene_words(reason: &str) -> String {
+    let mut out = reason.replace("for struct `", "for `");
+    for (rust, scene) in SCENE_WORDS {
+        out = out.replace(rust, scene);
+    }
+    out
+}
+
+pub(crate) fn located(file: &str, at: Option<(usize, usize)>) -> String {
     match (at, file.is_empty()) {
         (Some((line, column)), false) => format!("{file}:{line}:{column}"),
         (Some((line, column)), true) => format!("{line}:{column}"),
@@ -178,7 +227,7 @@ impl Scene {
         };
         let mut scene: Scene = ron_options().from_str(text).map_err(|e| {
             let (line, column) = (e.span.start.line, e.span.start.col);
-            let mut reason = e.code.to_string();
+            let mut reason = in_scene_words(&e.code.to_string());
             // The value checks do not know their field; name it from the text before the error.
             if reason.starts_with("expected")
                 && let Some(field) = field_before(text, line, column)

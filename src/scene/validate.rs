@@ -24,6 +24,14 @@ const MIN_WHEEL_RADIUS_M: f64 = 1e-3;
 
 impl Scene {
     /// An error at `place`, located in the scene's text when it has one.
+    /// Where field `place` is written: "file:line:column", or the file (or scene) name alone.
+    pub fn whereabouts(&self, place: &str) -> String {
+        match &self.source {
+            Some(s) => super::located(&s.file, s.locations.find(place)),
+            None => self.display_name().to_string(),
+        }
+    }
+
     pub fn invalid(&self, place: impl Into<String>, reason: impl Into<String>) -> SceneError {
         let place = place.into();
         let (file, at) = match &self.source {
@@ -41,6 +49,17 @@ impl Scene {
     /// Checks the rules across fields (what parsing alone cannot see). `Scene::parse` runs it, and
     /// so does `Sim::new`, for scenes built or edited in code (sweeps, the sandbox, the library).
     pub fn check(&self) -> Result<(), SceneError> {
+        // Steps are counted in f64: past 2⁵³ a step no longer adds one.
+        let steps = self.duration_s / self.dt_s;
+        if !(steps.is_finite() && steps <= 2f64.powi(53)) {
+            return Err(self.invalid(
+                "duration_s",
+                format!(
+                    "{:e} s at dt_s = {:e} s is more plant steps than a run can count (at most 2^53); shorten it",
+                    self.duration_s, self.dt_s
+                ),
+            ));
+        }
         let ratio = 1.0 / (self.control_rate_hz * self.dt_s);
         if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-6 * ratio {
             return Err(self.invalid(

@@ -89,6 +89,7 @@ impl Sim {
             let estimate_s = steps * robots as f64 / robot_steps_per_s(rapier, rollers, substeps);
             if steps > MAX_STEPS || estimate_s > MAX_ESTIMATED_S {
                 return Err(SimError::TooLong {
+                    at: scene.whereabouts("duration_s"),
                     steps,
                     robots,
                     plant: match (rapier, rollers) {

@@ -50,9 +50,11 @@ pub enum SimError {
         detail: String,
     },
     #[error(
-        "the run is {steps:.3e} plant steps for {robots} robot(s), about {estimate} on the {plant} plant here; runs over {max_steps:.0e} steps or an hour are refused: shorten duration_s (or --duration), coarsen dt_s, or pass --allow-long to run it anyway"
+        "{at}: duration_s: the run is {steps:.3e} plant steps for {robots} robot(s), about {estimate} on the {plant} plant here; runs over {max_steps:.0e} steps or an hour are refused: shorten duration_s (or --duration), coarsen dt_s, or pass --allow-long to run it anyway"
     )]
     TooLong {
+        /// Where the scene's duration is written (file:line:column).
+        at: String,
         steps: f64,
         robots: usize,
         plant: &'static str,
