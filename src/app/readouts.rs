@@ -180,7 +180,8 @@ impl Session {
     }
 
     /// Where a screenshot goes: `omnibot-TTTT.Ts.png` (the 3D view) or `omnibot-window-…` (the
-    /// whole window), in the screenshot folder, which is made if needed.
+    /// whole window), in the screenshot folder, which is made if needed; a name taken already
+    /// gets `-2`, `-3`, ….
     pub(super) fn shot_path(&self, kind: &str) -> Result<PathBuf, AppError> {
         let dir = &self.opts.screenshot_dir;
         std::fs::create_dir_all(dir).map_err(|e| AppError::Write {
@@ -192,7 +193,15 @@ impl Session {
         } else {
             format!("{kind}-")
         };
-        Ok(dir.join(format!("omnibot-{kind}{:06.1}s.png", self.sim.time_s())))
+        // Paused, two shots of one instant: the second is `…-2.png`, never over the first.
+        let stem = format!("omnibot-{kind}{:06.1}s", self.sim.time_s());
+        let mut path = dir.join(format!("{stem}.png"));
+        let mut n = 2;
+        while path.exists() {
+            path = dir.join(format!("{stem}-{n}.png"));
+            n += 1;
+        }
+        Ok(path)
     }
 
     pub(super) fn screenshot_pending(&mut self) {

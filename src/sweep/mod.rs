@@ -404,6 +404,24 @@ fn set_path(v: &mut Value, steps: &[&str], x: f64, done: &str) -> Result<usize, 
     }
 }
 
+/// Levenshtein distance of two short names (characters inserted, removed or changed).
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut prev = row[0];
+        row[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let next = (prev + usize::from(ca != *cb))
+                .min(row[j] + 1)
+                .min(row[j + 1] + 1);
+            prev = row[j + 1];
+            row[j + 1] = next;
+        }
+    }
+    row[b.len()]
+}
+
 fn kind(v: &Value) -> &'static str {
     match v {
         Value::Null => "empty",
@@ -449,6 +467,16 @@ pub fn check_paths(base: &Value, plan: &SweepPlan) -> Result<(), SweepError> {
             }
             Ok(_) => {}
             Err(reason) => {
+                // A misspelt alias (`mas`): say which one was meant.
+                let near = ALIASES
+                    .iter()
+                    .map(|(a, _)| (edit_distance(a, &p.name), *a))
+                    .filter(|(d, _)| *d <= 2)
+                    .min();
+                let reason = match near {
+                    Some((_, alias)) => format!("{reason}; did you mean `{alias}`?"),
+                    None => reason,
+                };
                 return Err(SweepError::UnknownPath {
                     path: p.name.clone(),
                     reason,

@@ -170,6 +170,7 @@ enum Command {
         /// Merge even when runs are missing (the output says how many).
         #[arg(long)]
         partial: bool,
+        /// Folder for the merged runs.jsonl and sweep.png (made if needed).
         #[arg(long)]
         out: PathBuf,
     },
@@ -204,6 +205,7 @@ enum Command {
     /// Run a scene's robots open loop (their scene's voltage script, or default sines) on model (4)
     /// and on both Rapier wheel models, and print how far each Rapier plant's twist is from the model's.
     Agree {
+        /// Scene file (RON).
         scene: PathBuf,
         /// Simulated seconds (default: the scene's duration, at most 10 s).
         #[arg(long, value_parser = positive_seconds)]
@@ -214,6 +216,7 @@ enum Command {
     },
     /// Parse and validate a scene without running it.
     Check {
+        /// Scene file (RON) to check.
         scene: PathBuf,
         /// Accept a scene over a billion steps or estimated to take over an hour.
         #[arg(long)]

@@ -133,7 +133,9 @@ pub fn sweep(scene_path: &Path, specs: &[String], o: Options, out: &Path) -> Res
         .build()
         .map_err(failed)?;
     let bar = ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::hidden());
-    if std::io::stderr().is_terminal() {
+    // A terminal gets the bar; a log (CI, a pipe) a line per finished run instead.
+    let lines_out = !std::io::stderr().is_terminal();
+    if !lines_out {
         bar.set_draw_target(ProgressDrawTarget::stderr());
     }
     bar.set_style(
@@ -196,6 +198,22 @@ pub fn sweep(scene_path: &Path, specs: &[String], o: Options, out: &Path) -> Res
                 }
             }
             bar.inc(1);
+            if lines_out {
+                let ok = line.get("ok") == Some(&Value::Bool(true));
+                let params: Vec<String> = line
+                    .get("params")
+                    .and_then(Value::as_array)
+                    .into_iter()
+                    .flatten()
+                    .filter_map(|p| Some(format!("{} = {}", p.get(0)?.as_str()?, p.get(1)?)))
+                    .collect();
+                eprintln!(
+                    "sweep: {}/{total} runs done: {}{}",
+                    bar.position(),
+                    params.join(", "),
+                    if ok { "" } else { " failed" },
+                );
+            }
             bar.set_message(if failed_runs > 0 {
                 format!("({failed_runs} failed)")
             } else {
