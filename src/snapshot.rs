@@ -51,3 +51,42 @@ pub struct RobotSnapshot {
     /// Payload boxes riding on the chassis (plants that simulate them as bodies).
     pub payloads: Vec<PayloadBox>,
 }
+
+impl RobotSnapshot {
+    /// Where the robot's name is written (m): above the chassis and its payloads, past its reach
+    /// towards +y (the base and a wheel), the point a label is centred on (the window and the offscreen frames
+    /// alike).
+    pub fn name_anchor_m(&self) -> [f64; 3] {
+        // Above the payloads too, so that a tall box does not hide the name.
+        let top = self
+            .payloads
+            .iter()
+            .map(|p| p.center_m[2] + 0.5 * p.size_m[2])
+            .fold(
+                self.chassis_height_m.unwrap_or(self.wheel_radius_m),
+                f64::max,
+            );
+        let z = top + 0.05;
+        let reach = self.base_radius_m + self.wheel_radius_m;
+        [self.pose[0], self.pose[1] + reach, z]
+    }
+}
+
+/// Moves each label up (screen y down is +) past those placed before it that it would cover:
+/// `rects` are (x, y, w, h) in pixels, top-left corners, in drawing order. Two robots side by side
+/// get two readable names instead of one smudge ("» afixed ve").
+pub fn unstack_labels(rects: &mut [(f32, f32, f32, f32)]) {
+    for i in 0..rects.len() {
+        // Each move can only uncover what is above; a few passes settle any crowd.
+        for _ in 0..rects.len() {
+            let (x, y, w, h) = rects[i];
+            let hit = rects[..i]
+                .iter()
+                .find(|&&(ox, oy, ow, oh)| x < ox + ow && ox < x + w && y < oy + oh && oy < y + h);
+            match hit {
+                Some(&(_, oy, _, _)) => rects[i].1 = oy - h - 1.0,
+                None => break,
+            }
+        }
+    }
+}

@@ -25,11 +25,9 @@ pub(super) fn name_tags(
         .iter()
         .filter(|r| !crowd || r.name == selected)
         .filter_map(|r| {
-            let z = r.chassis_height_m.unwrap_or(r.wheel_radius_m) + 0.05;
-            let beside = [r.pose[0], r.pose[1] + r.base_radius_m, z];
             Some(NameTag {
                 text: r.name.clone(),
-                at: project(view_proj, beside, scene_w, h, scale)?,
+                at: project(view_proj, r.name_anchor_m(), scene_w, h, scale)?,
                 selected: r.name == selected,
             })
         })
@@ -141,30 +139,43 @@ pub(super) fn paint_contacts(ctx: &egui::Context, o: &ContactOverlay) {
     }
 }
 
-/// Writes the name tags behind the panel, the selected robot's marked.
+/// Writes the name tags behind the panel, the selected robot's marked; tags that would cover one
+/// another are moved up past each other.
 pub(super) fn paint_names(ctx: &egui::Context, tags: &[NameTag]) {
     let painter = ctx.layer_painter(egui::LayerId::background());
-    for t in tags {
-        let (text, fill) = if t.selected {
-            (
-                format!("» {}", t.text),
-                egui::Color32::from_rgb(255, 236, 140),
-            )
-        } else {
-            (
-                t.text.clone(),
-                egui::Color32::from_rgba_unmultiplied(250, 250, 246, 200),
-            )
-        };
-        let galley = painter.layout_no_wrap(
-            text,
-            egui::FontId::proportional(13.0),
-            egui::Color32::from_rgb(30, 30, 30),
-        );
-        let rect = egui::Rect::from_center_size(
-            t.at - egui::vec2(0.0, galley.size().y),
-            galley.size() + egui::vec2(8.0, 4.0),
-        );
+    let laid: Vec<_> = tags
+        .iter()
+        .map(|t| {
+            let (text, fill) = if t.selected {
+                (
+                    format!("» {}", t.text),
+                    egui::Color32::from_rgb(255, 236, 140),
+                )
+            } else {
+                (
+                    t.text.clone(),
+                    egui::Color32::from_rgba_unmultiplied(250, 250, 246, 200),
+                )
+            };
+            let galley = painter.layout_no_wrap(
+                text,
+                egui::FontId::proportional(13.0),
+                egui::Color32::from_rgb(30, 30, 30),
+            );
+            let rect = egui::Rect::from_center_size(
+                t.at - egui::vec2(0.0, galley.size().y),
+                galley.size() + egui::vec2(8.0, 4.0),
+            );
+            (galley, fill, rect)
+        })
+        .collect();
+    let mut rects: Vec<(f32, f32, f32, f32)> = laid
+        .iter()
+        .map(|(_, _, r)| (r.min.x, r.min.y, r.width(), r.height()))
+        .collect();
+    crate::snapshot::unstack_labels(&mut rects);
+    for ((galley, fill, _), (x, y, w, h)) in laid.into_iter().zip(rects) {
+        let rect = egui::Rect::from_min_size(egui::pos2(x, y), egui::vec2(w, h));
         painter.rect_filled(rect, 3.0, fill);
         painter.galley(
             rect.min + egui::vec2(4.0, 2.0),

@@ -136,21 +136,28 @@ pub fn annotate(img: &mut RgbaImage, snap: &Snapshot, camera: &Camera, top: bool
         }
     }
     if snap.robots.len() <= MAX_NAMED_ROBOTS {
+        // As the window places them: centred over the base's +y edge, one text-height up, and
+        // moved up past each other where they would overlap.
+        let text_h = font.as_scaled(PxScale::from(px)).height();
+        let pad = (0.25 * px).round();
+        let mut placed = Vec::new();
+        let mut rects = Vec::new();
         for r in &snap.robots {
-            let z = r.chassis_height_m.unwrap_or(r.wheel_radius_m) as f32 + 0.05;
-            let centre = Vec3::new(r.pose[0] as f32, r.pose[1] as f32, z);
-            let edge = centre + Vec3::new((r.base_radius_m + r.wheel_radius_m) as f32, 0.0, 0.0);
-            if let (Some(c), Some(e)) = (pixel(camera, centre, w, h), pixel(camera, edge, w, h)) {
-                let reach = (e.0 - c.0).hypot(e.1 - c.1);
-                label(
-                    img,
-                    &font,
-                    px,
-                    c.0 + 0.75 * reach,
-                    c.1 - 0.9 * reach - px,
-                    &r.name,
-                );
+            let [x, y, z] = r.name_anchor_m().map(|v| v as f32);
+            if let Some(a) = pixel(camera, Vec3::new(x, y, z), w, h) {
+                let tw = text_width(&font, px, &r.name);
+                rects.push((
+                    a.0 - 0.5 * tw - pad,
+                    a.1 - 1.5 * text_h - pad,
+                    tw + 2.0 * pad,
+                    text_h + 2.0 * pad,
+                ));
+                placed.push(&r.name);
             }
+        }
+        crate::snapshot::unstack_labels(&mut rects);
+        for (name, (x, y, _, _)) in placed.into_iter().zip(rects) {
+            label(img, &font, px, x + pad, y + pad, name);
         }
     }
     if top {
