@@ -8,15 +8,31 @@
 pub use super::settings::{Law, Settings};
 use crate::sim::Row;
 use egui::SliderClamping;
-use egui_plot::{Legend, Line, Plot, PlotPoints};
+use egui_plot::{AxisHints, GridInput, GridMark, Line, Plot, PlotPoints};
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 /// The panel's width (points).
 pub const WIDTH_POINTS: f32 = 300.0;
 
+/// The plots: position error, heading error, voltages, mass, inertia and the other estimates.
+const PLOTS: usize = 5;
+/// Each plot's height (points): five fit at 1280×720, each with labels 20 V apart.
+const PLOT_HEIGHT: f32 = 72.0;
+/// The colours of a plot's lines, in order (readable on the dark panel).
+const LINE_COLOURS: [egui::Color32; 5] = [
+    egui::Color32::from_rgb(240, 110, 90),
+    egui::Color32::from_rgb(100, 170, 250),
+    egui::Color32::from_rgb(140, 210, 110),
+    egui::Color32::from_rgb(240, 200, 80),
+    egui::Color32::from_rgb(200, 140, 240),
+];
+
 /// The most points a plotted line has.
 const PLOT_POINTS: usize = 400;
+
+/// Robots whose telemetry is kept whether selected or not (a fleet beyond keeps the selected one's).
+const KEPT_ROBOTS: usize = 64;
 
 /// Seconds of telemetry the plots show.
 const WINDOW_S: f64 = 30.0;
@@ -62,7 +78,7 @@ struct Shown {
     at: Instant,
     status: String,
     span_s: f64,
-    plots: [PlotLines; 4],
+    plots: [PlotLines; PLOTS],
 }
 
 #[derive(Debug, Default)]
@@ -74,17 +90,31 @@ pub struct Panel {
     pub show_help: bool,
     /// G hides and shows the panel.
     pub hidden: bool,
-    samples: VecDeque<Sample>,
+    /// The last `WINDOW_S` of each robot's telemetry (by index; the first `KEPT_ROBOTS`), so that
+    /// selecting another robot shows its history at once.
+    samples: Vec<VecDeque<Sample>>,
+    /// The robot whose telemetry the plots show.
+    selected: usize,
     shown: Option<Shown>,
 }
 
 impl Panel {
-    /// Keeps robot `robot`'s telemetry rows of the last `WINDOW_S`.
-    pub fn record(&mut self, row: &Row, robot: usize) {
-        if row.robot != robot {
+    /// Keeps every robot's telemetry rows of the last `WINDOW_S` (the first `KEPT_ROBOTS`; past
+    /// them, the selected one's); the plots show robot `selected`'s.
+    pub fn record(&mut self, row: &Row, selected: usize) {
+        if selected != self.selected {
+            self.selected = selected;
+            self.shown = None;
+        }
+        let i = row.robot;
+        if i >= KEPT_ROBOTS && i != selected {
             return;
         }
-        self.samples.push_back(Sample {
+        if self.samples.len() <= i {
+            self.samples.resize_with(i + 1, VecDeque::new);
+        }
+        let samples = &mut self.samples[i];
+        samples.push_back(Sample {
             t: row.t_s,
             err_mm: row.error.x.hypot(row.error.y) * 1e3,
             heading_deg: row.error.z.to_degrees(),
@@ -96,13 +126,15 @@ impl Panel {
             m: row.mass_kg,
             j: row.inertia_kg_m2,
         });
-        while self
-            .samples
-            .front()
-            .is_some_and(|s| s.t < row.t_s - WINDOW_S)
-        {
-            self.samples.pop_front();
+        while samples.front().is_some_and(|s| s.t < row.t_s - WINDOW_S) {
+            samples.pop_front();
         }
+    }
+
+    /// Shows robot `selected`'s history from the next refresh.
+    pub fn select(&mut self, selected: usize) {
+        self.selected = selected;
+        self.shown = None;
     }
 
     pub fn clear(&mut self) {
@@ -113,27 +145,28 @@ impl Panel {
     /// One line of a plot: at most PLOT_POINTS evenly spaced samples (the plot is ~300 points
     /// wide; tessellating all 3000 samples of 30 s at 100 Hz every frame cost the frame rate).
     fn series(&self, f: impl Fn(&Sample) -> Option<f64>) -> Vec<[f64; 2]> {
-        let every = self.samples.len().div_ceil(PLOT_POINTS).max(1);
-        self.samples
+        let Some(samples) = self.samples.get(self.selected) else {
+            return Vec::new();
+        };
+        let every = samples.len().div_ceil(PLOT_POINTS).max(1);
+        samples
             .iter()
             .step_by(every)
             .filter_map(|s| f(s).map(|v| [s.t, v]))
             .collect()
     }
 
-    /// The four plots' lines from the telemetry kept now.
-    fn plot_lines(&self) -> [PlotLines; 4] {
+    /// The plots' lines from the selected robot's telemetry kept now.
+    fn plot_lines(&self) -> [PlotLines; PLOTS] {
         [
-            vec![
-                ("mm", self.series(|s| Some(s.err_mm))),
-                ("°", self.series(|s| Some(s.heading_deg))),
-            ],
+            vec![("position", self.series(|s| Some(s.err_mm)))],
+            vec![("heading", self.series(|s| Some(s.heading_deg)))],
             (0..3)
                 .map(|k| (["U1", "U2", "U3"][k], self.series(move |s| Some(s.u[k]))))
                 .collect(),
             vec![
-                ("m est.", self.series(|s| s.est.map(|e| e[0]))),
-                ("m true", self.series(|s| Some(s.m))),
+                ("estimate", self.series(|s| s.est.map(|e| e[0]))),
+                ("truth", self.series(|s| Some(s.m))),
             ],
             vec![
                 ("J est.", self.series(|s| s.est.map(|e| e[1]))),
@@ -145,16 +178,43 @@ impl Panel {
         ]
     }
 
+    /// One plot without a legend inside it (it covered the curves): the names of its lines are
+    /// written above it in their colours by `plot_all`. The y axis is wide enough for "−24" and
+    /// includes 0.
     fn plot(ui: &mut egui::Ui, id: &str, lines: &PlotLines) {
         Plot::new(id)
-            .height(90.0)
-            .legend(Legend::default())
+            .height(PLOT_HEIGHT)
+            .include_y(0.0)
+            // Two or three labelled lines: with egui_plot's own spacing a 56-point plot showed
+            // only "0".
+            .y_grid_spacer(few_marks)
+            .custom_y_axes(vec![
+                AxisHints::new_y()
+                    .label_spacing(11.0..=15.0)
+                    .formatter(|mark, _| {
+                        // As many decimals as the step needs: 0.05 is not "0.1".
+                        let decimals = (-mark.step_size.log10().floor()).max(0.0) as usize + 1;
+                        let text = format!("{:.*}", decimals, mark.value);
+                        let text = if text.contains('.') {
+                            text.trim_end_matches('0').trim_end_matches('.').to_string()
+                        } else {
+                            text
+                        };
+                        if text == "-0" { "0".into() } else { text }
+                    }),
+            ])
+            // Room above and below the lines, so that the top and bottom labels are not cut.
+            .set_margin_fraction(egui::vec2(0.0, 0.2))
+            .y_axis_min_width(30.0)
             .allow_drag(false)
             .allow_zoom(false)
             .allow_scroll(false)
             .show(ui, |p| {
-                for (name, pts) in lines {
-                    p.line(Line::new(*name, PlotPoints::from(pts.clone())));
+                for (k, (name, pts)) in lines.iter().enumerate() {
+                    p.line(
+                        Line::new(*name, PlotPoints::from(pts.clone()))
+                            .color(LINE_COLOURS[k % LINE_COLOURS.len()]),
+                    );
                 }
             });
     }
@@ -208,6 +268,9 @@ impl Panel {
                     if ui.add(timeline).changed() {
                         req.look_back_s = Some(back);
                     }
+                    ui.separator();
+                    // The plots first: at 1280×720 all of them show without scrolling.
+                    plot_all(ui, &shown.plots);
                     ui.separator();
                     ui.horizontal(|ui| {
                         ui.radio_value(&mut s.law, Law::Adaptive, "adaptive");
@@ -290,14 +353,41 @@ impl Panel {
                             }
                         }
                     });
-                    ui.separator();
-                    plot_all(ui, &shown.plots);
                 });
             });
         req.panel_rect = Some(response.response.rect);
         self.shown = Some(shown);
         req
     }
+}
+
+/// Grid lines at the largest round step (1, 2 or 5 × 10^k) that puts at least two in the plot's
+/// range, all of one weight, so that each gets its label.
+fn few_marks(input: GridInput) -> Vec<GridMark> {
+    let (lo, hi) = input.bounds;
+    let span = hi - lo;
+    if !(span.is_finite() && span > 0.0) {
+        return egui_plot::log_grid_spacer(10)(input);
+    }
+    // The largest round step that still puts two lines in the range.
+    let base = 10f64.powf(span.log10().floor());
+    let steps = [5.0, 2.0, 1.0, 0.5, 0.2, 0.1].map(|m| m * base);
+    // egui_plot skips a label whose lines are closer than its text is tall (~18 points, about
+    // 1.7 of its base step): such a step is too fine whatever it puts in range.
+    let min_step = 1.7 * input.base_step_size;
+    let step = steps
+        .into_iter()
+        .filter(|s| *s >= min_step)
+        .find(|s| ((hi / s).floor() - (lo / s).ceil()) >= 1.0)
+        .or_else(|| steps.into_iter().rev().find(|s| *s >= min_step))
+        .unwrap_or(10.0 * base);
+    let (first, last) = ((lo / step).ceil() as i64, (hi / step).floor() as i64);
+    (first..=last)
+        .map(|k| GridMark {
+            value: k as f64 * step,
+            step_size: step,
+        })
+        .collect()
 }
 
 /// A slider that shows a value outside its range as it is (`Edits`): clamping a robot's own value
@@ -312,14 +402,53 @@ fn slider<'a>(
         .clamping(SliderClamping::Edits)
 }
 
-fn plot_all(ui: &mut egui::Ui, [errors, voltages, mass, inertia]: &[PlotLines; 4]) {
-    ui.label("position error (mm), heading error (°)");
-    Panel::plot(ui, "errors", errors);
-    ui.label("voltages (V)");
-    Panel::plot(ui, "voltages", voltages);
+fn plot_all(ui: &mut egui::Ui, plots: &[PlotLines; PLOTS]) {
     // egui's font has no combining circumflex: "est." for the hats.
-    ui.label("mass: estimate and truth (kg)");
-    Panel::plot(ui, "mass", mass);
-    ui.label("inertia (kg·m²): estimate and truth; k est. (N)");
-    Panel::plot(ui, "inertia", inertia);
+    let titles = [
+        "position error (mm)",
+        "heading error (°)",
+        "voltages (V)",
+        "mass (kg)",
+        "inertia (kg·m²), k and friction estimates (N)",
+    ];
+    for (k, (title, lines)) in titles.iter().zip(plots).enumerate() {
+        ui.horizontal_wrapped(|ui| {
+            ui.spacing_mut().item_spacing.x = 4.0;
+            ui.label(*title);
+            if lines.len() > 1 {
+                for (i, (name, _)) in lines.iter().enumerate() {
+                    let colour = LINE_COLOURS[i % LINE_COLOURS.len()];
+                    ui.label(egui::RichText::new(*name).color(colour).strong());
+                }
+            }
+        });
+        Panel::plot(ui, &format!("plot-{k}"), lines);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two or three labelled lines on every range a plot shows, each at a round value.
+    #[test]
+    fn plots_get_a_few_round_grid_lines() {
+        for (lo, hi, want) in [
+            (-33.6, 33.6, vec![-20.0, 0.0, 20.0]),
+            (0.0, 55.0, vec![0.0, 50.0]),
+            (-0.02, 0.12, vec![0.0, 0.1]),
+            (0.0, 42.0, vec![0.0, 20.0, 40.0]),
+            // Too little room for three: one wider step.
+            (-33.6, 33.6 + 1e-9, vec![-20.0, 0.0, 20.0]),
+        ] {
+            let marks: Vec<f64> = few_marks(GridInput {
+                bounds: (lo, hi),
+                base_step_size: (hi - lo) / 8.0,
+            })
+            .iter()
+            .map(|m| m.value)
+            .collect();
+            assert_eq!(marks, want, "{lo}..{hi}");
+        }
+    }
 }

@@ -262,7 +262,9 @@ impl Session {
     pub(super) fn select(&mut self, name: String) {
         if name != self.robot {
             self.robot = name;
-            self.panel.clear();
+            // Its own history, kept all along, shows at once.
+            let selected = self.selected();
+            self.panel.select(selected);
             self.sync_panel();
             self.waypoints.clear();
             self.hand_driven = false;
