@@ -205,7 +205,6 @@ impl Panel {
             ])
             // Room above and below the lines, so that the top and bottom labels are not cut.
             .set_margin_fraction(egui::vec2(0.0, 0.2))
-            .y_axis_min_width(30.0)
             .allow_drag(false)
             .allow_zoom(false)
             .allow_scroll(false)
@@ -299,7 +298,7 @@ impl Panel {
                     ui.horizontal(|ui| {
                         let mut layer = s.epsilon.is_some();
                         if ui
-                            .add_enabled(closed, egui::Checkbox::new(&mut layer, "ε"))
+                            .add_enabled(closed, egui::Checkbox::new(&mut layer, ""))
                             .changed()
                         {
                             s.epsilon = layer.then_some(s.epsilon.unwrap_or(0.01));
@@ -308,11 +307,11 @@ impl Panel {
                             Some(e) => {
                                 ui.add_enabled(
                                     closed,
-                                    slider(e, 0.001..=0.2, "boundary layer").logarithmic(true),
+                                    slider(e, 0.001..=0.2, "ε").logarithmic(true),
                                 );
                             }
                             None => {
-                                ui.label("exact sign");
+                                ui.label("ε: none (exact sign)");
                             }
                         }
                     });

@@ -160,14 +160,14 @@ pub(super) fn reading(plant: &str, figs: &[Figures]) -> String {
         if within(c.m_err_50, 0.05) && within(c.j_err_50, 0.10) {
             let _ = write!(
                 s,
-                "the composite law had m̂ within {:.1} % and Ĵ within {:.1} % of the truth by 50 s, from half of each",
+                "the composite law met its targets by 50 s (m̂ within 5 % and Ĵ within 10 % of the truth, from half of each): m̂ {:.1} % and Ĵ {:.1} % off",
                 off(c.m_err_50),
                 off(c.j_err_50)
             );
         } else {
             let _ = write!(
                 s,
-                "the composite law had not found m and J by 50 s (m̂ {:.1} % off, Ĵ {:.1} % off)",
+                "the composite law missed its targets at 50 s (m̂ within 5 % and Ĵ within 10 % of the truth): m̂ {:.1} % off, Ĵ {:.1} % off",
                 off(c.m_err_50),
                 off(c.j_err_50)
             );
@@ -263,7 +263,10 @@ mod tests {
         let text = reading("analytic", &figs);
         assert!(text.contains("made no measurable difference"), "{text}");
         assert!(!text.contains("matters here"), "{text}");
-        assert!(text.contains("within 1.0 %"), "{text}");
+        assert!(
+            text.contains("met its targets by 50 s") && text.contains("m̂ 1.0 % and Ĵ 1.0 % off"),
+            "{text}"
+        );
         assert!(text.contains("only reduce the tracking error"), "{text}");
     }
 
@@ -276,7 +279,7 @@ mod tests {
         ];
         let text = reading("contact", &figs);
         assert!(text.contains("matters here"), "{text}");
-        assert!(text.contains("had not found m and J"), "{text}");
+        assert!(text.contains("missed its targets at 50 s"), "{text}");
         assert!(text.contains("still 30.0 % off"), "{text}");
         assert!(text.contains("found the mass too"), "{text}");
         assert!(text.contains("better than"), "{text}");

@@ -67,7 +67,7 @@ pub(super) fn markdown<'a>(
                 );
                 let _ = writeln!(
                     s,
-                    "| goal | final mm | final ° | settle s | sideways deviation mm | max \\|U\\| V | requested V | saturated % | m̂ kg | Ĵ kg·m² | k̂ N |\n|---|---|---|---|---|---|---|---|---|---|---|"
+                    "| goal | final mm | final ° | settle s (within 1 cm and 1°) | sideways deviation mm | max \\|U\\| V | requested V | saturated % | m̂ kg | Ĵ kg·m² | k̂ N |\n|---|---|---|---|---|---|---|---|---|---|---|"
                 );
                 for r in &run.summary.robots {
                     let f = &r.figures;
@@ -236,7 +236,7 @@ pub(super) fn markdown<'a>(
     let _ = writeln!(
         s,
         "## Adaptation: finding the mass, then a payload\n\n\
-         The laws of `assets/scenes/adaptation.ron` on a path where the payload matters: three robots on\n\
+         The three laws of `assets/scenes/adaptation.ron`, on a path of this report's own where the payload matters: three robots on\n\
          ellipses of their own (0.5 × 0.3 m at 0.8 rad/s, heading along the path; a 48 V supply and 1 N of\n\
          friction per wheel, so that inertia, not friction, carries the tracking), all told half the true\n\
          mass and inertia (m̂₀ = 17.5 kg, Ĵ₀ = 5 kg·m²): the composite law (tracking + prediction error,\n\
@@ -351,7 +351,7 @@ fn reading<'a>(
                 .to_degrees();
             let _ = writeln!(
                 s,
-                "- *Heading* (Fig. 4): θ settles within 1° of π/2 at t = {} s and overshoots it by {:.2}°.",
+                "- *Heading* (Fig. 4): θ alone settles within 1° of π/2 at t = {} s and overshoots it by {:.2}° (the table's settle time waits for the position within 1 cm too).",
                 within.map_or("—".into(), |t| format!("{t:.2}")),
                 overshoot
             );

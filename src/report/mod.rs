@@ -306,7 +306,7 @@ pub fn write_report(
                 .enumerate()
                 .filter(|(_, t)| t.name != "fixed")
                 .map(|(i, t)| ChartLine {
-                    label: format!("{}: m̂ error", t.name),
+                    label: format!("{}: mass estimate error", t.name),
                     points: t.mass_error_pct(),
                     color: i,
                     dashed: false,
@@ -314,9 +314,11 @@ pub fn write_report(
                 .collect();
             line_chart(
                 &dir.join(format!("adaptation-{k}.png")),
-                &format!("mass estimate error (m̂ − m)/m on the {k} plant; 35 → 55 kg at 60 s"),
+                &format!(
+                    "mass estimate error (estimate − m)/m on the {k} plant; 35 → 55 kg at 60 s"
+                ),
                 "t (s)",
-                "m̂ error (%)",
+                "mass estimate error (%)",
                 &lines,
             )?;
             run.plots.write_png(
