@@ -145,6 +145,8 @@ pub fn sweep_chart(
                 x_desc: param_names[0].as_str(),
                 y_desc: param_names[1].as_str(),
                 grid: false,
+                // A grid's ticks are its values (at most a dozen of them written).
+                key_ticks: (grid && dx.len() <= 12 && dy.len() <= 12).then_some((&dx[..], &dy[..])),
                 ..PAGE
             }
             .chart(&chart_area, x0..x1, y0..y1)?;

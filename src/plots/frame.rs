@@ -3,6 +3,7 @@
 
 use super::PlotError;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 
 /// One colour per robot, as the renderer draws them (Tableau 10).
@@ -62,6 +63,8 @@ pub(super) struct Frame<'a> {
     pub(super) grid: bool,
     /// Time ticks as plain numbers ("12.5", not plotters' default rounding).
     pub(super) plain_x_labels: bool,
+    /// Ticks at exactly these x and y values (a sweep's grid), instead of round ones.
+    pub(super) key_ticks: Option<(&'a [f64], &'a [f64])>,
 }
 
 /// A tick label of `v` with `decimals` decimals; a value that rounds to zero is "0".
@@ -112,11 +115,52 @@ impl Frame<'_> {
             mesh.x_label_formatter(&tick_x);
         }
         mesh.y_label_formatter(&tick_y);
+        if self.key_ticks.is_some() {
+            mesh.x_labels(0).y_labels(0);
+        }
         mesh.x_desc(self.x_desc)
             .y_desc(self.y_desc)
             .label_style((FONT, self.label_px))
             .draw()
             .map_err(draw_err)?;
+        if let Some((xs, ys)) = self.key_ticks {
+            // Each value written where its column or row is, beside the axis.
+            let style = TextStyle::from((FONT, self.label_px).into_font()).color(&BLACK);
+            let decimals = |v: &[f64]| {
+                v.windows(2)
+                    .map(|w| (w[1] - w[0]).abs())
+                    .filter(|d| *d > 0.0)
+                    .fold(f64::INFINITY, f64::min)
+            };
+            let places = |step: f64| {
+                if step.is_finite() {
+                    (-(step.log10().floor())).clamp(0.0, 6.0) as usize
+                } else {
+                    2
+                }
+            };
+            let (px, py) = (places(decimals(xs)), places(decimals(ys)));
+            for &x in xs {
+                let (cx, cy) = chart.backend_coord(&(x, y.start));
+                let text = tick(x, px);
+                area.draw(&Text::new(
+                    text,
+                    (cx, cy + 6),
+                    style.pos(Pos::new(HPos::Center, VPos::Top)),
+                ))
+                .map_err(draw_err)?;
+            }
+            for &v in ys {
+                let (cx, cy) = chart.backend_coord(&(x.start, v));
+                let text = tick(v, py);
+                area.draw(&Text::new(
+                    text,
+                    (cx - 6, cy),
+                    style.pos(Pos::new(HPos::Right, VPos::Center)),
+                ))
+                .map_err(draw_err)?;
+            }
+        }
         Ok(chart)
     }
 }
@@ -133,6 +177,7 @@ pub(super) const PANEL: Frame<'static> = Frame {
     label_px: 14,
     grid: true,
     plain_x_labels: false,
+    key_ticks: None,
 };
 
 /// A chart that fills a page of its own (reports, sweeps).
@@ -147,6 +192,7 @@ pub(super) const PAGE: Frame<'static> = Frame {
     label_px: 15,
     grid: true,
     plain_x_labels: false,
+    key_ticks: None,
 };
 
 /// The legend of the labelled series, in a white box.
