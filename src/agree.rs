@@ -90,6 +90,15 @@ impl Agreement {
                 r.end_apart_rad.to_degrees()
             );
         }
+        if self
+            .rows
+            .iter()
+            .any(|r| r.twist_rms_pct.iter().any(|p| p.is_nan()))
+        {
+            out += &format!(
+                "—: the model hardly moves along that component (RMS under {MIN_RMS}), nothing to compare\n"
+            );
+        }
         out
     }
 }

@@ -181,10 +181,13 @@ impl Panel {
     /// One plot without a legend inside it (it covered the curves): the names of its lines are
     /// written above it in their colours by `plot_all`. The y axis is wide enough for "−24" and
     /// includes 0.
-    fn plot(ui: &mut egui::Ui, id: &str, lines: &PlotLines) {
+    fn plot(ui: &mut egui::Ui, id: &str, lines: &PlotLines, least_top: f64) {
         Plot::new(id)
             .height(PLOT_HEIGHT)
             .include_y(0.0)
+            // At least this much range: a robot at rest had ticks at 0.00000004.
+            .include_y(least_top)
+            .x_grid_spacer(few_marks)
             // Two or three labelled lines: with egui_plot's own spacing a 56-point plot showed
             // only "0".
             .y_grid_spacer(few_marks)
@@ -403,14 +406,21 @@ fn slider<'a>(
 
 fn plot_all(ui: &mut egui::Ui, plots: &[PlotLines; PLOTS]) {
     // egui's font has no combining circumflex: "est." for the hats.
+    // Each plot's title, and the least top of its y range.
     let titles = [
-        "position error (mm)",
-        "heading error (°)",
-        "voltages (V)",
-        "mass (kg)",
-        "inertia (kg·m²), k and friction estimates (N)",
+        ("position error (mm)", 1.0),
+        ("heading error (°)", 0.1),
+        ("voltages (V)", 1.0),
+        ("mass (kg)", 1.0),
+        ("inertia (kg·m²), k and friction estimates (N)", 1.0),
     ];
-    for (k, (title, lines)) in titles.iter().zip(plots).enumerate() {
+    for (k, ((title, least_top), lines)) in titles.iter().zip(plots).enumerate() {
+        // Only the lines this robot has (a paper-law robot has no f̂_W, f̂_T).
+        let lines: PlotLines = lines
+            .iter()
+            .filter(|(_, pts)| !pts.is_empty())
+            .cloned()
+            .collect();
         ui.horizontal_wrapped(|ui| {
             ui.spacing_mut().item_spacing.x = 4.0;
             ui.label(*title);
@@ -421,7 +431,7 @@ fn plot_all(ui: &mut egui::Ui, plots: &[PlotLines; PLOTS]) {
                 }
             }
         });
-        Panel::plot(ui, &format!("plot-{k}"), lines);
+        Panel::plot(ui, &format!("plot-{k}"), &lines, *least_top);
     }
 }
 

@@ -102,7 +102,9 @@ const SCENE_WORDS: &[(&str, &str)] = &[
 
 /// `reason` with the Rust types it names written as the scene's own words.
 fn in_scene_words(reason: &str) -> String {
-    let mut out = reason.replace("for struct `", "for `");
+    let mut out = reason
+        .replace("for struct `", "for `")
+        .replace("in enum `", "in `");
     for (rust, scene) in SCENE_WORDS {
         out = out.replace(rust, scene);
     }
