@@ -7,6 +7,7 @@
 //! API only, and drawing through [`Renderer`].
 
 mod camera;
+mod control;
 mod draw;
 mod input;
 mod layers;
@@ -23,6 +24,7 @@ use crate::scene::{ActionSpec, AdaptiveSpec, ControllerSpec, PoseSpec, Scene, Sc
 use crate::sim::{PlantChoice, Sim, SimError};
 use crate::snapshot::Snapshot;
 use camera::OrbitCamera;
+use control::{RobotControl, controls_of};
 use draw::Gfx;
 use panel::{Law, Panel, Settings};
 use session::Session;
