@@ -24,8 +24,8 @@ fn ron_blocks(markdown: &str) -> Vec<(usize, String)> {
     blocks
 }
 
-#[test]
-fn every_ron_snippet_in_the_docs_is_a_valid_scene() {
+/// README.md and every Markdown file in docs/.
+fn doc_files() -> Vec<std::path::PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut docs = vec![root.join("README.md")];
     if let Ok(dir) = std::fs::read_dir(root.join("docs")) {
@@ -34,6 +34,12 @@ fn every_ron_snippet_in_the_docs_is_a_valid_scene() {
                 .filter(|p| p.extension().is_some_and(|x| x == "md")),
         );
     }
+    docs
+}
+
+#[test]
+fn every_ron_snippet_in_the_docs_is_a_valid_scene() {
+    let docs = doc_files();
     let mut count = 0;
     for doc in docs {
         let text = std::fs::read_to_string(&doc).unwrap();
@@ -125,21 +131,11 @@ fn every_alternative_in_a_snippets_comments_parses() {
         "Analytic",
         "Composite",
     ];
-    let options = ron::Options::default().with_default_extension(
-        ron::extensions::Extensions::IMPLICIT_SOME
-            | ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES,
-    );
+    let options = omnibot::scene::ron_options();
     fn parses<T: serde::de::DeserializeOwned>(o: &ron::Options, s: &str) -> bool {
         o.from_str::<T>(s).is_ok()
     }
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut docs = vec![root.join("README.md")];
-    if let Ok(dir) = std::fs::read_dir(root.join("docs")) {
-        docs.extend(
-            dir.filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.extension().is_some_and(|x| x == "md")),
-        );
-    }
+    let docs = doc_files();
     let mut count = 0;
     for doc in docs {
         let text = std::fs::read_to_string(&doc).unwrap();

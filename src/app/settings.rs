@@ -57,7 +57,12 @@ impl Settings {
     /// The settings of a robot running `spec` with supply `voltage_limit_v`, in a scene with
     /// encoders (`encoders`) and roller wheels (`rollers`).
     pub fn of(spec: &ControllerSpec, voltage_limit_v: f64, encoders: bool, rollers: bool) -> Self {
-        let a = AdaptiveSpec::default();
+        // The adaptation fields: the robot's own, or the shipped law's for a robot without one.
+        let shipped = AdaptiveSpec::default();
+        let a = match spec {
+            ControllerSpec::Adaptive(a) => a,
+            _ => &shipped,
+        };
         let mut s = Settings {
             law: Law::Adaptive,
             k_p: a.k_p[0],
@@ -76,19 +81,7 @@ impl Settings {
             rollers,
         };
         match spec {
-            ControllerSpec::Adaptive(a) => {
-                s.k_p = a.k_p[0];
-                s.k = a.k[0];
-                s.lambda_m = a.lambda_m;
-                s.lambda_j = a.lambda_j;
-                s.lambda_k = a.lambda_k;
-                s.epsilon = epsilon_of(a.sign);
-                s.e_mod = a.tau.is_some();
-                s.tau = a.tau.unwrap_or(SHOWN_TAU);
-                s.tau_k_on = a.tau_k.is_some();
-                s.tau_k = a.tau_k.unwrap_or(SHOWN_TAU);
-                s.composite = matches!(a.estimator, EstimatorSpec::Composite(_));
-            }
+            ControllerSpec::Adaptive(_) => {}
             ControllerSpec::Fixed(f) => {
                 s.law = Law::Fixed;
                 s.k_p = f.k_p[0];
@@ -121,10 +114,21 @@ impl Settings {
         est: Option<[f64; 3]>,
     ) -> ControllerSpec {
         let changed = |f: fn(&Settings) -> f64| f(self) != f(loaded);
-        let sign_now = |sign: SignSpec| match (self.epsilon, sign) {
-            (Some(e), SignSpec::Tanh(_)) => SignSpec::Tanh(e),
-            (Some(e), _) => SignSpec::Sat(e),
-            (None, _) => SignSpec::Exact,
+        // Law (8)'s gains and sign, which both closed-loop laws have.
+        let gains = |k_p: &mut [f64; 3], k: &mut [f64; 3], sign: &mut SignSpec| {
+            if changed(|s| s.k_p) {
+                *k_p = [self.k_p; 3];
+            }
+            if changed(|s| s.k) {
+                *k = [self.k; 3];
+            }
+            if self.epsilon != loaded.epsilon {
+                *sign = match (self.epsilon, *sign) {
+                    (Some(e), SignSpec::Tanh(_)) => SignSpec::Tanh(e),
+                    (Some(e), _) => SignSpec::Sat(e),
+                    (None, _) => SignSpec::Exact,
+                };
+            }
         };
         match self.law {
             Law::Script => spec.clone(),
@@ -140,12 +144,7 @@ impl Settings {
                     },
                     ControllerSpec::VoltageScript(_) => last_adaptive.cloned().unwrap_or_default(),
                 };
-                if changed(|s| s.k_p) {
-                    a.k_p = [self.k_p; 3];
-                }
-                if changed(|s| s.k) {
-                    a.k = [self.k; 3];
-                }
+                gains(&mut a.k_p, &mut a.k, &mut a.sign);
                 if changed(|s| s.lambda_m) {
                     a.lambda_m = self.lambda_m;
                 }
@@ -154,9 +153,6 @@ impl Settings {
                 }
                 if changed(|s| s.lambda_k) {
                     a.lambda_k = self.lambda_k;
-                }
-                if self.epsilon != loaded.epsilon {
-                    a.sign = sign_now(a.sign);
                 }
                 if self.e_mod != loaded.e_mod || (self.e_mod && changed(|s| s.tau)) {
                     a.tau = self.e_mod.then_some(self.tau);
@@ -190,15 +186,7 @@ impl Settings {
                     },
                     ControllerSpec::VoltageScript(_) => FixedSpec::default(),
                 };
-                if changed(|s| s.k_p) {
-                    f.k_p = [self.k_p; 3];
-                }
-                if changed(|s| s.k) {
-                    f.k = [self.k; 3];
-                }
-                if self.epsilon != loaded.epsilon {
-                    f.sign = sign_now(f.sign);
-                }
+                gains(&mut f.k_p, &mut f.k, &mut f.sign);
                 if let Some([m, j, k]) = est {
                     (f.m_hat, f.j_hat, f.k_hat) = (Some(m), Some(j), k);
                 }

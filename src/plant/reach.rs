@@ -48,16 +48,7 @@ pub fn feasible_drive(
         v_cmd
     } else {
         // Coulomb friction makes the need non-linear in the speed: bisect the scale.
-        let (mut lo, mut hi) = (0.0, 1.0);
-        for _ in 0..30 {
-            let mid = 0.5 * (lo + hi);
-            if peak(&(v_cmd * mid)) <= steady {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        v_cmd * lo
+        v_cmd * largest_fitting(1.0, 30, |s| peak(&(v_cmd * s)) <= steady)
     };
     // The voltages M·a needs on top of holding v_now, by law (8)'s map (Pᵀ)⁻¹·α⁻¹: braking
     // takes less than holding the speed (friction and back-EMF brake too), speeding up more.
@@ -70,18 +61,24 @@ pub fn feasible_drive(
     let a = if fits(1.0) {
         accel
     } else {
-        let (mut lo, mut hi) = (0.0, 1.0);
-        for _ in 0..40 {
-            let mid = 0.5 * (lo + hi);
-            if fits(mid) {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        accel * lo
+        accel * largest_fitting(1.0, 40, fits)
     };
     (v, a)
+}
+
+/// The largest x in [0, `hi`] for which `fits` holds, by `steps` bisections (`fits` must hold at
+/// 0 and be monotone).
+fn largest_fitting(hi: f64, steps: usize, fits: impl Fn(f64) -> bool) -> f64 {
+    let (mut lo, mut hi) = (0.0, hi);
+    for _ in 0..steps {
+        let mid = 0.5 * (lo + hi);
+        if fits(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
 }
 
 /// Share of the voltage limit a goal path's cruise may take: more than a hand-driven twist's (a
@@ -117,20 +114,8 @@ pub fn goal_limits(params: &RobotParams, friction: Friction, from: Vec3, to: Vec
             })
             .fold(0.0, f64::max)
     };
-    let largest = |fits: &dyn Fn(f64) -> bool| {
-        let (mut lo, mut hi) = (0.0, 1e3);
-        for _ in 0..60 {
-            let mid = 0.5 * (lo + hi);
-            if fits(mid) {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        lo
-    };
-    let rate = largest(&|r| need(r, 0.0) <= GOAL_SHARE * limit);
-    let accel = largest(&|q| need(0.5 * rate, q) <= TOTAL_SHARE * limit);
+    let rate = largest_fitting(1e3, 60, |r| need(r, 0.0) <= GOAL_SHARE * limit);
+    let accel = largest_fitting(1e3, 60, |q| need(0.5 * rate, q) <= TOTAL_SHARE * limit);
     // A supply too weak for the friction still gets a crawl, which the law follows as it can.
     let floor = Limits {
         speed_mps: 0.01,

@@ -57,6 +57,83 @@ pub enum ActionSpec {
     },
 }
 
+/// A robot's true mass, inertia and payloads as actions change them, the way every plant and
+/// every check counts them: a positive `AddPayload` is a payload of its own; a negative one takes
+/// the last payload off when it is of that mass, and otherwise changes the chassis;
+/// `RemovePayload` takes the last one off.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MassBook {
+    pub mass_kg: f64,
+    pub inertia_kg_m2: f64,
+    /// (kg, kg·m²) of each payload on, last on last.
+    pub payloads: Vec<(f64, f64)>,
+}
+
+impl MassBook {
+    pub fn new(mass_kg: f64, inertia_kg_m2: f64) -> Self {
+        Self {
+            mass_kg,
+            inertia_kg_m2,
+            payloads: Vec::new(),
+        }
+    }
+
+    /// Whether `action` changes the mass or the inertia.
+    pub fn counts(action: &ActionSpec) -> bool {
+        matches!(
+            action,
+            ActionSpec::SetMass(_)
+                | ActionSpec::SetInertia(_)
+                | ActionSpec::AddPayload { .. }
+                | ActionSpec::RemovePayload
+        )
+    }
+
+    /// Books `action`; false (and nothing changed) for a `RemovePayload` with no payload on.
+    pub fn apply(&mut self, action: &ActionSpec) -> bool {
+        match *action {
+            ActionSpec::SetMass(v) => self.mass_kg = v,
+            ActionSpec::SetInertia(v) => self.inertia_kg_m2 = v,
+            ActionSpec::AddPayload {
+                mass_kg,
+                inertia_kg_m2,
+            } => {
+                self.mass_kg += mass_kg;
+                self.inertia_kg_m2 += inertia_kg_m2;
+                Self::track_payload(&mut self.payloads, mass_kg, inertia_kg_m2);
+            }
+            ActionSpec::RemovePayload => {
+                let Some((m, j)) = self.payloads.pop() else {
+                    return false;
+                };
+                self.mass_kg -= m;
+                self.inertia_kg_m2 -= j;
+            }
+            _ => {}
+        }
+        true
+    }
+
+    /// `payloads` after an `AddPayload` of `mass_kg` (negative: off), as [`MassBook`] counts it.
+    pub fn track_payload(payloads: &mut Vec<(f64, f64)>, mass_kg: f64, inertia_kg_m2: f64) {
+        if mass_kg > 0.0 {
+            payloads.push((mass_kg, inertia_kg_m2));
+        } else if payloads
+            .last()
+            .is_some_and(|&(m, _)| (m + mass_kg).abs() < 1e-9)
+        {
+            payloads.pop();
+        }
+    }
+
+    /// The payloads' mass and inertia together (kg, kg·m²).
+    pub fn payload_totals(&self) -> (f64, f64) {
+        self.payloads
+            .iter()
+            .fold((0.0, 0.0), |(a, b), (m, j)| (a + m, b + j))
+    }
+}
+
 impl EventSpec {
     /// A few words for a plot's time axis: what happens (and to whom, when it is one robot).
     pub fn label(&self) -> String {

@@ -176,7 +176,8 @@ pub struct Scene {
 
 /// The RON dialect of scene files: `Some(..)` may be left out, and enum variants wrapping a struct
 /// may be written `Adaptive(k_p: ..)` instead of `Adaptive((k_p: ..))`.
-fn ron_options() -> ron::Options {
+/// The RON options scene files are read with (`Some` implied, newtype variants unwrapped).
+pub fn ron_options() -> ron::Options {
     ron::Options::default().with_default_extension(
         ron::extensions::Extensions::IMPLICIT_SOME
             | ron::extensions::Extensions::UNWRAP_VARIANT_NEWTYPES,

@@ -34,18 +34,22 @@ pub struct LimitsSpec {
 
 impl Default for LimitsSpec {
     fn default() -> Self {
-        let l = Limits::default();
+        LimitsSpec::of(Limits::default(), false)
+    }
+}
+
+impl LimitsSpec {
+    /// A scene's limits for a path's `limits`, cruising or not.
+    pub fn of(l: Limits, cruise: bool) -> Self {
         LimitsSpec {
             speed_mps: l.speed_mps,
             accel_mps2: l.accel_mps2,
             turn_rate_rad_s: l.turn_rate_rad_s,
             turn_accel_rad_s2: l.turn_accel_rad_s2,
-            cruise: false,
+            cruise,
         }
     }
-}
 
-impl LimitsSpec {
     pub fn to_limits(self) -> Limits {
         Limits {
             speed_mps: self.speed_mps,

@@ -3,7 +3,7 @@
 //! chassis's share of the mass, the rollers' step) are also checked for a scene run on Rapier that
 //! was written for the analytic plant.
 
-use super::{ActionSpec, PlantSpec, ReferenceSpec, Scene, SceneError};
+use super::{ActionSpec, MassBook, PlantSpec, ReferenceSpec, Scene, SceneError};
 use crate::plant::{RapierSettings, chassis_share};
 
 /// The most robots a scene may hold (each is a body set in Rapier and a mesh in every picture).
@@ -310,52 +310,34 @@ impl Scene {
         let order = self.event_order();
         for (r, name) in self.robots.iter().zip(&names) {
             let p = r.params.to_params();
-            let (mut m, mut j) = (p.mass_kg, p.inertia_kg_m2);
-            let mut payloads: Vec<(f64, f64)> = Vec::new();
+            let mut book = MassBook::new(p.mass_kg, p.inertia_kg_m2);
             for &i in &order {
                 let e = &self.events[i];
-                if e.robot.as_ref().is_some_and(|n| n != name) {
+                if e.robot.as_ref().is_some_and(|n| n != name) || !MassBook::counts(&e.action) {
                     continue;
                 }
-                match e.action {
-                    ActionSpec::SetMass(v) => m = v,
-                    ActionSpec::SetInertia(v) => j = v,
-                    ActionSpec::AddPayload {
-                        mass_kg,
-                        inertia_kg_m2,
-                    } => {
-                        m += mass_kg;
-                        j += inertia_kg_m2;
-                        if mass_kg > 0.0 && inertia_kg_m2 < 0.0 {
-                            return Err(self.invalid(
-                                format!("events[{i}].action.inertia_kg_m2"),
-                                format!("a payload put on has inertia >= 0, got {inertia_kg_m2}"),
-                            ));
-                        }
-                        if mass_kg > 0.0 {
-                            payloads.push((mass_kg, inertia_kg_m2));
-                        } else if payloads
-                            .last()
-                            .is_some_and(|&(lm, _)| (lm + mass_kg).abs() < 1e-9)
-                        {
-                            payloads.pop();
-                        }
-                    }
-                    ActionSpec::RemovePayload => {
-                        let Some((pm, pj)) = payloads.pop() else {
-                            return Err(self.invalid(
-                                format!("events[{i}].action"),
-                                format!(
-                                    "robot \"{name}\" carries no payload to take off at t = {} s",
-                                    e.at_s
-                                ),
-                            ));
-                        };
-                        m -= pm;
-                        j -= pj;
-                    }
-                    _ => {}
+                if let ActionSpec::AddPayload {
+                    mass_kg,
+                    inertia_kg_m2,
+                } = e.action
+                    && mass_kg > 0.0
+                    && inertia_kg_m2 < 0.0
+                {
+                    return Err(self.invalid(
+                        format!("events[{i}].action.inertia_kg_m2"),
+                        format!("a payload put on has inertia >= 0, got {inertia_kg_m2}"),
+                    ));
                 }
+                if !book.apply(&e.action) {
+                    return Err(self.invalid(
+                        format!("events[{i}].action"),
+                        format!(
+                            "robot \"{name}\" carries no payload to take off at t = {} s",
+                            e.at_s
+                        ),
+                    ));
+                }
+                let (m, j) = (book.mass_kg, book.inertia_kg_m2);
                 if m <= 0.0 || j <= 0.0 {
                     return Err(self.invalid(
                         format!("events[{i}].action"),
@@ -412,68 +394,37 @@ impl Scene {
         }
         let names = self.robot_names();
         for (r, (ri, name)) in self.robots.iter().zip(names.iter().enumerate()) {
-            let mut p = r.params.to_params();
-            let (mut pm, mut pj) = (0.0, 0.0);
-            let mut payloads: Vec<(f64, f64)> = Vec::new();
-            let check = |p: &crate::robot::RobotParams,
-                         pm: f64,
-                         pj: f64,
-                         place: String|
-             -> Result<(), SceneError> {
-                let (m_c, j_c) = chassis_share(p, m_w, pm, pj);
+            let p = r.params.to_params();
+            let mut book = MassBook::new(p.mass_kg, p.inertia_kg_m2);
+            let check = |book: &MassBook, place: String| -> Result<(), SceneError> {
+                let (pm, pj) = book.payload_totals();
+                let total = crate::robot::RobotParams {
+                    mass_kg: book.mass_kg,
+                    inertia_kg_m2: book.inertia_kg_m2,
+                    ..p
+                };
+                let (m_c, j_c) = chassis_share(&total, m_w, pm, pj);
                 if m_c <= 0.0 || j_c <= 0.0 {
                     return Err(self.invalid(
                         place,
                         format!(
                             "robot \"{name}\" of mass {} kg and inertia {} kg·m² leaves its chassis {m_c:.4} kg and {j_c:.4} kg·m² once its three {m_w} kg wheels{} are counted; the Rapier plant needs both > 0 (raise mass_kg and inertia_kg_m2, or lower plant.wheel_mass_kg)",
-                            p.mass_kg,
-                            p.inertia_kg_m2,
+                            book.mass_kg,
+                            book.inertia_kg_m2,
                             if pm > 0.0 { " and payloads" } else { "" },
                         ),
                     ));
                 }
                 Ok(())
             };
-            check(&p, pm, pj, format!("robots[{ri}].params.mass_kg"))?;
+            check(&book, format!("robots[{ri}].params.mass_kg"))?;
             for i in self.event_order() {
                 let e = &self.events[i];
-                if e.robot.as_ref().is_some_and(|n| n != name) {
+                if e.robot.as_ref().is_some_and(|n| n != name) || !MassBook::counts(&e.action) {
                     continue;
                 }
-                match e.action {
-                    ActionSpec::SetMass(v) => p.mass_kg = v,
-                    ActionSpec::SetInertia(v) => p.inertia_kg_m2 = v,
-                    // As the plant does it: a payload put on is a body of its own; one taken off
-                    // is the last of that mass, or else a change of the chassis.
-                    ActionSpec::AddPayload {
-                        mass_kg,
-                        inertia_kg_m2,
-                    } => {
-                        p.mass_kg += mass_kg;
-                        p.inertia_kg_m2 += inertia_kg_m2;
-                        if mass_kg > 0.0 {
-                            payloads.push((mass_kg, inertia_kg_m2));
-                            pm += mass_kg;
-                            pj += inertia_kg_m2;
-                        } else if let Some(&(lm, lj)) = payloads.last()
-                            && (lm + mass_kg).abs() < 1e-9
-                        {
-                            payloads.pop();
-                            pm -= lm;
-                            pj -= lj;
-                        }
-                    }
-                    ActionSpec::RemovePayload => {
-                        if let Some((lm, lj)) = payloads.pop() {
-                            p.mass_kg -= lm;
-                            p.inertia_kg_m2 -= lj;
-                            pm -= lm;
-                            pj -= lj;
-                        }
-                    }
-                    _ => continue,
-                }
-                check(&p, pm, pj, format!("events[{i}].action"))?;
+                book.apply(&e.action);
+                check(&book, format!("events[{i}].action"))?;
             }
         }
         Ok(())

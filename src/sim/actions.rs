@@ -3,7 +3,7 @@
 //! events still to come. Reads the robots and the plant; changes nothing.
 
 use super::*;
-use crate::scene::FrictionSpec;
+use crate::scene::{FrictionSpec, MassBook};
 
 impl Sim {
     /// Limits for a goal or path from the robot named `name`'s reference now through `poses` that
@@ -45,14 +45,10 @@ impl Sim {
                 });
                 from = to;
             }
-            let l = tight.unwrap_or_default();
-            return Ok(crate::scene::LimitsSpec {
-                speed_mps: l.speed_mps,
-                accel_mps2: l.accel_mps2,
-                turn_rate_rad_s: l.turn_rate_rad_s,
-                turn_accel_rad_s2: l.turn_accel_rad_s2,
-                cruise: true,
-            });
+            return Ok(crate::scene::LimitsSpec::of(
+                tight.unwrap_or_default(),
+                true,
+            ));
         }
         Err(SimError::UnknownRobot(name.to_string()))
     }
@@ -70,6 +66,11 @@ impl Sim {
             reason,
         };
         check_values(action).map_err(|r| refuse(index, r))?;
+        // Only what changes mass or inertia can leave a robot without them (a push asked every
+        // 10 ms by the window's spring stops here).
+        if !MassBook::counts(action) {
+            return Ok(());
+        }
         let wheel_mass_kg = self.plant.wheel_mass_kg();
         for (id, drive, params) in self
             .world
@@ -80,9 +81,13 @@ impl Sim {
             if index.is_some_and(|k| k != i) {
                 continue;
             }
-            let (mut m, mut j) = self.plant.mass_properties(i);
-            let mut payloads = drive.payloads.clone();
-            if matches!(action, ActionSpec::RemovePayload) && payloads.is_empty() {
+            let (m, j) = self.plant.mass_properties(i);
+            let mut book = MassBook {
+                mass_kg: m,
+                inertia_kg_m2: j,
+                payloads: drive.payloads.clone(),
+            };
+            if matches!(action, ActionSpec::RemovePayload) && book.payloads.is_empty() {
                 return Err(refuse(
                     Some(i),
                     "it carries no payload to take off".to_string(),
@@ -93,25 +98,11 @@ impl Sim {
                 .filter(|e| e.robot.is_none_or(|r| r == i))
                 .map(|e| (Some(e.at_s), &e.action));
             for (at_s, a) in std::iter::once((None, action)).chain(pending) {
-                match a {
-                    ActionSpec::SetMass(v) => m = *v,
-                    ActionSpec::SetInertia(v) => j = *v,
-                    ActionSpec::AddPayload {
-                        mass_kg,
-                        inertia_kg_m2,
-                    } => {
-                        m += mass_kg;
-                        j += inertia_kg_m2;
-                        systems::track_payload(&mut payloads, *mass_kg, *inertia_kg_m2);
-                    }
-                    ActionSpec::RemovePayload => {
-                        if let Some((pm, pj)) = payloads.pop() {
-                            m -= pm;
-                            j -= pj;
-                        }
-                    }
-                    _ => continue,
+                if !MassBook::counts(a) {
+                    continue;
                 }
+                book.apply(a);
+                let (m, j) = (book.mass_kg, book.inertia_kg_m2);
                 let when = at_s.map_or_else(String::new, |t| {
                     format!(" by the scene's event at t = {t} s")
                 });
@@ -124,9 +115,7 @@ impl Sim {
                     ));
                 }
                 if let Some(m_w) = wheel_mass_kg {
-                    let (pm, pj) = payloads
-                        .iter()
-                        .fold((0.0, 0.0), |(a, b), (pm, pj)| (a + pm, b + pj));
+                    let (pm, pj) = book.payload_totals();
                     let total = RobotParams {
                         mass_kg: m,
                         inertia_kg_m2: j,

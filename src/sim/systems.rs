@@ -32,7 +32,11 @@ pub(super) fn events_system(
                     mass_kg,
                     inertia_kg_m2,
                 } => {
-                    track_payload(&mut drive.payloads, *mass_kg, *inertia_kg_m2);
+                    crate::scene::MassBook::track_payload(
+                        &mut drive.payloads,
+                        *mass_kg,
+                        *inertia_kg_m2,
+                    );
                     plant.add_payload(i, *mass_kg, *inertia_kg_m2)
                 }
                 ActionSpec::RemovePayload => {
@@ -65,20 +69,6 @@ pub(super) fn events_system(
         *next += 1;
     }
     Ok(())
-}
-
-/// The payloads on a robot after one of `mass_kg` (negative: off) is put on, as the plants have
-/// it: a positive mass is a payload of its own; a negative one takes the last payload off when it
-/// is of that mass, and otherwise changes the chassis.
-pub(super) fn track_payload(payloads: &mut Vec<(f64, f64)>, mass_kg: f64, inertia_kg_m2: f64) {
-    if mass_kg > 0.0 {
-        payloads.push((mass_kg, inertia_kg_m2));
-    } else if payloads
-        .last()
-        .is_some_and(|&(m, _)| (m + mass_kg).abs() < 1e-9)
-    {
-        payloads.pop();
-    }
 }
 
 /// A robot's new reference from its current reference pose: a C² path through `poses`, or for

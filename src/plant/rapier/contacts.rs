@@ -30,47 +30,37 @@ impl RapierPlant {
         }
         let mut marks = Vec::new();
         let mut grip_wheels = std::collections::HashSet::new();
-        for r in &self.robots {
-            for cw in r.wheels.iter().filter_map(|w| w.contact.as_ref()) {
-                grip_wheels.insert(cw.collider);
-                let Some(j) = self.world.impulse_joints.get(cw.grip) else {
-                    continue;
-                };
-                if cw.normal_n <= 0.0 {
-                    continue;
+        for w in self.robots.iter().flat_map(|r| &r.wheels) {
+            // The friction joint of a `contact` wheel (whose ball touches the ground without
+            // friction: its mark carries the normal force too) or of a `rollers` wheel (whose
+            // rollers' contacts are marked below, with their normal force).
+            let (joint, normal_n, with_normal) = match (&w.contact, &w.slide) {
+                (Some(cw), _) => {
+                    grip_wheels.insert(cw.collider);
+                    (cw.grip, cw.normal_n, true)
                 }
-                // The joint's first body is the ground: its frame is the world's, and the motors'
-                // impulse on the ground is minus the one on the wheel. Its axes lock nothing:
-                // the two friction motors (x: roller axis, y: rolling direction) are all it does.
-                let frame = j.data.local_frame1;
-                let m = &j.data.motors;
-                let lin = Vector::new(m[0].impulse, m[1].impulse, 0.0);
-                let grip = -(frame.rotation * lin) / substep;
-                let p = frame.translation;
-                marks.push(ContactMark {
-                    point_m: [p.x, p.y, p.z].map(f64::from),
-                    force_n: [grip.x, grip.y, grip.z + cw.normal_n].map(f64::from),
-                });
+                (None, Some(slide)) => (slide.joint, slide.normal_n, false),
+                (None, None) => continue,
+            };
+            let Some(j) = self.world.impulse_joints.get(joint) else {
+                continue;
+            };
+            if normal_n <= 0.0 {
+                continue;
             }
-        }
-        for r in &self.robots {
-            for slide in r.wheels.iter().filter_map(|w| w.slide.as_ref()) {
-                let Some(j) = self.world.impulse_joints.get(slide.joint) else {
-                    continue;
-                };
-                if slide.normal_n <= 0.0 {
-                    continue;
-                }
-                // As the grip joint above: x is the roller axis, and the ground is the first body.
-                let frame = j.data.local_frame1;
-                let f =
-                    -(frame.rotation * Vector::new(j.data.motors[0].impulse, 0.0, 0.0)) / substep;
-                let p = frame.translation;
-                marks.push(ContactMark {
-                    point_m: [p.x, p.y, p.z].map(f64::from),
-                    force_n: [f.x, f.y, f.z].map(f64::from),
-                });
-            }
+            // The joint's first body is the ground: its frame is the world's, and the motors'
+            // impulse on the ground is minus the one on the wheel. Its axes lock nothing: the
+            // friction motors (x: roller axis, y: rolling direction on `contact` wheels) are all
+            // it does.
+            let frame = j.data.local_frame1;
+            let m = &j.data.motors;
+            let f = -(frame.rotation * Vector::new(m[0].impulse, m[1].impulse, 0.0)) / substep;
+            let p = frame.translation;
+            let up = if with_normal { normal_n } else { 0.0 };
+            marks.push(ContactMark {
+                point_m: [p.x, p.y, p.z].map(f64::from),
+                force_n: [f.x, f.y, f.z + up].map(f64::from),
+            });
         }
         for pair in self.world.narrow_phase.contact_pairs() {
             if grip_wheels.contains(&pair.collider1) || grip_wheels.contains(&pair.collider2) {
