@@ -173,7 +173,10 @@ pub fn agree(scene: &Scene, duration_s: Option<f64>) -> Result<Agreement, SimErr
             per_robot[row.robot].push([row.t_s, t.x, t.y, t.z]);
         })?;
         let ends: Vec<_> = (0..names.len())
-            .map(|i| sim.plant().state(i).pose)
+            .map(|i| {
+                let (plant, k) = sim.plant_of(i);
+                plant.state(k).pose
+            })
             .collect();
         traces.push((label.to_string(), per_robot, ends));
     }

@@ -54,12 +54,12 @@ pub fn process_cpu_s() -> Option<f64> {
 }
 
 /// `n` copies of `scene`'s first robot, 3 m apart on a grid (they never meet), with references
-/// moved along, robots not colliding, for `duration_s`.
-pub fn fleet(scene: &Scene, n: usize, duration_s: f64) -> Scene {
+/// moved along, for `duration_s`; `collide` says whether they could collide if they met.
+pub fn fleet(scene: &Scene, n: usize, duration_s: f64, collide: bool) -> Scene {
     use crate::scene::ReferenceSpec;
     let mut s = scene.clone();
     s.duration_s = duration_s;
-    s.robots_collide = false;
+    s.robots_collide = collide;
     let side = (n as f64).sqrt().ceil() as usize;
     let first = scene.robots[0].clone();
     s.robots = (0..n)

@@ -126,9 +126,9 @@ fn a_robots_drawn_friction_factor_holds_for_friction_set_by_events_too() {
         } => (wheel_n, transverse_n),
         other => panic!("{other:?}"),
     };
-    assert_eq!(coulomb(sim.plant().friction(0)), (5.0, 5.0));
+    assert_eq!(coulomb(sim.plant_of(0).0.friction(0)), (5.0, 5.0));
     sim.run(&mut |_| {}).unwrap();
-    assert_eq!(coulomb(sim.plant().friction(0)), (10.0, 2.5));
+    assert_eq!(coulomb(sim.plant_of(0).0.friction(0)), (10.0, 2.5));
 }
 
 /// The PWM steps follow the supply of the controller driving the robot: a controller put in with
@@ -146,7 +146,7 @@ fn pwm_steps_follow_a_new_controllers_voltage_limit() {
     };
     let turned = |sim: &mut Sim| {
         sim.run(&mut |_| {}).unwrap();
-        sim.plant().state(0).pose.z
+        sim.plant_of(0).0.state(0).pose.z
     };
     let at =
         |volts: f64| turned(&mut Sim::new(&scene(volts, 0), PlantChoice::Scene, None).unwrap());

@@ -1,7 +1,6 @@
 //! Plants: what the controller drives. The `Plant` trait (apply voltages, advance dt, read state,
 //! change mass and friction), the analytic model (4) integrated with RK4 (`analytic`), and rigid-body
-//! physics with wheel contacts (`rapier`), and robots that cannot touch each other split into plants
-//! of their own stepped on several cores (`shards`).
+//! physics with wheel contacts (`rapier`).
 //!
 //! A plant owns the true state and the true parameters; it never sees a controller or a reference.
 
@@ -9,13 +8,12 @@ mod analytic;
 mod barrel;
 mod rapier;
 pub mod reach;
-mod shards;
 
 pub use analytic::AnalyticPlant;
 pub use rapier::{
-    Obstacle, ROLLERS_DT_S, RapierPlant, RapierSettings, WheelModel, Zone, chassis_share,
+    Obstacle, ROLLERS_DT_S, RapierPlant, RapierSettings, RobotCargo, WheelModel, Zone,
+    chassis_share,
 };
-pub use shards::{MAX_SHARDS, ShardedPlant, rapier_shards, shard_of};
 
 use crate::robot::Vec3;
 
@@ -172,15 +170,4 @@ pub trait Plant: Send {
     fn chassis_height_m(&self, _robot: usize) -> Option<f64> {
         None
     }
-    /// For plants whose robots never act on one another: the robots in consecutive runs (run k
-    /// ends before robot `ends[k]`), each lent out as a plant of its own that holds and steps only
-    /// its robots (asked by their indices in the whole plant), so that runs can step on separate
-    /// threads. `None` where robots interact. When the lanes are done, the caller moves the plant's
-    /// clock on by the steps they took with [`Plant::advance_clock`].
-    fn split_independent(&mut self, _ends: &[usize]) -> Option<Vec<Box<dyn Plant + '_>>> {
-        None
-    }
-    /// Moves the plant's clock on by `steps` of `dt_s`, which its lanes took (see
-    /// [`Plant::split_independent`]).
-    fn advance_clock(&mut self, _steps: u64, _dt_s: f64) {}
 }

@@ -15,21 +15,17 @@ impl Sim {
         poses: &[Vec3],
     ) -> Result<crate::scene::LimitsSpec, SimError> {
         let t = self.time_s();
-        for (id, n, tracking, params) in self
-            .world
-            .query::<(&RobotId, &Name, &Tracking, &RobotParams)>()
-            .iter()
-        {
-            if n.0 != name {
-                continue;
-            }
-            let (mass_kg, inertia_kg_m2) = self.plant.mass_properties(id.0);
+        if let Ok(i) = self.index_of(name) {
+            let robot = self.robot(i);
+            let (plant, k) = self.plant_of(i);
+            let tracking = &robot.tracking;
+            let (mass_kg, inertia_kg_m2) = plant.mass_properties(k);
             let now = RobotParams {
                 mass_kg,
                 inertia_kg_m2,
-                ..*params
+                ..robot.params
             };
-            let friction = self.plant.friction(id.0);
+            let friction = plant.friction(k);
             let mut from = tracking.reference.sample(t).z;
             let mut tight: Option<crate::reference::Limits> = None;
             for &to in poses {
@@ -71,17 +67,15 @@ impl Sim {
         if !MassBook::counts(action) {
             return Ok(());
         }
-        let wheel_mass_kg = self.plant.wheel_mass_kg();
-        for (id, drive, params) in self
-            .world
-            .query::<(&RobotId, &Drive, &RobotParams)>()
-            .iter()
-        {
-            let i = id.0;
+        for robot in self.robots() {
+            let i = robot.id;
             if index.is_some_and(|k| k != i) {
                 continue;
             }
-            let (m, j) = self.plant.mass_properties(i);
+            let (plant, k) = self.plant_of(i);
+            let (drive, params) = (&robot.drive, &robot.params);
+            let wheel_mass_kg = plant.wheel_mass_kg();
+            let (m, j) = plant.mass_properties(k);
             let mut book = MassBook {
                 mass_kg: m,
                 inertia_kg_m2: j,
@@ -248,11 +242,11 @@ mod tests {
             };
             s.schedule(Some("r"), payload).unwrap();
             s.advance(&mut |_| {}).unwrap();
-            assert_eq!(s.plant().mass_properties(0).0, 45.0);
+            assert_eq!(s.plant_of(0).0.mass_properties(0).0, 45.0);
             s.schedule(Some("r"), ActionSpec::RemovePayload).unwrap();
             s.advance(&mut |_| {}).unwrap();
-            assert_eq!(s.plant().mass_properties(0), (35.0, 10.0));
-            assert!(s.plant().payloads(0).is_empty());
+            assert_eq!(s.plant_of(0).0.mass_properties(0), (35.0, 10.0));
+            assert!(s.plant_of(0).0.payloads(0).is_empty());
         }
     }
 

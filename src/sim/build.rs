@@ -22,6 +22,14 @@ fn robot_steps_per_s(rapier: bool, rollers: bool, substeps: usize) -> f64 {
     one_substep * 2.0 / (1.0 + substeps as f64)
 }
 
+/// Robots an analytic lane holds: the analytic plant steps four robots at a time in AVX2.
+const ANALYTIC_ROBOTS_PER_LANE: usize = 4;
+/// Robots a lane of Rapier robots on contact wheels holds: a world of its own costs about as
+/// much as such a robot (one on rollers costs far more than a world).
+const CONTACT_ROBOTS_PER_LANE: usize = 4;
+/// The most lanes of Rapier robots.
+const MAX_RAPIER_LANES: usize = 8;
+
 fn human_duration(s: f64) -> String {
     if s < 120.0 {
         format!("{s:.0} s")
@@ -115,23 +123,7 @@ impl Sim {
                 },
             )
         });
-        let plant: Box<dyn Plant> = if rapier && !scene.robots_collide && scene.robots.len() > 1 {
-            // Robots that cannot touch: a world per shard of them, on every core unless this run
-            // is itself one of many (a sweep's, on a pool's threads or in a worker process).
-            let threads = if rayon::current_thread_index().is_some() || ONE_OF_MANY.get() {
-                0
-            } else {
-                rayon::current_num_threads().saturating_sub(1)
-            };
-            Box::new(crate::plant::rapier_shards(
-                settings,
-                scene.dt_s,
-                starts.collect(),
-                threads,
-            ))
-        } else if rapier {
-            Box::new(RapierPlant::new(settings, scene.dt_s, starts))
-        } else if !scene.obstacles.is_empty() {
+        if !rapier && !scene.obstacles.is_empty() {
             return Err(SimError::Scene(scene.invalid(
                 "obstacles",
                 format!(
@@ -139,9 +131,38 @@ impl Sim {
                     scene.obstacles.len()
                 ),
             )));
-        } else {
-            Box::new(AnalyticPlant::new(starts))
+        }
+        let n = scene.robots.len();
+        // Robots that never act on one another are packed into lanes for the run; robots that can
+        // collide start in one and are grouped by reach before every stretch (`groups`).
+        let per_lane = match (rapier, settings.wheels) {
+            (false, _) => ANALYTIC_ROBOTS_PER_LANE,
+            (true, crate::plant::WheelModel::Contact) => CONTACT_ROBOTS_PER_LANE,
+            (true, crate::plant::WheelModel::Rollers) => 1,
         };
+        let max_lanes = if rapier { MAX_RAPIER_LANES } else { usize::MAX };
+        let collide = rapier && scene.robots_collide && n > 1;
+        let lane_ids = if collide {
+            vec![(0..n).collect()]
+        } else {
+            groups::pack((0..n).map(|i| vec![i]).collect(), per_lane, max_lanes)
+        };
+        let mut starts: Vec<Option<_>> = starts.map(Some).collect();
+        let plants: Vec<LanePlant> = lane_ids
+            .iter()
+            .map(|ids| {
+                let group = ids.iter().filter_map(|&i| starts[i].take());
+                if rapier {
+                    LanePlant::Rapier(Box::new(crate::plant::RapierPlant::new(
+                        settings.clone(),
+                        scene.dt_s,
+                        group,
+                    )))
+                } else {
+                    LanePlant::Analytic(crate::plant::AnalyticPlant::new(group))
+                }
+            })
+            .collect();
         let events: Vec<Event> = scene
             .event_order()
             .into_iter()
@@ -155,7 +176,7 @@ impl Sim {
                 action: e.action.clone(),
             })
             .collect();
-        let mut world = World::new();
+        let mut robots = Vec::with_capacity(n);
         for (i, spec) in scene.robots.iter().enumerate() {
             let params = spec.params.to_params();
             let start = spec.start.to_vec();
@@ -179,10 +200,11 @@ impl Sim {
                 .iter()
                 .find(|e| e.robot.is_none_or(|r| r == i))
                 .map(|e| e.at_s);
-            world.spawn((
-                RobotId(i),
-                Name(names[i].clone()),
-                Drive {
+            robots.push(Robot {
+                id: i,
+                name: names[i].clone(),
+                params,
+                drive: Drive {
                     controller: build_controller(&spec.controller, &params),
                     output: ControlOutput::default(),
                     voltage_limit_v: params.voltage_limit_v,
@@ -193,13 +215,13 @@ impl Sim {
                     ),
                     payloads: Vec::new(),
                 },
-                Tracking {
+                tracking: Tracking {
                     scene_reference: reference.clone(),
                     reference,
                     goal,
                     segment,
                 },
-                Sensed {
+                sensed: Sensed {
                     sensor: spec.sensor.build(&params, start),
                     state: at_rest,
                     measured: at_rest,
@@ -207,25 +229,36 @@ impl Sim {
                     height_m: None,
                     realism: crate::realism::Realism::new(spec.realism, scene.seed, i),
                 },
-                params,
-                Log {
+                log: Log {
                     metrics: Accumulator::new(duration_s, first_event_s),
                     trail: Vec::new(),
                     measured_trail: Vec::new(),
                     trail_keep: crate::thin::Keep::new(MAX_TRAIL_POINTS),
                 },
-            ));
+            });
         }
-        Ok(Sim {
+        let mut robots: Vec<Option<Robot>> = robots.into_iter().map(Some).collect();
+        let lanes: Vec<Lane> = plants
+            .into_iter()
+            .zip(&lane_ids)
+            .map(|(plant, ids)| Lane {
+                robots: ids.iter().filter_map(|&i| robots[i].take()).collect(),
+                plant,
+            })
+            .collect();
+        let mut sim = Sim {
             scene_name: scene.display_name().to_string(),
             seed: scene.seed,
-            world,
+            lanes,
+            at: vec![(0, 0); n],
             names,
-            plant,
             events,
             next_event: 0,
-            queries: Queries::default(),
-            lanes: lanes::lane_count(scene.robots.len(), !rapier, ONE_OF_MANY.get()),
+            threads: Threads::for_new_run(),
+            regroup: collide.then_some(Regroup {
+                per_lane,
+                max_lanes,
+            }),
             clock: Clock {
                 dt_s: scene.dt_s,
                 control_rate_hz: scene.control_rate_hz,
@@ -236,6 +269,10 @@ impl Sim {
                 step: 0,
                 total_steps: steps as u64,
             },
-        })
+        };
+        sim.locate();
+        // Robots that can collide start in the lanes their places give.
+        sim.regroup();
+        Ok(sim)
     }
 }

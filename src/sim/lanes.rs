@@ -1,27 +1,101 @@
-//! Fleets on every core: when the plant's robots never act on one another (the analytic plant),
-//! a run's robots are split into lanes of consecutive robots and each lane runs whole ticks —
-//! sense, reference, control, actuate, its share of the plant step, metrics and telemetry rows —
-//! on whichever thread is free (on the calling thread when there is one lane), for a stretch of
-//! ticks up to the next scene event. The rows come back
-//! in the order a single thread writes them (tick by tick, robot by robot), and every robot
-//! computes exactly what it computes alone, so telemetry is the same bit for bit on any number of
-//! threads. Events, the final row and everything between runs stay on the calling thread.
+//! How ticks run: the one place that decides which robots step together and on which threads.
+//!
+//! The robots live in lanes, each with the plant that holds exactly its robots (for Rapier, a
+//! world of its own); which robots share a lane is `groups`'. A stretch of ticks — up to the next scene event, at most [`STRETCH_STEPS`]
+//! — runs lane by lane: each lane runs every tick of the stretch for its robots (sense,
+//! reference, control, actuate, its plant's step, metrics and rows), on whichever of rayon's
+//! threads is free, or all of them on the calling thread. Lanes are made from the robot count and
+//! the robots' places alone, never from the threads, and every robot computes what it computes in
+//! its lane whichever thread runs it, so telemetry is the same bit for bit on any number of
+//! threads. Rows come back in the order of one thread: tick by tick, robot by robot.
+//!
+//! False sharing: robots (`Robot`) and the analytic plant's bodies are aligned to 128 bytes. When
+//! they were not, the first robot of the second lane ran several times slower than its neighbours,
+//! but only while the first lane ran beside it: the two threads wrote robots k−1 and k, which
+//! shared cache lines in every array they lived in.
 
 use super::*;
+use rayon::prelude::*;
 
 /// Ticks a lane runs before the threads meet (fewer before an event or the end): long enough that
-/// handing over costs nothing measurable (a tick of 8 analytic robots takes ~2 µs), short enough
-/// that the rows held meanwhile stay small.
+/// handing over costs nothing measurable, short enough that the rows held meanwhile stay small.
 const STRETCH_STEPS: u64 = 4096;
-/// Lanes per thread at most. Small lanes, taken by whichever thread is free, ran a fleet faster
-/// than one lane per thread: on 2 cores, 8 robots in 8 lanes 7.5 M robot-steps/s, in 4 lanes
-/// 6.8 M, in 2 lanes 5.6 M (the lane a thread finished first left it idle; measured before lanes
-/// held their robots in memory of their own, see [`Owned`]).
-const LANES_PER_THREAD: usize = 16;
-/// Robots a lane holds when there are enough: the analytic plant steps four robots at a time in
-/// AVX2 (two in SSE2). 8 robots on 2 cores: 11.1–11.7 M robot-steps/s in two lanes of four, with
-/// the lanes' robots in memory of their own; 7.7–8.6 M in lanes of four, or of two, without.
-const ROBOTS_PER_LANE: usize = 4;
+
+/// Some robots and the plant that holds exactly them: robot `k` of the lane is robot `k` of the
+/// plant. Aligned as robots are: a plant's clock, written every step, must not share a line with
+/// the next lane.
+#[repr(align(128))]
+pub(super) struct Lane {
+    pub(super) robots: Vec<Robot>,
+    pub(super) plant: LanePlant,
+}
+
+/// The plants a lane can hold: the sim builds them, and moves robots between Rapier worlds
+/// (`groups`).
+pub(super) enum LanePlant {
+    Analytic(crate::plant::AnalyticPlant),
+    Rapier(Box<crate::plant::RapierPlant>),
+}
+
+impl LanePlant {
+    pub(super) fn get(&self) -> &dyn Plant {
+        match self {
+            LanePlant::Analytic(p) => p,
+            LanePlant::Rapier(p) => p.as_ref(),
+        }
+    }
+
+    pub(super) fn get_mut(&mut self) -> &mut dyn Plant {
+        match self {
+            LanePlant::Analytic(p) => p,
+            LanePlant::Rapier(p) => p.as_mut(),
+        }
+    }
+}
+
+/// Where the lanes of a stretch run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Threads {
+    /// Side by side on rayon's threads, when there are several lanes and threads and this is not
+    /// already one of a pool's jobs.
+    Pool,
+    /// All on the calling thread: a run that is one of many running side by side (a sweep's), or
+    /// one whose robot a user's law drives.
+    CallingThread,
+}
+
+thread_local! {
+    static ONE_OF_MANY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f`, in which the Sims built step all their robots on the calling thread: for runs that
+/// are one of many running side by side (a sweep's runs in worker processes), which would
+/// otherwise each start threads of their own. Telemetry is the same either way.
+pub fn one_of_many<R>(f: impl FnOnce() -> R) -> R {
+    let before = ONE_OF_MANY.replace(true);
+    let r = f();
+    ONE_OF_MANY.set(before);
+    r
+}
+
+impl Threads {
+    /// For a run built now.
+    pub(super) fn for_new_run() -> Threads {
+        if ONE_OF_MANY.get() {
+            Threads::CallingThread
+        } else {
+            Threads::Pool
+        }
+    }
+
+    /// Whether `lanes` lanes run side by side now.
+    fn side_by_side(self, lanes: usize) -> bool {
+        self == Threads::Pool
+            && lanes > 1
+            && rayon::current_num_threads() > 1
+            && rayon::current_thread_index().is_none()
+    }
+}
 
 /// One tick of a stretch, planned by the calling thread.
 #[derive(Clone, Copy)]
@@ -33,186 +107,50 @@ struct Tick {
     row: bool,
 }
 
-/// A robot's components, borrowed for a stretch.
-type Parts<'a> = (
-    &'a RobotId,
-    &'a mut Drive,
-    &'a mut Tracking,
-    &'a mut Sensed,
-    &'a mut Log,
-);
-
-/// A robot's components moved out of the world for a stretch, into memory its lane's thread
-/// allocated. Where they stayed in the world's columns, a lane ran 25–45 % slower beside another
-/// than alone (its first robot's ticks up to four times as long, wherever every component was
-/// aligned or padded to 16 KiB; measured with cycle counters per robot), and moved out both ran
-/// at the speed of one alone.
-struct Owned {
-    id: RobotId,
-    drive: Drive,
-    tracking: Tracking,
-    sensed: Sensed,
-    log: Log,
-}
-
-/// Stands in for a robot's controller while its lane holds the real one; never asked.
-#[derive(Debug)]
-struct Vacant;
-
-impl Controller for Vacant {
-    fn update(&mut self, _: &ControlInput) -> ControlOutput {
-        ControlOutput::default()
-    }
-
-    fn kind(&self) -> &'static str {
-        "vacant"
-    }
-}
-
-impl Owned {
-    /// Moves the robot's components out, leaving empty ones (nothing allocated) in their place.
-    fn take((id, drive, tracking, sensed, log): &mut Parts) -> Owned {
-        let still = Reference::Pose(Vec3::zeros());
-        Owned {
-            id: **id,
-            drive: std::mem::replace(
-                drive,
-                Drive {
-                    controller: Box::new(Vacant),
-                    output: ControlOutput::default(),
-                    voltage_limit_v: 0.0,
-                    friction_scale: 1.0,
-                    payloads: Vec::new(),
-                },
-            ),
-            tracking: std::mem::replace(
-                tracking,
-                Tracking {
-                    reference: still.clone(),
-                    scene_reference: still,
-                    goal: None,
-                    segment: None,
-                },
-            ),
-            sensed: std::mem::replace(
-                sensed,
-                Sensed {
-                    sensor: Sensor::Truth,
-                    state: RobotState::default(),
-                    measured: RobotState::default(),
-                    reference: RefSample::default(),
-                    height_m: None,
-                    realism: None,
-                },
-            ),
-            log: std::mem::replace(
-                log,
-                Log {
-                    metrics: Accumulator::default(),
-                    trail: Vec::new(),
-                    measured_trail: Vec::new(),
-                    trail_keep: crate::thin::Keep::new(2),
-                },
-            ),
-        }
-    }
-
-    /// Puts the components back where [`Owned::take`] found them.
-    fn put_back(self, (_, drive, tracking, sensed, log): &mut Parts) {
-        **drive = self.drive;
-        **tracking = self.tracking;
-        **sensed = self.sensed;
-        **log = self.log;
-    }
-
-    fn parts(&mut self) -> Parts<'_> {
-        (
-            &self.id,
-            &mut self.drive,
-            &mut self.tracking,
-            &mut self.sensed,
-            &mut self.log,
-        )
-    }
-}
-
-/// [`run_lane`] on the robots moved into this thread's memory for the stretch ([`Owned`]).
-fn run_lane_owned(
-    plant: &mut dyn Plant,
-    robots: &mut [Parts],
-    ticks: &[Tick],
-    dt_s: f64,
-) -> LaneRun {
-    let mut owned: Vec<Owned> = robots.iter_mut().map(Owned::take).collect();
-    let run = {
-        let mut parts: Vec<Parts> = owned.iter_mut().map(Owned::parts).collect();
-        run_lane(plant, &mut parts, ticks, dt_s)
-    };
-    for (robot, parts) in owned.into_iter().zip(robots.iter_mut()) {
-        robot.put_back(parts);
-    }
-    run
-}
-
 /// What a lane leaves after a stretch: its rows in order, and where its plant failed, if it did
-/// (the tick's index in the stretch; that tick wrote no rows).
+/// (the tick's index in the stretch, which wrote no rows; the robot's scene index).
 struct LaneRun {
     rows: Vec<Row>,
     failed: Option<(usize, PlantError)>,
 }
 
-/// How many lanes a run of `robots` on a plant of that kind gets: none where the robots may act
-/// on one another; [`ROBOTS_PER_LANE`] robots each, up to [`LANES_PER_THREAD`] per thread rayon offers
-/// (`RAYON_NUM_THREADS`); one, on the calling thread, on one thread, inside a pool's worker or in
-/// a run that is one of many. One lane still saves the per-tick queries of [`Sim::advance`].
-pub(super) fn lane_count(robots: usize, independent: bool, one_of_many: bool) -> usize {
-    let threads = rayon::current_num_threads();
-    if !independent {
-        return 0;
+impl Lane {
+    /// Every tick of the stretch for this lane's robots, its plant stepped between; stops at a
+    /// failure.
+    fn run(&mut self, ticks: &[Tick], dt_s: f64) -> LaneRun {
+        let plant = self.plant.get_mut();
+        let row_ticks = ticks.iter().filter(|t| t.row).count();
+        let mut rows = Vec::with_capacity(self.robots.len() * row_ticks);
+        for (j, tick) in ticks.iter().enumerate() {
+            for (k, robot) in self.robots.iter_mut().enumerate() {
+                tick_robot(robot, k, plant, tick.t_s, tick.control_dt_s);
+            }
+            if let Err(PlantError::Diverged { robot, t_s, detail }) = plant.step(dt_s) {
+                let robot = self.robots.get(robot).map_or(robot, |r| r.id);
+                let e = PlantError::Diverged { robot, t_s, detail };
+                return LaneRun {
+                    rows,
+                    failed: Some((j, e)),
+                };
+            }
+            for (k, robot) in self.robots.iter_mut().enumerate() {
+                if let Some(row) = record_robot(robot, k, plant, tick.t_s, tick.row) {
+                    rows.push(row);
+                }
+            }
+        }
+        LaneRun { rows, failed: None }
     }
-    if one_of_many || threads < 2 || rayon::current_thread_index().is_some() {
-        return 1;
-    }
-    robots
-        .div_ceil(ROBOTS_PER_LANE)
-        .min(LANES_PER_THREAD * threads)
-        .max(1)
-}
-
-/// Where each of (at most) `lanes` lanes of `robots` ends: whole batches of [`ROBOTS_PER_LANE`]
-/// robots each, as even as that allows, the last lane taking what remains (6 robots in two lanes:
-/// 4 and 2, not 3 and 3, which the plant would step as a pair and one alone).
-fn lane_ends(robots: usize, lanes: usize) -> Vec<usize> {
-    let per_lane = robots
-        .div_ceil(lanes.max(1))
-        .next_multiple_of(ROBOTS_PER_LANE)
-        .max(1);
-    let mut ends: Vec<usize> = (1..)
-        .map(|k| (k * per_lane).min(robots))
-        .take_while(|&e| e < robots)
-        .collect();
-    ends.push(robots);
-    ends
 }
 
 impl Sim {
     /// Runs up to `steps` ticks (fewer at the end of the run), handing every telemetry row to
-    /// `record`, as that many [`Sim::advance`] calls would; robots that never act on one another
-    /// run in lanes on every core (see the module docs).
+    /// `record`, as that many [`Sim::advance`] calls would; lanes run side by side on every core
+    /// (see the module docs).
     pub fn advance_by(&mut self, steps: u64, record: &mut dyn FnMut(&Row)) -> Result<(), SimError> {
         let mut left = steps;
         while left > 0 && !self.is_done() {
-            let done = if self.lanes > 0 {
-                self.advance_stretch(left, record)?
-            } else {
-                0
-            };
-            if done == 0 {
-                self.advance(record)?;
-                left -= 1;
-            } else {
-                left -= done;
-            }
+            left -= self.advance_stretch(left, record)?;
         }
         Ok(())
     }
@@ -232,39 +170,23 @@ impl Sim {
         Some(s)
     }
 
-    /// Events due now, then up to `max_steps` ticks in lanes, stopping before the next event's
-    /// tick; the final row if that was the run's last tick. Returns the ticks run (0: the plant
-    /// would not split; the tick's events are done and the caller runs the tick alone).
+    /// Events due now, then up to `max_steps` (≥ 1) ticks, stopping before the next event's tick;
+    /// the final row if that was the run's last tick. Returns the ticks run.
     fn advance_stretch(
         &mut self,
         max_steps: u64,
         record: &mut dyn FnMut(&Row),
     ) -> Result<u64, SimError> {
         let dt = self.clock.dt_s;
-        let t = self.clock.time_s();
-        let robots = self.names.len();
-        let ends = lane_ends(robots, self.lanes);
-        let lanes = ends.len();
-        events_system(
-            &mut self.world,
-            self.plant.as_mut(),
-            &self.events,
-            &mut self.next_event,
-            t,
-            dt,
-        )?;
+        events_system(self, self.clock.time_s())?;
+        let reach_steps = self.regroup();
         let end = self
             .clock
             .total_steps
-            .min(self.clock.step + max_steps.min(STRETCH_STEPS));
+            .min(self.clock.step + max_steps.clamp(1, STRETCH_STEPS).min(reach_steps));
         let end = self
             .next_event_step()
             .map_or(end, |s| end.min(s.max(self.clock.step + 1)));
-        let Some(plants) = self.plant.split_independent(&ends) else {
-            // Not a plant of independent robots after all: this tick goes the usual way (its
-            // events are done).
-            return Ok(0);
-        };
         let clock_before = self.clock.clone();
         let mut ticks = Vec::with_capacity((end - self.clock.step) as usize);
         while self.clock.step < end {
@@ -277,34 +199,17 @@ impl Sim {
             });
             self.clock.step += 1;
         }
-        let mut parts: Vec<Parts> = self.queries.tick.query_mut(&mut self.world).collect();
-        parts.sort_by_key(|p| p.0.0);
-        let mut runs: Vec<Option<LaneRun>> = (0..lanes).map(|_| None).collect();
-        let mut slices = Vec::with_capacity(lanes);
-        let mut rest = &mut parts[..];
-        let mut start = 0;
-        for &e in &ends {
-            let (lane, tail) = rest.split_at_mut(e - start);
-            slices.push(lane);
-            (rest, start) = (tail, e);
-        }
-        let ticks = &ticks[..];
-        let jobs = plants.into_iter().zip(slices).zip(runs.iter_mut());
-        if lanes == 1 {
-            for ((mut plant, robots), out) in jobs {
-                *out = Some(run_lane(plant.as_mut(), robots, ticks, dt));
-            }
+        let runs: Vec<LaneRun> = if self.threads.side_by_side(self.lanes.len()) {
+            self.lanes
+                .par_iter_mut()
+                .map(|lane| lane.run(&ticks, dt))
+                .collect()
         } else {
-            rayon::scope(|scope| {
-                for ((mut plant, robots), out) in jobs {
-                    scope.spawn(move |_| {
-                        *out = Some(run_lane_owned(plant.as_mut(), robots, ticks, dt))
-                    });
-                }
-            });
-        }
-        drop(parts);
-        let runs: Vec<LaneRun> = runs.into_iter().flatten().collect();
+            self.lanes
+                .iter_mut()
+                .map(|lane| lane.run(&ticks, dt))
+                .collect()
+        };
         // The first failure in time, the lowest robot at that tick: where one thread would stop.
         let failed = runs
             .iter()
@@ -314,20 +219,7 @@ impl Sim {
                 (*tick, *robot)
             });
         let completed = failed.map_or(ticks.len(), |(tick, _)| *tick);
-        let mut cursors = vec![0; runs.len()];
-        for tick in &ticks[..completed] {
-            if !tick.row {
-                continue;
-            }
-            for (k, run) in runs.iter().enumerate() {
-                let n = ends[k] - if k == 0 { 0 } else { ends[k - 1] };
-                for row in &run.rows[cursors[k]..cursors[k] + n] {
-                    record(row);
-                }
-                cursors[k] += n;
-            }
-        }
-        self.plant.advance_clock(completed as u64, dt);
+        self.hand_over_rows(&runs, &ticks[..completed], record);
         if let Some((tick, e)) = failed {
             // The clock as one thread leaves it: the failed tick's countdowns taken, not its step.
             self.clock = clock_before;
@@ -342,62 +234,46 @@ impl Sim {
                 detail,
             });
         }
-        if self.clock.step >= self.clock.total_steps {
-            let (w, q) = (&mut self.world, &mut self.queries);
-            let t = self.clock.time_s();
-            before_step(&mut q.tick, w, self.plant.as_mut(), t, None);
-            record_system(&mut q.record, w, self.plant.as_ref(), t, Some(record));
+        if self.is_done() {
+            self.final_row(record);
         }
         Ok(completed as u64)
     }
-}
 
-/// A lane's stretch: every tick for its robots, its plant stepped between; stops at a failure.
-fn run_lane(plant: &mut dyn Plant, robots: &mut [Parts], ticks: &[Tick], dt_s: f64) -> LaneRun {
-    let rows_per_tick = robots.len();
-    let row_ticks = ticks.iter().filter(|t| t.row).count();
-    let mut rows = Vec::with_capacity(rows_per_tick * row_ticks);
-    for (j, tick) in ticks.iter().enumerate() {
-        for (id, drive, tracking, sensed, log) in robots.iter_mut() {
-            tick_robot(
-                id,
-                drive,
-                tracking,
-                sensed,
-                log,
-                plant,
-                tick.t_s,
-                tick.control_dt_s,
-            );
-        }
-        if let Err(e) = plant.step(dt_s) {
-            return LaneRun {
-                rows,
-                failed: Some((j, e)),
-            };
-        }
-        for (id, drive, tracking, sensed, log) in robots.iter_mut() {
-            if let Some(row) =
-                record_robot(id, drive, tracking, sensed, log, plant, tick.t_s, tick.row)
-            {
-                rows.push(row);
+    /// The lanes' rows of `ticks` to `record`, tick by tick and in scene order within a tick.
+    fn hand_over_rows(&self, runs: &[LaneRun], ticks: &[Tick], record: &mut dyn FnMut(&Row)) {
+        let in_order = self.at.windows(2).all(|w| w[0] < w[1]);
+        let mut cursors = vec![0; runs.len()];
+        let mut tick_rows: Vec<Row> = Vec::with_capacity(self.at.len());
+        for _ in ticks.iter().filter(|t| t.row) {
+            tick_rows.clear();
+            for ((run, lane), cursor) in runs.iter().zip(&self.lanes).zip(&mut cursors) {
+                let n = lane.robots.len();
+                tick_rows.extend_from_slice(&run.rows[*cursor..*cursor + n]);
+                *cursor += n;
+            }
+            if !in_order {
+                tick_rows.sort_by_key(|r| r.robot);
+            }
+            for row in &tick_rows {
+                record(row);
             }
         }
     }
-    LaneRun { rows, failed: None }
-}
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn lanes_hold_whole_batches_of_robots() {
-        assert_eq!(super::lane_ends(8, 2), [4, 8]);
-        assert_eq!(super::lane_ends(6, 2), [4, 6]);
-        assert_eq!(super::lane_ends(9, 3), [4, 8, 9]);
-        assert_eq!(super::lane_ends(3, 1), [3]);
-        assert_eq!(super::lane_ends(1, 1), [1]);
-        // More lanes than whole batches fill: fewer lanes, none empty.
-        assert_eq!(super::lane_ends(130, 32).len(), 17);
-        assert_eq!(super::lane_ends(130, 32).last(), Some(&130));
+    /// After the last step: the robots sensed once more and a row of each at the end time.
+    fn final_row(&mut self, record: &mut dyn FnMut(&Row)) {
+        let t = self.clock.time_s();
+        for lane in &mut self.lanes {
+            for (k, robot) in lane.robots.iter_mut().enumerate() {
+                tick_robot(robot, k, lane.plant.get_mut(), t, None);
+            }
+        }
+        for i in 0..self.at.len() {
+            let (robot, plant, k) = self.robot_mut(i);
+            if let Some(row) = record_robot(robot, k, plant, t, true) {
+                record(&row);
+            }
+        }
     }
 }

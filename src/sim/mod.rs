@@ -2,32 +2,39 @@
 //! advanced in fixed steps by systems run in the order of DESIGN.md:
 //! events → sense → reference → control → actuate → step → record.
 //!
-//! Robots are entities of an ECS world (hecs), each system is one function over their components;
-//! the plant, the clock and the event queue are the world's resources, held beside it. Every front
-//! end (CLI, tests, benchmarks) drives this `Sim`. It owns time, events, the zero-order hold of the
-//! controllers and the metrics; the plant owns the physics.
+//! Robots are entities (`robot`: one struct of components each), each system is one function over
+//! a robot's components (`systems`). The robots live in lanes, each with the plant that holds
+//! exactly its robots; `lanes` runs stretches of ticks, lanes side by side on every core where
+//! there are several, and is the one place that decides so. Every front end (CLI, tests,
+//! benchmarks) drives this `Sim`. It owns time, events, the zero-order hold of the controllers and
+//! the metrics; the plants own the physics.
 
 mod actions;
 mod build;
+mod groups;
 mod lanes;
+mod robot;
 mod snapshots;
 mod systems;
 mod views;
 
 pub use build::{MAX_ESTIMATED_S, MAX_STEPS};
+pub use lanes::one_of_many;
 pub use views::{RobotBrief, RobotView, Row};
 
+use groups::Regroup;
+use lanes::{Lane, LanePlant, Threads};
+use robot::*;
 use systems::*;
 
 use crate::control::{ControlInput, ControlOutput, Controller};
 use crate::metrics::{Accumulator, RobotSummary, Summary, distance_to_segment};
-use crate::plant::{AnalyticPlant, Plant, PlantError, RapierPlant, RobotState};
-use crate::reference::{Path, PathError, RefSample, Reference};
+use crate::plant::{Plant, PlantError, RobotState};
+use crate::reference::{Path, PathError, Reference};
 use crate::robot::{RobotParams, Vec3, wrap_angle};
 use crate::scene::{ActionSpec, PlantSpec, Scene, build_controller};
 use crate::sensor::Sensor;
 use crate::snapshot::{RobotSnapshot, Snapshot};
-use hecs::{PreparedQuery, World};
 
 /// Which plant to run a scene on (the CLI's `--plant`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -79,107 +86,29 @@ pub enum SimError {
     },
 }
 
-// Components of a robot entity. Every robot has all of them; `RobotId` is its index in the plant.
-
-/// Index of the robot in the plant and in telemetry.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-struct RobotId(usize);
-
-struct Name(String);
-
-/// The controller and the voltages it holds until its next tick.
-struct Drive {
-    controller: Box<dyn Controller>,
-    output: ControlOutput,
-    /// The robot's supply (V), for PWM quantisation.
-    voltage_limit_v: f64,
-    /// Its friction factor drawn from `realism.friction_scale`, for friction set by events too.
-    friction_scale: f64,
-    /// The payloads put on it (kg, kg·m²), last on last: what `RemovePayload` takes off.
-    payloads: Vec<(f64, f64)>,
-}
-
-/// What the robot follows: its reference, and for pose goals the goal (settling) and the start–goal
-/// segment (straightness).
-struct Tracking {
-    reference: Reference,
-    /// The scene's own reference, to go back to after the user drove the robot by hand.
-    scene_reference: Reference,
-    goal: Option<Vec3>,
-    segment: Option<([f64; 2], [f64; 2])>,
-}
-
-/// The robot's sensor, and this tick's true and measured state and reference.
-struct Sensed {
-    sensor: Sensor,
-    /// The plant's state: what the figures judge.
-    state: RobotState,
-    /// What the sensor reports: what the controller sees.
-    measured: RobotState,
-    reference: RefSample,
-    height_m: Option<f64>,
-    /// Seeded imperfections between the plant and the controller, if the scene asks for any.
-    realism: Option<crate::realism::Realism>,
-}
-
-/// What the run leaves behind: the figures, and the points the robot (and its estimate) passed,
-/// one per telemetry tick, for snapshots. One component with the sensor's in `Sensed`, so that
-/// the per-tick queries stay short: hecs checks a query's borrows pairwise on every call.
-struct Log {
-    metrics: Accumulator,
-    trail: Vec<[f64; 2]>,
-    measured_trail: Vec<[f64; 2]>,
-    /// Which recorded ticks the trails keep (they stay under MAX_TRAIL_POINTS).
-    trail_keep: crate::thin::Keep,
-}
-
-/// The most points a robot's trail holds; longer runs keep evenly spaced ones.
-const MAX_TRAIL_POINTS: usize = 1 << 20;
-
 struct Event {
     at_s: f64,
     robot: Option<usize>,
     action: ActionSpec,
 }
 
-/// A running scene: an ECS world of robot entities, the plant, the clock and the event queue.
+/// A running scene: its robots in lanes (each lane the robots of one plant, see `lanes`), the
+/// clock and the event queue.
 pub struct Sim {
     scene_name: String,
     seed: u64,
-    world: World,
+    lanes: Vec<Lane>,
+    /// Where robot i is: (lane, index in the lane and in the lane's plant).
+    at: Vec<(usize, usize)>,
     names: Vec<String>,
-    plant: Box<dyn Plant>,
     events: Vec<Event>,
     next_event: usize,
     clock: Clock,
-    queries: Queries,
-    /// Lanes a stretch of ticks runs the robots in (`lanes`): 0 for none (tick by tick), 1 for
-    /// one on the calling thread.
-    lanes: usize,
+    /// How the lanes may run (`lanes::Threads`).
+    threads: Threads,
+    /// For robots that can collide: how their lanes follow them (`groups`).
+    regroup: Option<Regroup>,
 }
-
-/// The systems' queries, prepared once: hecs then skips matching archetypes on every tick, which
-/// costs more than the analytic plant's whole step.
-#[derive(Default)]
-struct Queries {
-    tick: TickQuery,
-    record: RecordQuery,
-}
-
-// SAFETY: hecs leaves `PreparedQuery` !Send only because it caches raw pointers into the archetypes
-// of the world it last ran on. Here that world is the `Sim`'s own, moved with it, and a prepared
-// query revalidates its cache against the world it is given (id and archetype generation) before
-// use; nothing in it is tied to a thread. Without this a `Sim` could not step on a worker thread
-// (vectorised environments, the Python bindings releasing the interpreter).
-unsafe impl Send for Queries {}
-
-type TickQuery = PreparedQuery<(
-    &'static RobotId,
-    &'static mut Drive,
-    &'static mut Tracking,
-    &'static mut Sensed,
-    &'static mut Log,
-)>;
 
 /// Points of the reference drawn in a snapshot.
 const REFERENCE_PATH_POINTS: usize = 400;
@@ -226,20 +155,6 @@ impl Clock {
     }
 }
 
-thread_local! {
-    static ONE_OF_MANY: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-/// Runs `f`, in which the Sims built step all their robots on the calling thread: for runs that
-/// are one of many running side by side (a sweep's runs in worker processes), which would
-/// otherwise each start threads of their own. Telemetry is the same either way.
-pub fn one_of_many<R>(f: impl FnOnce() -> R) -> R {
-    let before = ONE_OF_MANY.replace(true);
-    let r = f();
-    ONE_OF_MANY.set(before);
-    r
-}
-
 impl Sim {
     /// Simulated time now (s).
     pub fn time_s(&self) -> f64 {
@@ -259,6 +174,47 @@ impl Sim {
         self.names.iter().map(String::as_str).collect()
     }
 
+    /// Robot `i` (its index in the scene).
+    fn robot(&self, i: usize) -> &Robot {
+        let (lane, k) = self.at[i];
+        &self.lanes[lane].robots[k]
+    }
+
+    /// Robot `i`, the plant that holds it, and its index there.
+    fn robot_mut(&mut self, i: usize) -> (&mut Robot, &mut dyn Plant, usize) {
+        let (lane, k) = self.at[i];
+        let lane = &mut self.lanes[lane];
+        (&mut lane.robots[k], lane.plant.get_mut(), k)
+    }
+
+    /// The plant that holds robot `i`, and the robot's index in it (for tests and cross-checks:
+    /// robots that step apart are held by plants of their own).
+    pub fn plant_of(&self, i: usize) -> (&dyn Plant, usize) {
+        let (lane, k) = self.at[i];
+        (self.lanes[lane].plant.get(), k)
+    }
+
+    /// Which robots step together now, lane by lane (their scene indices): robots in different
+    /// lanes cannot act on one another before the lanes change, and lanes run side by side.
+    pub fn lanes(&self) -> Vec<Vec<usize>> {
+        self.lanes
+            .iter()
+            .map(|l| l.robots.iter().map(|r| r.id).collect())
+            .collect()
+    }
+
+    /// Every robot in scene order.
+    fn robots(&self) -> impl Iterator<Item = &Robot> {
+        (0..self.at.len()).map(|i| self.robot(i))
+    }
+
+    fn index_of(&self, name: &str) -> Result<usize, SimError> {
+        self.names
+            .iter()
+            .position(|n| n == name)
+            .ok_or_else(|| SimError::UnknownRobot(name.to_string()))
+    }
+
     /// Replaces the controller of the robot named `name`: how a user's own law (any
     /// [`Controller`]) drives a scene's robot. Takes effect from the next control tick.
     pub fn set_controller(
@@ -266,26 +222,17 @@ impl Sim {
         name: &str,
         controller: Box<dyn Controller>,
     ) -> Result<(), SimError> {
-        let mut controller = Some(controller);
+        let i = self.index_of(name)?;
         // A user's law may not be safe to call from several threads at once (a Python function
-        // takes the interpreter's lock), and its errors are looked at after each tick: such runs
-        // go tick by tick.
-        self.lanes = 0;
-        for (n, drive) in self.world.query_mut::<(&Name, &mut Drive)>() {
-            if n.0 == name
-                && let Some(c) = controller.take()
-            {
-                // The PWM steps follow the new controller's supply (a limit changed in the panel).
-                if let Some(limit_v) = c.voltage_limit_v() {
-                    drive.voltage_limit_v = limit_v;
-                }
-                drive.controller = c;
-            }
+        // takes the interpreter's lock), and its errors are looked at after each tick.
+        self.threads = Threads::CallingThread;
+        let (robot, ..) = self.robot_mut(i);
+        // The PWM steps follow the new controller's supply (a limit changed in the panel).
+        if let Some(limit_v) = controller.voltage_limit_v() {
+            robot.drive.voltage_limit_v = limit_v;
         }
-        match controller {
-            None => Ok(()),
-            Some(_) => Err(SimError::UnknownRobot(name.to_string())),
-        }
+        robot.drive.controller = controller;
+        Ok(())
     }
 
     /// Makes `action` happen to the robot named `robot` (every robot: `None`) at the next tick, as
@@ -297,15 +244,7 @@ impl Sim {
     /// robot that carries none, a NaN or a negative friction is refused ([`SimError::Refused`]),
     /// and nothing happens.
     pub fn schedule(&mut self, robot: Option<&str>, action: ActionSpec) -> Result<(), SimError> {
-        let index = match robot {
-            None => None,
-            Some(n) => Some(
-                self.names
-                    .iter()
-                    .position(|m| m == n)
-                    .ok_or_else(|| SimError::UnknownRobot(n.to_string()))?,
-            ),
-        };
+        let index = robot.map(|n| self.index_of(n)).transpose()?;
         self.check_action(index, &action)?;
         self.events.insert(
             self.next_event,
@@ -331,101 +270,93 @@ impl Sim {
         horizon_s: f64,
     ) -> Result<(), SimError> {
         let t = self.time_s();
-        let mut found = false;
-        let plant = &self.plant;
-        for (id, n, tracking, drive, params) in
-            self.world
-                .query_mut::<(&RobotId, &Name, &mut Tracking, &mut Drive, &RobotParams)>()
-        {
-            if n.0 != name {
-                continue;
+        let i = self.index_of(name)?;
+        let (robot, plant, k) = self.robot_mut(i);
+        let (tracking, drive) = (&mut robot.tracking, &mut robot.drive);
+        // What the robot can do now: its true mass (payloads included) and friction.
+        let (mass_kg, inertia_kg_m2) = plant.mass_properties(k);
+        let now_params = RobotParams {
+            mass_kg,
+            inertia_kg_m2,
+            ..robot.params
+        };
+        let theta = plant.state(k).pose.z;
+        let now = match &tracking.reference {
+            Reference::Teleop(tp) => **tp,
+            other => {
+                // Take over from wherever the reference is, at rest.
+                drive.controller.on_new_reference();
+                tracking.goal = None;
+                tracking.segment = None;
+                crate::reference::Teleop::hold(t, other.sample(t).z)
             }
-            found = true;
-            // What the robot can do now: its true mass (payloads included) and friction.
-            let (mass_kg, inertia_kg_m2) = plant.mass_properties(id.0);
-            let now_params = RobotParams {
-                mass_kg,
-                inertia_kg_m2,
-                ..*params
-            };
-            let theta = plant.state(id.0).pose.z;
-            let now = match &tracking.reference {
-                Reference::Teleop(tp) => **tp,
-                other => {
-                    // Take over from wherever the reference is, at rest.
-                    drive.controller.on_new_reference();
-                    tracking.goal = None;
-                    tracking.segment = None;
-                    crate::reference::Teleop::hold(t, other.sample(t).z)
-                }
-            };
-            // The acceleration this stretch would ask, scaled with the speed to what the motors
-            // can give; its size becomes the stretch's limit, so it is asked exactly.
-            let friction = plant.friction(id.0);
-            let v_now = now.sample(t).dz;
-            let (v_cmd, _) = crate::plant::reach::feasible_drive(
-                &now_params,
-                friction,
-                theta,
-                v_cmd,
-                v_now,
-                Vec3::zeros(),
-            );
-            let planned = (v_cmd - v_now) / horizon_s.max(1e-3);
-            let planned = planned.zip_map(&accel, |a, lim| a.clamp(-lim, lim));
-            let (_, feasible) = crate::plant::reach::feasible_drive(
-                &now_params,
-                friction,
-                theta,
-                Vec3::zeros(),
-                v_now,
-                planned,
-            );
-            tracking.reference =
-                Reference::Teleop(Box::new(now.steer(t, v_cmd, feasible.abs(), horizon_s)));
-        }
-        if found {
-            Ok(())
-        } else {
-            Err(SimError::UnknownRobot(name.to_string()))
-        }
+        };
+        // The acceleration this stretch would ask, scaled with the speed to what the motors
+        // can give; its size becomes the stretch's limit, so it is asked exactly.
+        let friction = plant.friction(k);
+        let v_now = now.sample(t).dz;
+        let (v_cmd, _) = crate::plant::reach::feasible_drive(
+            &now_params,
+            friction,
+            theta,
+            v_cmd,
+            v_now,
+            Vec3::zeros(),
+        );
+        let planned = (v_cmd - v_now) / horizon_s.max(1e-3);
+        let planned = planned.zip_map(&accel, |a, lim| a.clamp(-lim, lim));
+        let (_, feasible) = crate::plant::reach::feasible_drive(
+            &now_params,
+            friction,
+            theta,
+            Vec3::zeros(),
+            v_now,
+            planned,
+        );
+        tracking.reference =
+            Reference::Teleop(Box::new(now.steer(t, v_cmd, feasible.abs(), horizon_s)));
+        Ok(())
     }
 
     /// Gives the robot named `name` back its scene reference (the one it had at the start; events
     /// since then are not replayed), from the next tick.
     pub fn restore_reference(&mut self, name: &str) -> Result<(), SimError> {
-        let mut found = false;
-        for (n, tracking, drive) in self.world.query_mut::<(&Name, &mut Tracking, &mut Drive)>() {
-            if n.0 == name {
-                found = true;
-                drive.controller.on_new_reference();
-                tracking.reference = tracking.scene_reference.clone();
-                tracking.goal = tracking.reference.goal();
-                tracking.segment = None;
-            }
-        }
-        if found {
-            Ok(())
-        } else {
-            Err(SimError::UnknownRobot(name.to_string()))
-        }
+        let i = self.index_of(name)?;
+        let (robot, ..) = self.robot_mut(i);
+        robot.drive.controller.on_new_reference();
+        let tracking = &mut robot.tracking;
+        tracking.reference = tracking.scene_reference.clone();
+        tracking.goal = tracking.reference.goal();
+        tracking.segment = None;
+        Ok(())
     }
 
     /// Replaces the ground's friction patches (ice, carpet) from the next step; false when the
     /// plant has none (the analytic plant).
     pub fn set_zones(&mut self, zones: Vec<crate::plant::Zone>) -> bool {
-        self.plant.set_zones(zones)
+        // Every lane's plant gets them, whatever the first says.
+        let taken: Vec<bool> = self
+            .lanes
+            .iter_mut()
+            .map(|l| l.plant.get_mut().set_zones(zones.clone()))
+            .collect();
+        taken.iter().all(|&t| t)
     }
 
     /// Every contact on every robot after the last step and the force it carried (empty on the
     /// analytic plant, which has no contact geometry).
     pub fn contacts(&self) -> Vec<crate::plant::ContactMark> {
-        self.plant.contacts()
+        self.lanes
+            .iter()
+            .flat_map(|l| l.plant.get().contacts())
+            .collect()
     }
 
     /// The ground's friction patches now.
     pub fn zones(&self) -> Vec<crate::plant::Zone> {
-        self.plant.zones()
+        self.lanes
+            .first()
+            .map_or_else(Vec::new, |l| l.plant.get().zones())
     }
 
     /// The run's length (s).
@@ -435,19 +366,7 @@ impl Sim {
 
     /// Each robot's parameters, in robot order.
     pub fn robot_params(&self) -> Vec<RobotParams> {
-        let mut v: Vec<(usize, RobotParams)> = self
-            .world
-            .query::<(&RobotId, &RobotParams)>()
-            .iter()
-            .map(|(id, p)| (id.0, *p))
-            .collect();
-        v.sort_by_key(|(i, _)| *i);
-        v.into_iter().map(|(_, p)| p).collect()
-    }
-
-    /// The plant (for tests and cross-checks).
-    pub fn plant(&self) -> &dyn Plant {
-        self.plant.as_ref()
+        self.robots().map(|r| r.params).collect()
     }
 
     /// Runs to the end, handing every telemetry row to `record`.
@@ -458,37 +377,6 @@ impl Sim {
     /// One tick: events → sense → reference → control → actuate → step → record. After the last
     /// step the robots are sensed once more and a final row at the end time is recorded.
     pub fn advance(&mut self, record: &mut dyn FnMut(&Row)) -> Result<(), SimError> {
-        if self.is_done() {
-            return Ok(());
-        }
-        let t = self.clock.time_s();
-        let (control_tick, record_tick) = self.clock.ticks();
-        events_system(
-            &mut self.world,
-            self.plant.as_mut(),
-            &self.events,
-            &mut self.next_event,
-            t,
-            self.clock.dt_s,
-        )?;
-        let (w, q) = (&mut self.world, &mut self.queries);
-        let control_dt =
-            control_tick.then_some(self.clock.steps_per_control as f64 * self.clock.dt_s);
-        before_step(&mut q.tick, w, self.plant.as_mut(), t, control_dt);
-        step_system(self.plant.as_mut(), &self.names, self.clock.dt_s)?;
-        self.clock.step += 1;
-        record_system(
-            &mut q.record,
-            w,
-            self.plant.as_ref(),
-            t,
-            record_tick.then_some(record),
-        );
-        if self.clock.step >= self.clock.total_steps {
-            let t = self.clock.time_s();
-            before_step(&mut q.tick, w, self.plant.as_mut(), t, None);
-            record_system(&mut q.record, w, self.plant.as_ref(), t, Some(record));
-        }
-        Ok(())
+        self.advance_by(1, record)
     }
 }

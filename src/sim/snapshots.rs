@@ -8,22 +8,23 @@ impl Sim {
     /// voltages it holds and its estimates. What bindings and learning environments read each tick.
     pub fn robot_view(&self, index: usize) -> Option<RobotView> {
         let t = self.time_s();
-        let mut q = self.world.query::<(&RobotId, &Sensed, &Tracking, &Drive)>();
-        q.iter()
-            .find(|(id, ..)| id.0 == index)
-            .map(|(id, sensed, tracking, drive)| {
-                let (mass_kg, inertia_kg_m2) = self.plant.mass_properties(id.0);
-                RobotView {
-                    state: self.plant.state(id.0),
-                    measured: sensed.measured,
-                    reference: tracking.reference.sample(t),
-                    output: drive.output,
-                    estimates: drive.controller.estimates(),
-                    friction_hat_n: drive.controller.friction_estimates(),
-                    mass_kg,
-                    inertia_kg_m2,
-                }
-            })
+        if index >= self.at.len() {
+            return None;
+        }
+        let robot = self.robot(index);
+        let (plant, k) = self.plant_of(index);
+        let (mass_kg, inertia_kg_m2) = plant.mass_properties(k);
+        let drive = &robot.drive;
+        Some(RobotView {
+            state: plant.state(k),
+            measured: robot.sensed.measured,
+            reference: robot.tracking.reference.sample(t),
+            output: drive.output,
+            estimates: drive.controller.estimates(),
+            friction_hat_n: drive.controller.friction_estimates(),
+            mass_kg,
+            inertia_kg_m2,
+        })
     }
 
     /// The index of the robot named `name` (its column in telemetry, its place in the plant).
@@ -34,22 +35,18 @@ impl Sim {
     /// A quick look at one robot, without copying its trails as `snapshot` does.
     pub fn snapshot_robot(&self, name: &str) -> Option<RobotBrief> {
         let t = self.time_s();
-        let mut q = self
-            .world
-            .query::<(&RobotId, &Name, &Sensed, &Tracking, &Drive)>();
-        q.iter()
-            .find(|(_, n, ..)| n.0 == name)
-            .map(|(id, _, sensed, tracking, drive)| {
-                let r = tracking.reference.sample(t);
-                RobotBrief {
-                    pose: sensed.state.pose.into(),
-                    reference_speed: r.dz.norm(),
-                    reference_pose: r.z.into(),
-                    twist: sensed.state.twist.into(),
-                    mass_kg: self.plant.mass_properties(id.0).0,
-                    estimates: drive.controller.estimates(),
-                }
-            })
+        let i = self.robot_index(name)?;
+        let robot = self.robot(i);
+        let (plant, k) = self.plant_of(i);
+        let r = robot.tracking.reference.sample(t);
+        Some(RobotBrief {
+            pose: robot.sensed.state.pose.into(),
+            reference_speed: r.dz.norm(),
+            reference_pose: r.z.into(),
+            twist: robot.sensed.state.twist.into(),
+            mass_kg: plant.mass_properties(k).0,
+            estimates: robot.drive.controller.estimates(),
+        })
     }
 
     /// A plain-data picture of the scene now, for renderers.
@@ -72,31 +69,25 @@ impl Sim {
             (now - REFERENCE_WINDOW_S).max(0.0),
             (now + REFERENCE_WINDOW_S).min(duration_s),
         );
-        let mut robots: Vec<(usize, RobotSnapshot)> = self
-            .world
-            .query::<(
-                &RobotId,
-                &Name,
-                &Drive,
-                &Tracking,
-                &Sensed,
-                &Log,
-                &RobotParams,
-            )>()
-            .iter()
-            .map(|(id, name, drive, tracking, sensed, log, params)| {
+        let robots: Vec<RobotSnapshot> = self
+            .robots()
+            .map(|robot| {
+                let (plant, k) = self.plant_of(robot.id);
+                let (drive, tracking, sensed, log) =
+                    (&robot.drive, &robot.tracking, &robot.sensed, &robot.log);
+                let params = &robot.params;
                 let (state, measured) = (sensed.state, sensed.measured);
                 let differs = paths && log.measured_trail != log.trail;
-                let snap = RobotSnapshot {
-                    name: name.0.clone(),
+                RobotSnapshot {
+                    name: robot.name.clone(),
                     pose: state.pose.into(),
                     measured_pose: measured.pose.into(),
                     chassis_height_m: sensed.height_m,
                     base_radius_m: params.base_radius_m,
                     wheel_radius_m: params.wheel_radius_m,
-                    wheel_angles_rad: self.plant.wheel_angles_rad(id.0),
-                    roller_angles_rad: self.plant.roller_angles_rad(id.0),
-                    roller_layout: self.plant.roller_layout(id.0),
+                    wheel_angles_rad: plant.wheel_angles_rad(k),
+                    roller_angles_rad: plant.roller_angles_rad(k),
+                    roller_layout: plant.roller_layout(k),
                     reference_pose: sensed.reference.z.into(),
                     goal: tracking.goal.map(Into::into),
                     trail: if paths { log.trail.clone() } else { Vec::new() },
@@ -124,19 +115,20 @@ impl Sim {
                             .collect()
                     },
                     estimates: drive.controller.estimates(),
-                    mass_kg: self.plant.mass_properties(id.0).0,
-                    payloads: self.plant.payloads(id.0),
-                };
-                (id.0, snap)
+                    mass_kg: plant.mass_properties(k).0,
+                    payloads: plant.payloads(k),
+                }
             })
             .collect();
-        robots.sort_by_key(|(i, _)| *i);
         Snapshot {
             t_s: self.time_s(),
-            plant: self.plant.name().to_string(),
-            robots: robots.into_iter().map(|(_, r)| r).collect(),
-            zones: self.plant.zones(),
-            obstacles: self.plant.obstacles(),
+            plant: self.plant_name().to_string(),
+            robots,
+            zones: self.zones(),
+            obstacles: self
+                .lanes
+                .first()
+                .map_or_else(Vec::new, |l| l.plant.get().obstacles()),
         }
     }
 
@@ -147,9 +139,9 @@ impl Sim {
         let mut snap = self.snapshot();
         let duration_s = self.clock.total_steps as f64 * self.clock.dt_s;
         let n = 4 * REFERENCE_PATH_POINTS;
-        let mut q = self.world.query::<(&RobotId, &Tracking)>();
-        for (id, tracking) in q.iter() {
-            let Some(r) = snap.robots.get_mut(id.0) else {
+        for robot in self.robots() {
+            let tracking = &robot.tracking;
+            let Some(r) = snap.robots.get_mut(robot.id) else {
                 continue;
             };
             if matches!(tracking.reference, Reference::Teleop(_)) {
@@ -181,7 +173,7 @@ impl Sim {
                 .collect();
             r.trail.extend(reach);
             for e in &self.events {
-                if e.robot.is_some_and(|i| i != id.0) {
+                if e.robot.is_some_and(|i| i != robot.id) {
                     continue;
                 }
                 match &e.action {
@@ -198,37 +190,42 @@ impl Sim {
 
     /// The figures so far; `wall_time_s` is the caller's measurement.
     pub fn summary(&self, wall_time_s: f64) -> Summary {
-        let mut robots: Vec<(usize, RobotSummary)> = self
-            .world
-            .query::<(&RobotId, &Name, &Drive, &Log)>()
-            .iter()
-            .map(|(id, name, drive, log)| {
+        let robots: Vec<RobotSummary> = self
+            .robots()
+            .map(|robot| {
+                let drive = &robot.drive;
                 let est = drive.controller.estimates();
-                let (mass_kg, inertia_kg_m2) = self.plant.mass_properties(id.0);
-                let summary = RobotSummary {
-                    name: name.0.clone(),
+                let (plant, k) = self.plant_of(robot.id);
+                let (mass_kg, inertia_kg_m2) = plant.mass_properties(k);
+                RobotSummary {
+                    name: robot.name.clone(),
                     controller: drive.controller.kind().to_string(),
-                    figures: log.metrics.figures(),
+                    figures: robot.log.metrics.figures(),
                     m_hat: est.map(|e| e.m_hat_kg),
                     j_hat: est.map(|e| e.j_hat_kg_m2),
                     k_hat: est.map(|e| e.k_hat_n),
                     mass_kg,
                     inertia_kg_m2,
-                };
-                (id.0, summary)
+                }
             })
             .collect();
-        robots.sort_by_key(|(i, _)| *i);
         Summary {
             scene: self.scene_name.clone(),
-            plant: self.plant.name().to_string(),
+            plant: self.plant_name().to_string(),
             sim_time_s: self.time_s(),
             steps: self.clock.step,
             wall_time_s,
             seed: self.seed,
             dt_s: self.clock.dt_s,
             control_rate_hz: self.clock.control_rate_hz,
-            robots: robots.into_iter().map(|(_, r)| r).collect(),
+            robots,
         }
+    }
+
+    /// The plant's name ("analytic", "rapier").
+    pub fn plant_name(&self) -> &'static str {
+        self.lanes
+            .first()
+            .map_or("analytic", |l| l.plant.get().name())
     }
 }

@@ -1,89 +1,80 @@
-//! The systems `Sim::advance` runs each tick, one function each, in order: events → sense →
-//! reference → control → actuate → step → record. They see components and the plant, never the
-//! `Sim` itself.
+//! The systems a tick runs, one function each, in order: events → sense → reference → control →
+//! actuate → step (the lane's plant, `lanes`) → record. They see a robot's components and the
+//! plant that holds it; only `events_system` sees the `Sim` (an event may be for every robot).
 
 use super::*;
 
-/// Scene events due by `t`: payloads, friction changes, pushes, new goals.
-pub(super) fn events_system(
-    world: &mut World,
-    plant: &mut dyn Plant,
-    events: &[Event],
-    next: &mut usize,
-    t: f64,
-    dt_s: f64,
-) -> Result<(), SimError> {
-    while let Some(e) = events.get(*next) {
+/// Scene events due by `t`: payloads, friction changes, pushes, new goals. Robots are visited in
+/// scene order (an event for every robot that fails names the first).
+pub(super) fn events_system(sim: &mut Sim, t: f64) -> Result<(), SimError> {
+    let dt_s = sim.clock.dt_s;
+    while let Some(e) = sim.events.get(sim.next_event) {
         if e.at_s > t + 0.5 * dt_s {
             break;
         }
-        for (id, name, drive, tracking) in
-            world.query_mut::<(&RobotId, &Name, &mut Drive, &mut Tracking)>()
-        {
-            let i = id.0;
-            if e.robot.is_some_and(|r| r != i) {
+        let (target, action) = (e.robot, e.action.clone());
+        for i in 0..sim.at.len() {
+            if target.is_some_and(|r| r != i) {
                 continue;
             }
-            let (m, j) = plant.mass_properties(i);
-            match &e.action {
-                ActionSpec::SetMass(v) => plant.set_mass_properties(i, *v, j),
-                ActionSpec::SetInertia(v) => plant.set_mass_properties(i, m, *v),
-                ActionSpec::AddPayload {
-                    mass_kg,
-                    inertia_kg_m2,
-                } => {
-                    crate::scene::MassBook::track_payload(
-                        &mut drive.payloads,
-                        *mass_kg,
-                        *inertia_kg_m2,
-                    );
-                    plant.add_payload(i, *mass_kg, *inertia_kg_m2)
-                }
-                ActionSpec::RemovePayload => {
-                    if let Some((m, j)) = drive.payloads.pop() {
-                        plant.add_payload(i, -m, -j);
-                    }
-                }
-                ActionSpec::SetFriction(f) => {
-                    plant.set_friction(i, f.to_friction().scaled(drive.friction_scale))
-                }
-                ActionSpec::Push { impulse_n_s } => {
-                    plant.apply_impulse(i, [impulse_n_s.0, impulse_n_s.1])
-                }
-                ActionSpec::NewGoal { pose, limits } => new_path(
-                    tracking,
-                    drive,
-                    plant,
-                    i,
-                    &name.0,
-                    t,
-                    &[pose.to_vec()],
-                    limits,
-                )?,
-                ActionSpec::NewPath { poses, limits } => {
-                    let poses: Vec<Vec3> = poses.iter().map(|p| p.to_vec()).collect();
-                    new_path(tracking, drive, plant, i, &name.0, t, &poses, limits)?
-                }
+            let (robot, plant, k) = sim.robot_mut(i);
+            apply_action(robot, plant, k, &action, t)?;
+        }
+        sim.next_event += 1;
+    }
+    Ok(())
+}
+
+/// One robot's share of an event: `plant` holds it as robot `k`.
+fn apply_action(
+    robot: &mut Robot,
+    plant: &mut dyn Plant,
+    k: usize,
+    action: &ActionSpec,
+    t: f64,
+) -> Result<(), SimError> {
+    let (m, j) = plant.mass_properties(k);
+    let drive = &mut robot.drive;
+    match action {
+        ActionSpec::SetMass(v) => plant.set_mass_properties(k, *v, j),
+        ActionSpec::SetInertia(v) => plant.set_mass_properties(k, m, *v),
+        ActionSpec::AddPayload {
+            mass_kg,
+            inertia_kg_m2,
+        } => {
+            crate::scene::MassBook::track_payload(&mut drive.payloads, *mass_kg, *inertia_kg_m2);
+            plant.add_payload(k, *mass_kg, *inertia_kg_m2)
+        }
+        ActionSpec::RemovePayload => {
+            if let Some((m, j)) = drive.payloads.pop() {
+                plant.add_payload(k, -m, -j);
             }
         }
-        *next += 1;
+        ActionSpec::SetFriction(f) => {
+            plant.set_friction(k, f.to_friction().scaled(drive.friction_scale))
+        }
+        ActionSpec::Push { impulse_n_s } => plant.apply_impulse(k, [impulse_n_s.0, impulse_n_s.1]),
+        ActionSpec::NewGoal { pose, limits } => {
+            new_path(robot, plant.state(k).pose, t, &[pose.to_vec()], limits)?
+        }
+        ActionSpec::NewPath { poses, limits } => {
+            let poses: Vec<Vec3> = poses.iter().map(|p| p.to_vec()).collect();
+            new_path(robot, plant.state(k).pose, t, &poses, limits)?
+        }
     }
     Ok(())
 }
 
 /// A robot's new reference from its current reference pose: a C² path through `poses`, or for
 /// one goal with `limits.cruise`, [`Path::cruise`].
-#[allow(clippy::too_many_arguments)]
 pub(super) fn new_path(
-    tracking: &mut Tracking,
-    drive: &mut Drive,
-    plant: &dyn Plant,
-    i: usize,
-    name: &str,
+    robot: &mut Robot,
+    pose_now: Vec3,
     t: f64,
     poses: &[Vec3],
     limits: &crate::scene::LimitsSpec,
 ) -> Result<(), SimError> {
+    let tracking = &mut robot.tracking;
     let from = tracking.reference.sample(t).z;
     let mut all = Vec::with_capacity(poses.len() + 1);
     all.push(from);
@@ -96,25 +87,24 @@ pub(super) fn new_path(
     }
     .map_err(|source| SimError::Event {
         t_s: t,
-        robot: name.to_string(),
+        robot: robot.name.clone(),
         source,
     })?;
-    let p = plant.state(i).pose;
     let goal = path.end_pose();
-    tracking.segment = Some(([p.x, p.y], [goal.x, goal.y]));
+    tracking.segment = Some(([pose_now.x, pose_now.y], [goal.x, goal.y]));
     tracking.goal = Some(goal);
     tracking.reference = Reference::Path(path);
-    drive.controller.on_new_reference();
+    robot.drive.controller.on_new_reference();
     Ok(())
 }
 
 /// What the controllers see: the plant's state (ground truth for now) and the chassis height.
-pub(super) fn sense_system(id: &RobotId, sensed: &mut Sensed, plant: &dyn Plant, t: f64) {
-    sensed.state = plant.state(id.0);
+pub(super) fn sense_system(k: usize, sensed: &mut Sensed, plant: &dyn Plant, t: f64) {
+    sensed.state = plant.state(k);
     let measured = match &mut sensed.sensor {
         Sensor::Truth => sensed.state,
         Sensor::Encoders(o) => {
-            let mut angles = plant.wheel_angles_rad(id.0);
+            let mut angles = plant.wheel_angles_rad(k);
             if let Some(r) = &mut sensed.realism {
                 angles = r.encoder_angles(angles, o.rad_per_count());
             }
@@ -125,7 +115,7 @@ pub(super) fn sense_system(id: &RobotId, sensed: &mut Sensed, plant: &dyn Plant,
         Some(r) => r.sense(measured),
         None => measured,
     };
-    sensed.height_m = plant.chassis_height_m(id.0);
+    sensed.height_m = plant.chassis_height_m(k);
 }
 
 /// (Z_r, Ż_r, Z̈_r) at `t`.
@@ -158,7 +148,7 @@ pub(super) fn control_system(
 
 /// The voltages onto the plant's motors (late, quantised or sagged, if the robot's realism says so).
 pub(super) fn actuate_system(
-    id: &RobotId,
+    k: usize,
     drive: &Drive,
     sensed: &mut Sensed,
     plant: &mut dyn Plant,
@@ -168,100 +158,46 @@ pub(super) fn actuate_system(
         Some(r) => r.actuate(drive.output.applied_v, drive.voltage_limit_v, t),
         None => drive.output.applied_v,
     };
-    plant.set_voltages(id.0, u);
-}
-
-/// Runs sense → reference → (on control ticks) control → actuate for every robot. The robots do
-/// not interact before the plant steps, so one pass over the entities, each running the systems
-/// in order, is the same schedule as one pass per system.
-pub(super) fn before_step(
-    q: &mut TickQuery,
-    world: &mut World,
-    plant: &mut dyn Plant,
-    t: f64,
-    control: Option<f64>,
-) {
-    for (id, drive, tracking, sensed, log) in q.query_mut(world) {
-        tick_robot(id, drive, tracking, sensed, log, plant, t, control);
-    }
+    plant.set_voltages(k, u);
 }
 
 /// sense → reference → (on control ticks, `control` being the tick's hold) control → actuate,
-/// for one robot.
-#[allow(clippy::too_many_arguments)]
+/// for robot `k` of `plant`. The robots do not interact before the plant steps, so one pass over
+/// the robots, each running the systems in order, is the same schedule as one pass per system.
 #[inline]
 pub(super) fn tick_robot(
-    id: &RobotId,
-    drive: &mut Drive,
-    tracking: &Tracking,
-    sensed: &mut Sensed,
-    log: &mut Log,
+    robot: &mut Robot,
+    k: usize,
     plant: &mut dyn Plant,
     t: f64,
     control: Option<f64>,
 ) {
-    sense_system(id, sensed, plant, t);
-    reference_system(tracking, sensed, t);
+    sense_system(k, &mut robot.sensed, plant, t);
+    reference_system(&robot.tracking, &mut robot.sensed, t);
     if let Some(control_dt) = control {
-        control_system(drive, sensed, log, t, control_dt);
-        actuate_system(id, drive, sensed, plant, t);
+        control_system(
+            &mut robot.drive,
+            &robot.sensed,
+            &mut robot.log,
+            t,
+            control_dt,
+        );
+        actuate_system(k, &robot.drive, &mut robot.sensed, plant, t);
     }
 }
 
-/// The plant advances one step; a divergence names the robot.
-pub(super) fn step_system(
-    plant: &mut dyn Plant,
-    names: &[String],
-    dt_s: f64,
-) -> Result<(), SimError> {
-    plant.step(dt_s).map_err(|e| match e {
-        PlantError::Diverged { robot, t_s, detail } => SimError::Diverged {
-            robot: names[robot].clone(),
-            t_s,
-            detail,
-        },
-    })
-}
-
-/// Metrics from this tick's sensed state and reference, and a telemetry row when `record` is given.
-pub(super) type RecordQuery = PreparedQuery<(
-    &'static RobotId,
-    &'static Drive,
-    &'static Tracking,
-    &'static Sensed,
-    &'static mut Log,
-)>;
-
-pub(super) fn record_system(
-    q: &mut RecordQuery,
-    world: &mut World,
-    plant: &dyn Plant,
-    t: f64,
-    record: Option<&mut dyn FnMut(&Row)>,
-) {
-    let mut record = record;
-    for (id, drive, tracking, sensed, log) in q.query_mut(world) {
-        let row = record_robot(id, drive, tracking, sensed, log, plant, t, record.is_some());
-        if let (Some(rec), Some(row)) = (record.as_mut(), row) {
-            rec(&row);
-        }
-    }
-}
-
-/// One robot's metrics from this tick, and on telemetry ticks (`row`) its trail point and row.
-#[allow(clippy::too_many_arguments)]
+/// record: robot `k`'s metrics from this tick, and on telemetry ticks (`row`) its trail point and
+/// row.
 #[inline]
 pub(super) fn record_robot(
-    id: &RobotId,
-    drive: &Drive,
-    tracking: &Tracking,
-    sensed: &Sensed,
-    log: &mut Log,
+    robot: &mut Robot,
+    k: usize,
     plant: &dyn Plant,
     t: f64,
     row: bool,
 ) -> Option<Row> {
-    let error = observe(&mut log.metrics, tracking, t, sensed);
+    let (sensed, log) = (&robot.sensed, &mut robot.log);
+    let error = observe(&mut log.metrics, &robot.tracking, t, sensed);
     if !row {
         return None;
     }
@@ -274,10 +210,11 @@ pub(super) fn record_robot(
             crate::thin::halve(&mut log.measured_trail);
         }
     }
-    let (mass_kg, inertia_kg_m2) = plant.mass_properties(id.0);
+    let (mass_kg, inertia_kg_m2) = plant.mass_properties(k);
+    let drive = &robot.drive;
     Some(Row {
         t_s: t,
-        robot: id.0,
+        robot: robot.id,
         state: sensed.state,
         measured: sensed.measured,
         reference: sensed.reference,

@@ -57,14 +57,17 @@ pub fn bench(json: bool, runs: usize, only: Option<&str>) -> Result<(), Failure>
     let scene = Scene::parse(omnibot::bench::BENCH_SCENE, "paper-ellipse.ron (built in)")
         .map_err(failed)?;
     let rollers = scene.on_roller_wheels();
-    // Fleets far apart (3 m, not colliding): what a multi-robot scene costs per robot, and how
-    // many cores it keeps busy. Shorter runs, the rollers' above all, keep the bench quick.
-    let fleet = |s: &Scene, n, t| omnibot::bench::fleet(s, n, t);
+    // Fleets far apart (3 m): what a multi-robot scene costs per robot, and how many cores it
+    // keeps busy, with robots that cannot collide and with robots that could (grouped by reach).
+    // Shorter runs, the rollers' above all, keep the bench quick.
+    let fleet = |s: &Scene, n, t, collide| omnibot::bench::fleet(s, n, t, collide);
     let (analytic8, contact8, rollers4) = (
-        fleet(&scene, 8, 60.0),
-        fleet(&scene, 8, 20.0),
-        fleet(&rollers, 4, 5.0),
+        fleet(&scene, 8, 60.0, false),
+        fleet(&scene, 8, 20.0, false),
+        fleet(&rollers, 4, 5.0, false),
     );
+    let (contact8_collide, rollers4_collide) =
+        (fleet(&scene, 8, 20.0, true), fleet(&rollers, 4, 5.0, true));
     let rows = [
         ("analytic", &scene, PlantChoice::Analytic),
         ("rapier/contact", &scene, PlantChoice::Rapier),
@@ -72,6 +75,16 @@ pub fn bench(json: bool, runs: usize, only: Option<&str>) -> Result<(), Failure>
         ("analytic x8", &analytic8, PlantChoice::Analytic),
         ("rapier/contact x8", &contact8, PlantChoice::Rapier),
         ("rapier/rollers x4", &rollers4, PlantChoice::Scene),
+        (
+            "contact x8 colliding",
+            &contact8_collide,
+            PlantChoice::Rapier,
+        ),
+        (
+            "rollers x4 colliding",
+            &rollers4_collide,
+            PlantChoice::Scene,
+        ),
     ];
     let labels: Vec<&str> = rows.iter().map(|r| r.0).collect();
     // The row of that label, or if none has it, every row whose label contains it.

@@ -14,7 +14,10 @@ use step::{StepModel, rk4};
 
 const SIN_60: f64 = 0.866_025_403_784_438_6;
 
+/// One robot of model (4). Aligned to 128 bytes (two cache lines) so that bodies written by two
+/// threads never share a line (see `sim::lanes`).
 #[derive(Debug, Clone)]
+#[repr(align(128))]
 struct Body {
     params: RobotParams,
     friction: Friction,
@@ -156,15 +159,15 @@ impl Body {
     }
 }
 
-/// One RK4 step of `bodies` (robots `first..`), four or two at a time where their friction laws
+/// One RK4 step of `bodies`, four or two at a time where their friction laws
 /// are of one kind ([`batch`]); stops at the first that diverges, leaving the ones after it
 /// unstepped, as stepping them one by one would.
-fn step_bodies(first: usize, bodies: &mut [Body], t_s: f64, dt_s: f64) -> Result<(), PlantError> {
+fn step_bodies(bodies: &mut [Body], t_s: f64, dt_s: f64) -> Result<(), PlantError> {
     // One robot straight to its step: with this (and the batches kept out of line) a one-robot run
     // measured 4.09–4.10 M steps/s against 3.98–4.03 M without (alternated runs).
     if let [b] = bodies {
         let next = rk4(b, dt_s);
-        return b.commit(next, first, t_s, dt_s);
+        return b.commit(next, 0, t_s, dt_s);
     }
     let mut i = 0;
     while i < bodies.len() {
@@ -173,142 +176,85 @@ fn step_bodies(first: usize, bodies: &mut [Body], t_s: f64, dt_s: f64) -> Result
             && let Some(next) = batch::rk4_quad([&*a, &*b, &*c, &*d], dt_s)
         {
             for (k, (body, next)) in [a, b, c, d].into_iter().zip(next).enumerate() {
-                body.commit(next, first + i + k, t_s, dt_s)?;
+                body.commit(next, i + k, t_s, dt_s)?;
             }
             i += 4;
         } else if let [a, b, ..] = rest
             && let Some([na, nb]) = batch::rk4_pair(a, b, dt_s)
         {
-            a.commit(na, first + i, t_s, dt_s)?;
-            b.commit(nb, first + i + 1, t_s, dt_s)?;
+            a.commit(na, i, t_s, dt_s)?;
+            b.commit(nb, i + 1, t_s, dt_s)?;
             i += 2;
         } else {
             let b = &mut rest[0];
             let next = rk4(b, dt_s);
-            b.commit(next, first + i, t_s, dt_s)?;
+            b.commit(next, i, t_s, dt_s)?;
             i += 1;
         }
     }
     Ok(())
 }
 
-/// A run of consecutive robots of an [`AnalyticPlant`], lent out as a plant of its own so that
-/// runs step on separate threads ([`Plant::split_independent`]). Robots keep their indices in the
-/// whole plant: this lane holds robots `first..first + len`, and asking it for any other panics.
-/// It steps copies of its bodies in an allocation of its own (stepped in place, beside the next
-/// lane's in one vector, a lane beside another ran slower than alone) and writes them back when
-/// it is dropped.
-#[derive(Debug)]
-struct AnalyticLane<'a> {
-    first: usize,
-    home: &'a mut [Body],
-    bodies: Vec<Body>,
-    t_s: f64,
-}
-
-impl Drop for AnalyticLane<'_> {
-    fn drop(&mut self) {
-        self.home.clone_from_slice(&self.bodies);
-    }
-}
-
-impl AnalyticPlant {
-    fn body(&self, robot: usize) -> &Body {
-        &self.bodies[robot]
-    }
-
-    fn body_mut(&mut self, robot: usize) -> &mut Body {
-        &mut self.bodies[robot]
-    }
-
-    fn all_bodies(&mut self) -> (usize, &mut [Body], &mut f64) {
-        (0, &mut self.bodies, &mut self.t_s)
-    }
-}
-
-impl AnalyticLane<'_> {
-    fn body(&self, robot: usize) -> &Body {
-        &self.bodies[robot - self.first]
-    }
-
-    fn body_mut(&mut self, robot: usize) -> &mut Body {
-        &mut self.bodies[robot - self.first]
-    }
-
-    fn all_bodies(&mut self) -> (usize, &mut [Body], &mut f64) {
-        (self.first, &mut self.bodies, &mut self.t_s)
-    }
-}
-
-/// The `Plant` methods of the whole analytic plant and of its lanes, through `body`, `body_mut`
-/// and `all_bodies` (index of the first robot, the robots, the clock).
-macro_rules! body_plant_methods {
-    () => {
-        fn name(&self) -> &'static str {
-            "analytic"
-        }
-
-        fn state(&self, robot: usize) -> RobotState {
-            self.body(robot).state
-        }
-
-        fn set_voltages(&mut self, robot: usize, u_v: [f64; 3]) {
-            let b = self.body_mut(robot);
-            b.model.alpha_u = u_v.map(|u| b.params.alpha_n_per_v * u);
-        }
-
-        fn step(&mut self, dt_s: f64) -> Result<(), PlantError> {
-            let (first, bodies, t_s) = self.all_bodies();
-            step_bodies(first, bodies, *t_s, dt_s)?;
-            *t_s += dt_s;
-            Ok(())
-        }
-
-        fn mass_properties(&self, robot: usize) -> (f64, f64) {
-            let p = &self.body(robot).params;
-            (p.mass_kg, p.inertia_kg_m2)
-        }
-
-        fn set_mass_properties(&mut self, robot: usize, mass_kg: f64, inertia_kg_m2: f64) {
-            let b = self.body_mut(robot);
-            b.params.mass_kg = mass_kg;
-            b.params.inertia_kg_m2 = inertia_kg_m2;
-            b.model = StepModel {
-                alpha_u: b.model.alpha_u,
-                ..StepModel::new(&b.params, b.friction, &Vec3::zeros())
-            };
-        }
-
-        fn set_friction(&mut self, robot: usize, friction: Friction) {
-            let b = self.body_mut(robot);
-            b.friction = friction;
-            b.model = StepModel {
-                alpha_u: b.model.alpha_u,
-                ..StepModel::new(&b.params, friction, &Vec3::zeros())
-            };
-        }
-
-        fn friction(&self, robot: usize) -> Friction {
-            self.body(robot).friction
-        }
-
-        fn wheel_angles_rad(&self, robot: usize) -> [f64; 3] {
-            self.body(robot).wheel_angles_rad
-        }
-
-        fn apply_impulse(&mut self, robot: usize, impulse_n_s: [f64; 2]) {
-            let b = self.body_mut(robot);
-            b.state.twist.x += impulse_n_s[0] / b.params.mass_kg;
-            b.state.twist.y += impulse_n_s[1] / b.params.mass_kg;
-        }
-    };
-}
-
 impl Plant for AnalyticPlant {
-    body_plant_methods!();
+    fn name(&self) -> &'static str {
+        "analytic"
+    }
 
     fn robot_count(&self) -> usize {
         self.bodies.len()
+    }
+
+    fn state(&self, robot: usize) -> RobotState {
+        self.bodies[robot].state
+    }
+
+    fn set_voltages(&mut self, robot: usize, u_v: [f64; 3]) {
+        let b = &mut self.bodies[robot];
+        b.model.alpha_u = u_v.map(|u| b.params.alpha_n_per_v * u);
+    }
+
+    fn step(&mut self, dt_s: f64) -> Result<(), PlantError> {
+        step_bodies(&mut self.bodies, self.t_s, dt_s)?;
+        self.t_s += dt_s;
+        Ok(())
+    }
+
+    fn mass_properties(&self, robot: usize) -> (f64, f64) {
+        let p = &self.bodies[robot].params;
+        (p.mass_kg, p.inertia_kg_m2)
+    }
+
+    fn set_mass_properties(&mut self, robot: usize, mass_kg: f64, inertia_kg_m2: f64) {
+        let b = &mut self.bodies[robot];
+        b.params.mass_kg = mass_kg;
+        b.params.inertia_kg_m2 = inertia_kg_m2;
+        b.model = StepModel {
+            alpha_u: b.model.alpha_u,
+            ..StepModel::new(&b.params, b.friction, &Vec3::zeros())
+        };
+    }
+
+    fn set_friction(&mut self, robot: usize, friction: Friction) {
+        let b = &mut self.bodies[robot];
+        b.friction = friction;
+        b.model = StepModel {
+            alpha_u: b.model.alpha_u,
+            ..StepModel::new(&b.params, friction, &Vec3::zeros())
+        };
+    }
+
+    fn friction(&self, robot: usize) -> Friction {
+        self.bodies[robot].friction
+    }
+
+    fn wheel_angles_rad(&self, robot: usize) -> [f64; 3] {
+        self.bodies[robot].wheel_angles_rad
+    }
+
+    fn apply_impulse(&mut self, robot: usize, impulse_n_s: [f64; 2]) {
+        let b = &mut self.bodies[robot];
+        b.state.twist.x += impulse_n_s[0] / b.params.mass_kg;
+        b.state.twist.y += impulse_n_s[1] / b.params.mass_kg;
     }
 
     fn contacts(&self) -> Vec<ContactMark> {
@@ -317,38 +263,6 @@ impl Plant for AnalyticPlant {
             b.contacts(&mut marks);
         }
         marks
-    }
-
-    /// The robots never meet: each lane is a run of them with the plant's clock.
-    fn split_independent(&mut self, ends: &[usize]) -> Option<Vec<Box<dyn Plant + '_>>> {
-        let mut lanes: Vec<Box<dyn Plant + '_>> = Vec::with_capacity(ends.len());
-        let (mut rest, mut first) = (&mut self.bodies[..], 0);
-        for &end in ends {
-            let (lane, tail) = rest.split_at_mut(end.clamp(first, first + rest.len()) - first);
-            lanes.push(Box::new(AnalyticLane {
-                first,
-                bodies: lane.to_vec(),
-                home: lane,
-                t_s: self.t_s,
-            }));
-            (rest, first) = (tail, end);
-        }
-        Some(lanes)
-    }
-
-    fn advance_clock(&mut self, steps: u64, dt_s: f64) {
-        // The same sums as `steps` calls of `step`, so that errors name the same times.
-        for _ in 0..steps {
-            self.t_s += dt_s;
-        }
-    }
-}
-
-impl Plant for AnalyticLane<'_> {
-    body_plant_methods!();
-
-    fn robot_count(&self) -> usize {
-        self.bodies.len()
     }
 }
 

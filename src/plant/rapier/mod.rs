@@ -38,6 +38,7 @@ mod hook;
 mod payloads;
 mod roller_wheels;
 mod settings;
+mod transfer;
 
 use contact_wheels::*;
 use hook::*;
@@ -45,6 +46,7 @@ use payloads::Payload;
 pub use roller_wheels::ROLLERS_DT_S;
 use roller_wheels::*;
 pub use settings::*;
+pub use transfer::RobotCargo;
 
 use super::{ContactMark, Friction, PayloadBox, Plant, PlantError, RobotState, RollerLayout};
 use crate::robot::{RobotParams, Vec3, WHEEL_ANGLES_RAD, wrap_angle};
