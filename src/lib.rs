@@ -6,9 +6,9 @@
 //! - [`robot`]: parameters, P(θ), the motor model;
 //! - [`reference`]: trajectories giving (Z_r, Ż_r, Z̈_r);
 //! - [`control`]: the `Controller` trait, adaptive and fixed backstepping, voltage scripts;
-//! - [`plant`]: the `Plant` trait and the analytic model (4);
+//! - [`plant`]: the `Plant` trait, the analytic model (4) and the Rapier plant;
 //! - [`scene`]: RON scene files and their validation;
-//! - [`sim`]: the fixed-step loop tying them together;
+//! - [`sim`]: the fixed-step loop tying them together, its robots in lanes on every core;
 //! - [`agree`]: the plants side by side, open loop (`omnibot agree`);
 //! - [`metrics`], [`telemetry`]: what a run reports;
 //! - `app` (feature `app`): `omnibot drive`, the interactive window;

@@ -77,6 +77,46 @@ impl Lanes<2> for f64x2 {
     }
 }
 
+/// One double: the kernels written for registers, run for one robot.
+impl Lanes<1> for f64 {
+    type Token = ();
+    #[inline(always)]
+    fn token(self) {}
+    #[inline(always)]
+    fn splat((): (), x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn from_array((): (), [a]: [f64; 1]) -> Self {
+        a
+    }
+    #[inline(always)]
+    fn to_array(self) -> [f64; 1] {
+        [self]
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn copysign(self, sign: Self) -> Self {
+        f64::copysign(self, sign)
+    }
+    #[inline(always)]
+    fn fast_max(self, rhs: Self) -> Self {
+        // maxpd's rule: `rhs` unless `self` is greater (a NaN on either side compares false).
+        if self > rhs { self } else { rhs }
+    }
+    #[inline(always)]
+    fn all_lt(self, bound: f64) -> bool {
+        self < bound
+    }
+    #[inline(always)]
+    fn exp2_from_bits(self, offset: i64) -> Self {
+        f64::from_bits(((self.to_bits() as i64).wrapping_add(offset) << 52) as u64)
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 pub use avx::{Avx2, F64x4};
 

@@ -33,11 +33,12 @@ from ._native import (  # noqa: F401, E402
     __version__,
 )
 from ._sweep import SweepError, sweep  # noqa: F401
-from .env import KiwiEnv, KiwiVectorEnv, register_envs  # noqa: F401
+from .env import EnvOptions, KiwiEnv, KiwiVectorEnv, register_envs  # noqa: F401
 
 register_envs()
 
 __all__ = [
+    "EnvOptions",
     "KiwiEnv",
     "KiwiVectorEnv",
     "OBS_DIM",

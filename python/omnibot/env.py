@@ -17,6 +17,7 @@ pose drawn at each reset (``task="goal"``), or follow the scene's own reference
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from os import PathLike
 from typing import Any
 
@@ -31,6 +32,49 @@ from . import _native
 ENV_ID = "omnibot/Kiwi-v0"
 
 
+@dataclass(frozen=True)
+class EnvOptions:
+    """What a Kiwi environment is, for ``KiwiEnv`` and ``KiwiVectorEnv`` alike (their keyword
+    arguments): the scene and plant, the task and its draws, the reward's voltage weight, and how
+    ``render()`` draws. An unknown keyword is a ``TypeError`` naming it."""
+
+    scene: _native.Scene | str | PathLike[str] | None = None
+    plant: str | None = None
+    task: str = "goal"
+    render_mode: str | None = None
+    start_range_m: float = 0.5
+    heading_range_rad: float = math.pi
+    goal_range_m: float = 1.0
+    arena_half_m: float = 3.0
+    voltage_weight: float = 0.01
+    width: int = 640
+    height: int = 480
+    camera: str = "top"
+
+    def __post_init__(self) -> None:
+        if self.render_mode not in (None, "rgb_array"):
+            raise ValueError(
+                f'render_mode must be None or "rgb_array", not {self.render_mode!r}'
+            )
+
+    def config(self) -> _native._EnvConfig:
+        """The Rust side's configuration (it checks the numbers)."""
+        return _native._EnvConfig(
+            self.scene,
+            self.plant,
+            self.task,
+            self.start_range_m,
+            self.heading_range_rad,
+            self.goal_range_m,
+            self.arena_half_m,
+            self.voltage_weight,
+        )
+
+    @property
+    def size(self) -> tuple[int, int, str]:
+        return (int(self.width), int(self.height), self.camera)
+
+
 def _spaces(voltage_limit_v: float) -> tuple[spaces.Box, spaces.Box]:
     u = float(voltage_limit_v)
     action = spaces.Box(-u, u, shape=(3,), dtype=np.float64)
@@ -43,7 +87,7 @@ class KiwiEnv(gym.Env):
 
     ``scene``: an ``omnibot.Scene``, a path, or None for the built-in scene (the paper's robot on
     the analytic plant, 1 kHz control, 10 s episodes). ``plant``: None (the scene's),
-    ``"analytic"`` or ``"rapier"``.
+    ``"analytic"`` or ``"rapier"``. The other keywords are ``EnvOptions``' fields.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
@@ -54,33 +98,13 @@ class KiwiEnv(gym.Env):
         plant: str | None = None,
         task: str = "goal",
         render_mode: str | None = None,
-        *,
-        start_range_m: float = 0.5,
-        heading_range_rad: float = math.pi,
-        goal_range_m: float = 1.0,
-        arena_half_m: float = 3.0,
-        voltage_weight: float = 0.01,
-        width: int = 640,
-        height: int = 480,
-        camera: str = "top",
+        **options: Any,
     ) -> None:
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f'render_mode must be None or "rgb_array", not {render_mode!r}')
-        self._env = _native._KiwiEnv(
-            _native._EnvConfig(
-                scene,
-                plant,
-                task,
-                start_range_m,
-                heading_range_rad,
-                goal_range_m,
-                arena_half_m,
-                voltage_weight,
-            )
-        )
+        self.options = EnvOptions(scene, plant, task, render_mode, **options)
+        self._env = _native._KiwiEnv(self.options.config())
         self.action_space, self.observation_space = _spaces(self._env.voltage_limit_v)
         self.render_mode = render_mode
-        self._size = (int(width), int(height), camera)
+        self._size = self.options.size
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -131,33 +155,12 @@ class KiwiVectorEnv(VectorEnv):
         plant: str | None = None,
         task: str = "goal",
         render_mode: str | None = None,
-        *,
-        start_range_m: float = 0.5,
-        heading_range_rad: float = math.pi,
-        goal_range_m: float = 1.0,
-        arena_half_m: float = 3.0,
-        voltage_weight: float = 0.01,
-        width: int = 640,
-        height: int = 480,
-        camera: str = "top",
+        **options: Any,
     ) -> None:
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f'render_mode must be None or "rgb_array", not {render_mode!r}')
+        self.options = EnvOptions(scene, plant, task, render_mode, **options)
         if int(num_envs) < 1:
             raise ValueError(f"num_envs must be from 1 to 65536, got {num_envs}")
-        self._v = _native._VecEnv(
-            int(num_envs),
-            _native._EnvConfig(
-                scene,
-                plant,
-                task,
-                start_range_m,
-                heading_range_rad,
-                goal_range_m,
-                arena_half_m,
-                voltage_weight,
-            ),
-        )
+        self._v = _native._VecEnv(int(num_envs), self.options.config())
         self.num_envs = int(num_envs)
         self.single_action_space, self.single_observation_space = _spaces(
             self._v.voltage_limit_v
@@ -165,7 +168,7 @@ class KiwiVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.render_mode = render_mode
-        self._size = (int(width), int(height), camera)
+        self._size = self.options.size
 
     def reset(
         self,

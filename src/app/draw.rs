@@ -203,7 +203,7 @@ impl App {
         // window (`take_egui_input` does, and winit's X11 backend panics on that request when the
         // window was destroyed from outside an instant ago).
         let native_ppp = g.window.scale_factor() as f32;
-        let time_s = self.session.wall_start.elapsed().as_secs_f64();
+        let time_s = self.session.clock.wall_start.elapsed().as_secs_f64();
         let screen_input = |input: &mut egui::RawInput, zoom: f32| {
             let ppp = native_ppp * zoom;
             input.time = Some(time_s);
@@ -315,7 +315,7 @@ impl App {
             self.session.apply_controller()?;
         }
         if let Some(back) = requests.look_back_s {
-            self.session.paused = true;
+            self.session.clock.paused = true;
             self.session.timeline.look_back_s(back);
         }
         if let Some(i) = requests.load_scene {
@@ -343,10 +343,11 @@ impl App {
             println!("saved {}", path.display());
         }
         self.session
+            .clock
             .frame_ms
             .push(start.elapsed().as_secs_f64() * 1e3);
         self.session.note_pace();
-        if self.session.frame_ms.len() % 15 == 1 {
+        if self.session.clock.frame_ms.len() % 15 == 1 {
             g.window.set_title(&self.session.title());
         }
         Ok(())

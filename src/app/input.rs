@@ -8,21 +8,21 @@ impl Session {
         match code {
             KeyCode::Escape => el.exit(),
             KeyCode::Space => {
-                self.paused = !self.paused;
-                if !self.paused {
+                self.clock.paused = !self.clock.paused;
+                if !self.clock.paused {
                     self.timeline.live();
                 }
             }
             KeyCode::Period => self.single_step()?,
             KeyCode::Comma => {
-                self.paused = true;
+                self.clock.paused = true;
                 self.timeline.back(1);
             }
             KeyCode::Equal | KeyCode::NumpadAdd => {
-                self.speed_index = (self.speed_index + 1).min(SPEEDS.len() - 1)
+                self.clock.speed_index = (self.clock.speed_index + 1).min(SPEEDS.len() - 1)
             }
             KeyCode::Minus | KeyCode::NumpadSubtract => {
-                self.speed_index = self.speed_index.saturating_sub(1)
+                self.clock.speed_index = self.clock.speed_index.saturating_sub(1)
             }
             KeyCode::KeyT => self.camera.toggle_top(),
             KeyCode::KeyN => self.select_next(),
@@ -34,7 +34,9 @@ impl Session {
             KeyCode::KeyK => self.show_contacts = !self.show_contacts,
             // Shift+P takes the last payload off (or says there is none), never the robot's own
             // mass.
-            KeyCode::KeyP if self.modifiers.shift_key() => self.act(ActionSpec::RemovePayload)?,
+            KeyCode::KeyP if self.input.modifiers.shift_key() => {
+                self.act(ActionSpec::RemovePayload)?
+            }
             KeyCode::KeyP => self.act(ActionSpec::AddPayload {
                 mass_kg: PAYLOAD_KG,
                 inertia_kg_m2: PAYLOAD_INERTIA,
@@ -43,14 +45,14 @@ impl Session {
             KeyCode::KeyO => {
                 self.sim.restore_reference(&self.robot)?;
                 self.hand_driven = false;
-                self.waypoints.clear();
+                self.input.waypoints.clear();
                 self.last_goal = None;
             }
             KeyCode::KeyR => {
                 let scene = self.scene.clone();
                 self.load(scene)?;
             }
-            KeyCode::F12 if self.modifiers.shift_key() => self.window_shots += 1,
+            KeyCode::F12 if self.input.modifiers.shift_key() => self.window_shots += 1,
             KeyCode::F12 => self.screenshot_pending(),
             _ => {
                 let digits = [
@@ -142,7 +144,7 @@ impl App {
             }
             WindowEvent::Resized(s) => self.resize(s.width, s.height),
             WindowEvent::RedrawRequested => self.redraw()?,
-            WindowEvent::ModifiersChanged(m) => self.session.modifiers = m.state(),
+            WindowEvent::ModifiersChanged(m) => self.session.input.modifiers = m.state(),
             WindowEvent::KeyboardInput {
                 event,
                 is_synthetic,
@@ -165,43 +167,43 @@ impl App {
                                     | KeyCode::KeyE
                             );
                             if driving {
-                                self.session.keys.insert(code);
+                                self.session.input.keys.insert(code);
                             } else if !event.repeat {
                                 self.session.key(code, el)?;
                             }
                         }
                         ElementState::Released => {
-                            self.session.keys.remove(&code);
+                            self.session.input.keys.remove(&code);
                         }
                     }
                 }
             }
             WindowEvent::CursorMoved { position, .. } => {
                 let (x, y) = (position.x, position.y);
-                let (px, py) = self.session.cursor;
-                self.session.cursor = (x, y);
-                if self.session.right_drag.is_some() {
+                let (px, py) = self.session.input.cursor;
+                self.session.input.cursor = (x, y);
+                if self.session.input.right_drag.is_some() {
                     self.session.camera.orbit(x - px, y - py);
                 }
-                if self.session.middle_drag.is_some()
+                if self.session.input.middle_drag.is_some()
                     && let Some(g) = &self.gfx
                 {
                     self.session.camera.pan(x - px, y - py, g.config.height);
                 }
-                if let Some((a, _)) = self.session.goal_drag
+                if let Some((a, _)) = self.session.input.goal_drag
                     && let Some(b) = self.ground_point(x, y)
                 {
-                    self.session.goal_drag = Some((a, b));
+                    self.session.input.goal_drag = Some((a, b));
                 }
-                if self.session.spring.is_some()
+                if self.session.input.spring.is_some()
                     && let Some(b) = self.ground_point(x, y)
-                    && let Some((_, anchor)) = &mut self.session.spring
+                    && let Some((_, anchor)) = &mut self.session.input.spring
                 {
                     *anchor = b;
                 }
             }
             WindowEvent::MouseInput { state, button, .. } => {
-                let (x, y) = self.session.cursor;
+                let (x, y) = self.session.input.cursor;
                 match (button, state) {
                     (MouseButton::Left, ElementState::Pressed) => {
                         if let Some(p) = self.ground_point(x, y) {
@@ -209,34 +211,36 @@ impl App {
                             // same). A click on another robot selects it; elsewhere it starts a
                             // goal.
                             match self.session.robot_at(p) {
-                                Some(name) if self.session.modifiers.control_key() => {
-                                    self.session.spring = Some((name, p))
+                                Some(name) if self.session.input.modifiers.control_key() => {
+                                    self.session.input.spring = Some((name, p))
                                 }
                                 Some(name) if name != self.session.robot => {
                                     self.session.select(name)
                                 }
-                                _ => self.session.goal_drag = Some((p, p)),
+                                _ => self.session.input.goal_drag = Some((p, p)),
                             }
                         }
                     }
                     (MouseButton::Left, ElementState::Released)
-                        if self.session.spring.take().is_some() => {}
+                        if self.session.input.spring.take().is_some() => {}
                     (MouseButton::Left, ElementState::Released) => {
-                        if let Some((a, b)) = self.session.goal_drag.take() {
+                        if let Some((a, b)) = self.session.input.goal_drag.take() {
                             let current = self.session.robot_pose().map_or(0.0, |p| p[2]);
                             self.session
                                 .send_goal([a[0], a[1], drag_heading(a, b, current)])?;
                         }
                     }
                     (MouseButton::Right, ElementState::Pressed) => {
-                        self.session.right_drag = Some((x, y))
+                        self.session.input.right_drag = Some((x, y))
                     }
-                    (MouseButton::Right, ElementState::Released) => self.session.right_drag = None,
+                    (MouseButton::Right, ElementState::Released) => {
+                        self.session.input.right_drag = None
+                    }
                     (MouseButton::Middle, ElementState::Pressed) => {
-                        self.session.middle_drag = Some((x, y))
+                        self.session.input.middle_drag = Some((x, y))
                     }
                     (MouseButton::Middle, ElementState::Released) => {
-                        self.session.middle_drag = None
+                        self.session.input.middle_drag = None
                     }
                     _ => {}
                 }
@@ -244,7 +248,7 @@ impl App {
             // The wheel over the panel scrolls the panel (egui has it), never the 3D view.
             WindowEvent::MouseWheel { .. }
                 if self.gfx.as_ref().is_some_and(|g| {
-                    self.session.cursor.0
+                    self.session.input.cursor.0
                         >= f64::from(
                             self.session
                                 .scene_width(g.config.width, g.window.scale_factor()),

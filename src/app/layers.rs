@@ -1,7 +1,7 @@
 //! The window's two egui layers and how they reach the screen. The marks over the 3D view (robot
 //! names, contacts) change with every frame and are drawn every frame; they are few shapes. The
-//! side panel is thousands of blended, textured triangles (about 15 ms a frame on the software
-//! adapter, as much as the 3D view), and it changes only when its figures refresh or the user
+//! side panel is thousands of blended, textured triangles (on a software adapter as costly as
+//! the 3D view), and it changes only when its figures refresh or the user
 //! touches it: it is drawn into a texture of its own when what it shows changes, and that texture
 //! goes onto every frame (copied when all of it lies in the opaque panel; blended when a window,
 //! the help say, lies over the 3D view).

@@ -9,7 +9,9 @@
 mod camera;
 mod control;
 mod draw;
+mod frame_clock;
 mod input;
+mod input_state;
 mod layers;
 mod marks;
 mod panel;
@@ -34,7 +36,7 @@ use std::time::{Duration, Instant};
 use winit::application::ApplicationHandler;
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
-use winit::keyboard::{KeyCode, ModifiersState, PhysicalKey};
+use winit::keyboard::{KeyCode, PhysicalKey};
 use winit::window::{Window, WindowId};
 
 /// Why the sandbox could not run.
@@ -221,7 +223,7 @@ impl ApplicationHandler for App {
 
     fn about_to_wait(&mut self, el: &ActiveEventLoop) {
         if let Some(limit) = self.session.opts.quit_after_s
-            && self.session.wall_start.elapsed().as_secs_f64() >= limit
+            && self.session.clock.wall_start.elapsed().as_secs_f64() >= limit
         {
             el.exit();
             return;

@@ -24,13 +24,13 @@ fn estimates_line(name: &str, v: &crate::sim::RobotView) -> String {
 impl Session {
     /// The panel's first lines: time, speed, frame rate, real-time factor.
     pub(super) fn status(&self) -> String {
-        let recent = &self.frame_ms[self.frame_ms.len().saturating_sub(30)..];
+        let recent = &self.clock.frame_ms[self.clock.frame_ms.len().saturating_sub(30)..];
         let ms = recent.iter().sum::<f64>() / recent.len().max(1) as f64;
         let rtf = self.recent_real_time_factor();
-        let asked = if self.paused {
+        let asked = if self.clock.paused {
             0.0
         } else {
-            SPEEDS[self.speed_index]
+            SPEEDS[self.clock.speed_index]
         };
         let lag = match rtf {
             Some(f) if asked > 0.0 && f < 0.9 * asked => {
@@ -64,8 +64,8 @@ impl Session {
             "{} — t = {:.1} s{}{est}\nspeed {}×, {:.0} fps ({:.1} ms), real-time factor {} (last {PACE_WINDOW_S:.0} s){lag}\n{} frame — H: help",
             self.scene.display_name(),
             self.sim.time_s(),
-            if self.paused { " (paused)" } else { "" },
-            SPEEDS[self.speed_index],
+            if self.clock.paused { " (paused)" } else { "" },
+            SPEEDS[self.clock.speed_index],
             1000.0 / ms.max(1e-3),
             ms,
             rtf.map_or("—".into(), |f| format!("{f:.2}")),
@@ -76,40 +76,41 @@ impl Session {
     /// Notes this frame's wall and simulated time; keeps the last PACE_WINDOW_S of them.
     pub(super) fn note_pace(&mut self) {
         let now = Instant::now();
-        self.pace.push_back((now, self.sim.time_s()));
+        self.clock.recent.push_back((now, self.sim.time_s()));
         while self
-            .pace
+            .clock
+            .recent
             .front()
             .is_some_and(|(t, _)| now.duration_since(*t).as_secs_f64() > PACE_WINDOW_S)
         {
-            self.pace.pop_front();
+            self.clock.recent.pop_front();
         }
         // The frame times feed the frame rate and the state file's median: a bounded record.
-        if self.frame_ms.len() > MAX_FRAME_RECORD {
-            self.frame_ms.drain(..MAX_FRAME_RECORD / 2);
+        if self.clock.frame_ms.len() > MAX_FRAME_RECORD {
+            self.clock.frame_ms.drain(..MAX_FRAME_RECORD / 2);
         }
     }
 
     /// Simulated seconds per wall second over the last few seconds (None until there are two
     /// frames half a second apart).
     pub(super) fn recent_real_time_factor(&self) -> Option<f64> {
-        let (t0, s0) = *self.pace.front()?;
-        let (t1, s1) = *self.pace.back()?;
+        let (t0, s0) = *self.clock.recent.front()?;
+        let (t1, s1) = *self.clock.recent.back()?;
         let wall = t1.duration_since(t0).as_secs_f64();
         (wall > 0.5).then(|| (s1 - s0) / wall)
     }
 
     pub(super) fn title(&self) -> String {
-        let fps = self.frame_ms.len().checked_sub(1).map_or(0.0, |_| {
-            let recent = &self.frame_ms[self.frame_ms.len().saturating_sub(30)..];
+        let fps = self.clock.frame_ms.len().checked_sub(1).map_or(0.0, |_| {
+            let recent = &self.clock.frame_ms[self.clock.frame_ms.len().saturating_sub(30)..];
             1000.0 / (recent.iter().sum::<f64>() / recent.len() as f64).max(1e-3)
         });
         format!(
             "omnibot — {} — t = {:.1} s, {}× {}{} — {} — {:.0} fps — H: help",
             self.scene.display_name(),
             self.sim.time_s(),
-            SPEEDS[self.speed_index],
-            if self.paused { "(paused) " } else { "" },
+            SPEEDS[self.clock.speed_index],
+            if self.clock.paused { "(paused) " } else { "" },
             if self.robot_frame {
                 "robot frame"
             } else {
@@ -127,16 +128,16 @@ impl Session {
     /// The state file: what happened in the session, for scripts and tests.
     pub(super) fn state_json(&self) -> serde_json::Value {
         let snap = self.sim.snapshot();
-        let wall = self.wall_start.elapsed().as_secs_f64();
-        let mut ms = self.frame_ms.clone();
+        let wall = self.clock.wall_start.elapsed().as_secs_f64();
+        let mut ms = self.clock.frame_ms.clone();
         ms.sort_by(f64::total_cmp);
         let median = ms.get(ms.len() / 2).copied();
         serde_json::json!({
             "scene": self.scene.display_name(),
             "t_s": self.sim.time_s(),
-            "paused": self.paused,
+            "paused": self.clock.paused,
             "looking_back_s": self.timeline.back_s(),
-            "speed": SPEEDS[self.speed_index],
+            "speed": SPEEDS[self.clock.speed_index],
             "controller": match self.control().map(|c| &c.spec) {
                 Some(ControllerSpec::Adaptive(_)) | None => "adaptive",
                 Some(ControllerSpec::Fixed(_)) => "fixed",
@@ -147,7 +148,7 @@ impl Session {
             "last_goal": self.last_goal,
             "notice": self.notice.as_ref().map(|(n, _)| n),
             "selected": self.robot,
-            "spring": self.spring.as_ref().map(|(n, a)| serde_json::json!({"robot": n, "anchor": a})),
+            "spring": self.input.spring.as_ref().map(|(n, a)| serde_json::json!({"robot": n, "anchor": a})),
             "following": self.following,
             "show_contacts": self.show_contacts,
             "contacts": self.contacts().iter().map(|c| serde_json::json!({"point_m": c.point_m, "force_n": c.force_n})).collect::<Vec<_>>(),
@@ -157,11 +158,11 @@ impl Session {
                 "top_half_height_m": self.camera.top_half_height,
                 "target": [self.camera.target.x, self.camera.target.y],
             },
-            "waypoints": self.waypoints.len(),
-            "frames": self.frame_ms.len(),
+            "waypoints": self.input.waypoints.len(),
+            "frames": self.clock.frame_ms.len(),
             "median_frame_ms": median,
-            "mean_frame_ms": self.frame_ms.iter().sum::<f64>() / self.frame_ms.len().max(1) as f64,
-            "real_time_factor": (self.sim.time_s() - self.sim_time_at_start) / wall.max(1e-9),
+            "mean_frame_ms": self.clock.frame_ms.iter().sum::<f64>() / self.clock.frame_ms.len().max(1) as f64,
+            "real_time_factor": (self.sim.time_s() - self.clock.sim_time_at_start) / wall.max(1e-9),
             "recent_real_time_factor": self.recent_real_time_factor(),
             "robots": snap.robots.iter().enumerate().map(|(i, r)| serde_json::json!({
                 "name": r.name,

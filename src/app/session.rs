@@ -20,17 +20,11 @@ pub(super) struct Session {
     pub(super) sim: Sim,
     pub(super) robot: String,
     pub(super) camera: OrbitCamera,
-    pub(super) paused: bool,
-    pub(super) speed_index: usize,
-    pub(super) accumulator_s: f64,
-    pub(super) last_frame: Option<Instant>,
+    /// The keyboard and the mouse: what is held, where, and what is being dragged.
+    pub(super) input: super::input_state::Input,
+    /// Real time against simulated time: pause, speed, frame times.
+    pub(super) clock: super::frame_clock::FrameClock,
     pub(super) robot_frame: bool,
-    pub(super) keys: std::collections::HashSet<KeyCode>,
-    pub(super) modifiers: ModifiersState,
-    pub(super) cursor: (f64, f64),
-    /// Left button: where it went down on the ground and where the cursor is now.
-    pub(super) goal_drag: Option<([f64; 2], [f64; 2])>,
-    pub(super) waypoints: Vec<[f64; 3]>,
     /// Whether the user drove the robot with the keys since its last goal: only then is its
     /// reference steered to a stop; otherwise it follows the scene's reference and events.
     pub(super) hand_driven: bool,
@@ -40,24 +34,15 @@ pub(super) struct Session {
     pub(super) reload_error: Option<String>,
     /// What the window refused to do last (a payload off a robot that has none), and when.
     pub(super) notice: Option<(String, Instant)>,
-    /// Ctrl+drag: the robot pulled, and the ground point its spring is anchored to.
-    pub(super) spring: Option<(String, [f64; 2])>,
     /// Whole-window screenshots asked for (shift+F12).
     pub(super) window_shots: usize,
     /// The last minute, to pause and look back at.
     pub(super) timeline: super::timeline::Timeline,
     /// Whether the camera follows the selected robot (C).
     pub(super) following: bool,
-    /// (wall time, simulated time) of recent frames, for the real-time factor of the last seconds.
-    pub(super) pace: std::collections::VecDeque<(Instant, f64)>,
-    pub(super) right_drag: Option<(f64, f64)>,
-    pub(super) middle_drag: Option<(f64, f64)>,
     /// What each robot runs (scene order), as the panel shows and edits it.
     pub(super) controls: Vec<RobotControl>,
     pub(super) last_goal: Option<[f64; 3]>,
-    pub(super) frame_ms: Vec<f64>,
-    pub(super) sim_time_at_start: f64,
-    pub(super) wall_start: Instant,
     pub(super) shots: usize,
     pub(super) error: Option<AppError>,
     pub(super) panel: Panel,
@@ -83,20 +68,12 @@ impl Session {
             scene,
             sim,
             camera,
-            paused: false,
-            speed_index: 2,
-            accumulator_s: 0.0,
-            last_frame: None,
+            input: Default::default(),
+            clock: super::frame_clock::FrameClock::new(),
             robot_frame: false,
-            keys: Default::default(),
-            modifiers: ModifiersState::empty(),
-            cursor: (0.0, 0.0),
-            goal_drag: None,
-            waypoints: Vec::new(),
             hand_driven: false,
             following: false,
             timeline: Default::default(),
-            spring: None,
             window_shots: 0,
             watched: opts.scene_path.clone().map(|path| Watched {
                 modified: std::fs::metadata(&path).and_then(|m| m.modified()).ok(),
@@ -105,13 +82,7 @@ impl Session {
             }),
             reload_error: None,
             notice: None,
-            pace: Default::default(),
-            right_drag: None,
-            middle_drag: None,
             last_goal: None,
-            frame_ms: Vec::new(),
-            sim_time_at_start: 0.0,
-            wall_start: Instant::now(),
             shots: 0,
             error: None,
             panel: Panel::default(),
@@ -133,12 +104,12 @@ impl Session {
         }
         self.controls = controls_of(&scene, &self.sim);
         self.scene = scene;
-        self.waypoints.clear();
+        self.input.waypoints.clear();
         self.hand_driven = false;
-        self.pace.clear();
+        self.clock.recent.clear();
         self.timeline.clear();
         self.last_goal = None;
-        self.accumulator_s = 0.0;
+        self.clock.accumulator_s = 0.0;
         self.panel.clear();
         self.sync_panel();
         self.ice_removed.clear();
@@ -193,8 +164,8 @@ impl Session {
     /// Paused: one step of 10 ms of simulated time (`.`), or forward in the timeline when looking
     /// back.
     pub(super) fn single_step(&mut self) -> Result<(), AppError> {
-        if !self.paused {
-            self.paused = true;
+        if !self.clock.paused {
+            self.clock.paused = true;
             return Ok(());
         }
         if !self.timeline.is_live() {
@@ -243,10 +214,10 @@ impl Session {
             let selected = self.selected();
             self.panel.select(selected);
             self.sync_panel();
-            self.waypoints.clear();
+            self.input.waypoints.clear();
             self.hand_driven = false;
             self.last_goal = None;
-            self.keys.clear();
+            self.input.keys.clear();
         }
     }
 
@@ -278,23 +249,24 @@ impl Session {
         self.reload_if_changed()?;
         let now = Instant::now();
         let real_dt = self
+            .clock
             .last_frame
             .map_or(0.0, |t| now.duration_since(t).as_secs_f64())
             .min(0.25);
-        self.last_frame = Some(now);
-        if self.paused {
+        self.clock.last_frame = Some(now);
+        if self.clock.paused {
             return self.steer();
         }
-        self.advance_by(real_dt * SPEEDS[self.speed_index])
+        self.advance_by(real_dt * SPEEDS[self.clock.speed_index])
     }
 
     /// Advances the simulation by `span_s` of simulated time (what a frame of real time is worth
     /// at the chosen speed), steering and recording on simulated time only.
     pub(super) fn advance_by(&mut self, span_s: f64) -> Result<(), AppError> {
         let dt = self.scene.dt_s;
-        self.accumulator_s += span_s;
+        self.clock.accumulator_s += span_s;
         // At most a quarter second of simulation per frame, so a slow frame cannot snowball.
-        let max_steps = (0.25 * SPEEDS[self.speed_index] / dt).ceil() as usize;
+        let max_steps = (0.25 * SPEEDS[self.clock.speed_index] / dt).ceil() as usize;
         // The keys steer every 10 ms of simulated time, not once a frame: at 8× a frame spans
         // 8× more simulation, and a reference re-planned that seldom (in the robot frame, from a
         // heading 8× staler) is not the one the robot gets at 1×. Speed changes no physics.
@@ -307,7 +279,7 @@ impl Session {
             .unwrap_or(0);
         let keep_every = ((super::timeline::EVERY_S / dt).round() as u64).max(1);
         let mut steps = 0;
-        while self.accumulator_s >= dt && steps < max_steps && !self.sim.is_done() {
+        while self.clock.accumulator_s >= dt && steps < max_steps && !self.sim.is_done() {
             if self.sim.progress().0.is_multiple_of(steer_every as u64) {
                 self.steer()?;
                 self.pull(steer_every as f64 * dt)?;
@@ -317,11 +289,11 @@ impl Session {
             }
             let panel = &mut self.panel;
             self.sim.advance(&mut |row| panel.record(row, selected))?;
-            self.accumulator_s -= dt;
+            self.clock.accumulator_s -= dt;
             steps += 1;
         }
         if steps == max_steps {
-            self.accumulator_s = 0.0;
+            self.clock.accumulator_s = 0.0;
         }
         Ok(())
     }
@@ -329,11 +301,11 @@ impl Session {
     /// Ctrl+drag: a damped spring from the anchor to the robot's centre, as an impulse over the
     /// next `span_s` of simulated time.
     pub(super) fn pull(&mut self, span_s: f64) -> Result<(), AppError> {
-        let Some((name, anchor)) = self.spring.clone() else {
+        let Some((name, anchor)) = self.input.spring.clone() else {
             return Ok(());
         };
         let Some(r) = self.sim.snapshot_robot(&name) else {
-            self.spring = None;
+            self.input.spring = None;
             return Ok(());
         };
         let m = r.mass_kg;
@@ -350,7 +322,7 @@ impl Session {
 
     /// Keyboard driving: the held keys set a velocity the reference follows.
     pub(super) fn steer(&mut self) -> Result<(), AppError> {
-        let k = |c| self.keys.contains(&c);
+        let k = |c| self.input.keys.contains(&c);
         let mut v = Vec3::zeros();
         if k(KeyCode::KeyW) {
             v.y += DRIVE_SPEED_MPS;
@@ -437,7 +409,7 @@ impl Session {
             }
         }
         // The goal being placed: an arrow from the press point towards the cursor.
-        if let Some((a, b)) = self.goal_drag
+        if let Some((a, b)) = self.input.goal_drag
             && let Some(r) = snap.robots.iter_mut().find(|r| r.name == self.robot)
         {
             r.goal = Some([a[0], a[1], drag_heading(a, b, r.pose[2])]);
@@ -452,27 +424,33 @@ impl Session {
             theta: p[2],
         };
         self.hand_driven = false;
-        if self.modifiers.shift_key() {
+        if self.input.modifiers.shift_key() {
             // A finished path (the reference at rest on its last waypoint) is not extended: the
             // next one starts from where the robot is.
-            if let (Some(last), Some(r)) =
-                (self.waypoints.last(), self.sim.snapshot_robot(&self.robot))
-                && r.reference_speed < 1e-4
+            if let (Some(last), Some(r)) = (
+                self.input.waypoints.last(),
+                self.sim.snapshot_robot(&self.robot),
+            ) && r.reference_speed < 1e-4
                 && (r.reference_pose[0] - last[0]).hypot(r.reference_pose[1] - last[1]) < 1e-3
             {
-                self.waypoints.clear();
+                self.input.waypoints.clear();
             }
-            self.waypoints.push(pose);
+            self.input.waypoints.push(pose);
             // At what the motors can do: the scene's default limits are for any direction and
             // turn, and crawl.
-            let poses: Vec<Vec3> = self.waypoints.iter().map(|&p| Vec3::from(p)).collect();
+            let poses: Vec<Vec3> = self
+                .input
+                .waypoints
+                .iter()
+                .map(|&p| Vec3::from(p))
+                .collect();
             let limits = self.sim.reachable_limits(&self.robot, &poses)?;
             self.act(ActionSpec::NewPath {
-                poses: self.waypoints.iter().map(|&p| spec(p)).collect(),
+                poses: self.input.waypoints.iter().map(|&p| spec(p)).collect(),
                 limits,
             })?;
         } else {
-            self.waypoints.clear();
+            self.input.waypoints.clear();
             let limits = self
                 .sim
                 .reachable_limits(&self.robot, &[Vec3::from(pose)])?;
@@ -548,8 +526,8 @@ mod tests {
     fn drive(scene: &str, speed: f64, total_s: f64) -> Vec<(f64, [f64; 3])> {
         let mut s = session(scene);
         s.robot_frame = true;
-        s.keys.insert(KeyCode::KeyW);
-        s.keys.insert(KeyCode::KeyQ);
+        s.input.keys.insert(KeyCode::KeyW);
+        s.input.keys.insert(KeyCode::KeyQ);
         let frame_s = speed / 60.0;
         let mut rows = Vec::new();
         while s.sim.time_s() < total_s {

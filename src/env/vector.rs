@@ -103,7 +103,7 @@ impl VecEnv {
         out.truncated.resize(n, false);
         let threads = rayon::current_num_threads().max(1);
         // In parallel only when a step of them all outweighs handing work to other threads
-        // (tens of µs here): two analytic environments are quicker on this thread alone. Each
+        // (`step_ns`, measured as they run): two analytic environments are quicker on this thread alone. Each
         // environment is stepped alike either way, so the choice never changes a result.
         let parallel = threads > 1 && self.step_ns * n as f64 > PARALLEL_ABOVE_NS;
         let start = std::time::Instant::now();

@@ -92,6 +92,29 @@ pub struct RollerLayout {
     pub envelope_radius_m: f64,
 }
 
+/// What a plant shows beyond its robots' states, for drawing: each robot's payload boxes and
+/// rollers, the contacts after the last step with their forces, the obstacles and the ground's
+/// friction patches.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Looks {
+    /// Robot by robot, in the plant's order.
+    pub robots: Vec<RobotLooks>,
+    pub contacts: Vec<ContactMark>,
+    pub obstacles: Vec<Obstacle>,
+    pub zones: Vec<Zone>,
+}
+
+/// What one robot shows beyond its state ([`Looks`]).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RobotLooks {
+    /// The payload boxes on it, for plants that simulate them as bodies.
+    pub payloads: Vec<PayloadBox>,
+    /// Its wheels' roller geometry, for wheel models with rollers.
+    pub roller_layout: Option<RollerLayout>,
+    /// Each roller's angle about its own axis (rad), per wheel, for wheel models with rollers.
+    pub roller_angles_rad: Vec<Vec<f64>>,
+}
+
 /// Why a plant could not advance.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlantError {
@@ -129,39 +152,15 @@ pub trait Plant: Send {
     fn wheel_mass_kg(&self) -> Option<f64> {
         None
     }
-    /// The payload boxes on robot `robot`, for plants that simulate them as bodies.
-    fn payloads(&self, _robot: usize) -> Vec<PayloadBox> {
-        Vec::new()
-    }
     /// Changes the friction under robot `robot`.
     fn set_friction(&mut self, robot: usize, friction: Friction);
-    /// Every contact on every robot after the last step, with the force it carried.
-    fn contacts(&self) -> Vec<ContactMark> {
-        Vec::new()
-    }
     /// The friction under robot `robot` now (the analytic model's terms; on Rapier, the rollers').
     fn friction(&self, robot: usize) -> Friction;
     /// Each hub's angle relative to the chassis (rad, continuous), what an encoder on it measures.
     /// A positive angle rolls the robot along +D_i.
     fn wheel_angles_rad(&self, robot: usize) -> [f64; 3];
-    /// Each roller's angle about its own axis (rad), per wheel, for wheel models with rollers.
-    fn roller_angles_rad(&self, _robot: usize) -> Vec<Vec<f64>> {
-        Vec::new()
-    }
-    /// The roller geometry of robot `robot`'s wheels, for wheel models with rollers.
-    fn roller_layout(&self, _robot: usize) -> Option<RollerLayout> {
-        None
-    }
     /// A shove: an instantaneous horizontal impulse (N·s) on robot `robot`'s chassis at its centre.
     fn apply_impulse(&mut self, robot: usize, impulse_n_s: [f64; 2]);
-    /// Static obstacles, for plants that have them.
-    fn obstacles(&self) -> Vec<Obstacle> {
-        Vec::new()
-    }
-    /// Patches of ground with their own friction, for plants that have them.
-    fn zones(&self) -> Vec<Zone> {
-        Vec::new()
-    }
     /// Replaces the patches of ground; false for plants that cannot have them.
     fn set_zones(&mut self, _zones: Vec<Zone>) -> bool {
         false
@@ -169,5 +168,12 @@ pub trait Plant: Send {
     /// Height of the chassis centre above the ground (m), for plants that have one.
     fn chassis_height_m(&self, _robot: usize) -> Option<f64> {
         None
+    }
+    /// What there is to draw beyond the robots' states; nothing by default.
+    fn looks(&self) -> Looks {
+        Looks {
+            robots: vec![RobotLooks::default(); self.robot_count()],
+            ..Looks::default()
+        }
     }
 }

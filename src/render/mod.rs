@@ -129,8 +129,8 @@ impl Renderer {
         format: wgpu::TextureFormat,
     ) -> Result<Self, RenderError> {
         Ok(Self {
-            // A software rasteriser spends most of a window's frame on 4× MSAA (measured with
-            // lavapipe at 1280x720: 43.7 ms a frame with it); pictures written to files keep it.
+            // A software rasteriser spends most of a window's frame on 4× MSAA; pictures written
+            // to files keep it.
             gpu: gpu::Gpu::from_adapter(
                 adapter,
                 format,

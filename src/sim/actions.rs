@@ -246,7 +246,7 @@ mod tests {
             s.schedule(Some("r"), ActionSpec::RemovePayload).unwrap();
             s.advance(&mut |_| {}).unwrap();
             assert_eq!(s.plant_of(0).0.mass_properties(0), (35.0, 10.0));
-            assert!(s.plant_of(0).0.payloads(0).is_empty());
+            assert!(s.plant_of(0).0.looks().robots[0].payloads.is_empty());
         }
     }
 

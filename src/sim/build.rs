@@ -9,12 +9,12 @@ pub const MAX_STEPS: f64 = 1e9;
 /// The longest estimated wall time a run may take without `--allow-long` (s).
 pub const MAX_ESTIMATED_S: f64 = 3600.0;
 
-/// Robot-steps per second of each plant on this project's 2-core reference machine (release
-/// build, `omnibot bench`), rounded up so that estimates err short. On Rapier, at one substep;
-/// each more costs about half a step (measured: contact wheels 0.65× at 2, rollers 0.48× at 3).
-fn robot_steps_per_s(rapier: bool, rollers: bool, substeps: usize) -> f64 {
+/// Robot-steps per second the too-long guard assumes for each plant: what a two-core machine's
+/// release build runs one robot at, rounded up so that estimates err short. It is an assumption,
+/// not this machine's speed, and the refusal says so (`omnibot bench` measures the machine). On
+/// Rapier each solver substep beyond the first costs about half a step.
+fn assumed_robot_steps_per_s(rapier: bool, rollers: bool, substeps: usize) -> f64 {
     let one_substep = match (rapier, rollers) {
-        // One robot 4.0–4.1 M; fleets, on every core, faster.
         (false, _) => return 4e6,
         (true, false) => 2.2e5,
         (true, true) => 4.2e4,
@@ -94,7 +94,8 @@ impl Sim {
             let substeps = settings
                 .substeps
                 .unwrap_or(settings.wheels.default_substeps());
-            let estimate_s = steps * robots as f64 / robot_steps_per_s(rapier, rollers, substeps);
+            let rate = assumed_robot_steps_per_s(rapier, rollers, substeps);
+            let estimate_s = steps * robots as f64 / rate;
             if steps > MAX_STEPS || estimate_s > MAX_ESTIMATED_S {
                 return Err(SimError::TooLong {
                     at: scene.whereabouts("duration_s"),
@@ -106,6 +107,7 @@ impl Sim {
                         (true, true) => "Rapier (roller wheels)",
                     },
                     estimate: human_duration(estimate_s),
+                    assumed_robot_steps_per_s: rate,
                     max_steps: MAX_STEPS,
                 });
             }

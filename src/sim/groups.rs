@@ -104,7 +104,7 @@ pub(super) fn pack(groups: Vec<Vec<usize>>, per_lane: usize, max_lanes: usize) -
 
 impl Sim {
     /// Robot `i` now, for grouping.
-    fn reach_of(&self, i: usize) -> Reach {
+    fn reach_of(&self, i: usize, looks: &[crate::plant::Looks]) -> Reach {
         let (plant, k) = self.plant_of(i);
         let robot = self.robot(i);
         let p = &robot.params;
@@ -112,8 +112,10 @@ impl Sim {
         let (mass_kg, _) = plant.mass_properties(k);
         // Three wheels pushing at once, at the supply's voltage.
         let force_n = 3.0 * p.alpha_n_per_v * robot.drive.voltage_limit_v.abs();
-        let payload_m = plant
-            .payloads(k)
+        let payload_m = looks[self.at[i].0]
+            .robots
+            .get(k)
+            .map_or(&[][..], |r| &r.payloads[..])
             .iter()
             .map(|b| {
                 let c = (b.center_m[0] - state.pose.x).hypot(b.center_m[1] - state.pose.y);
@@ -136,7 +138,11 @@ impl Sim {
             return u64::MAX;
         };
         let steps = ((REACH_HORIZON_S / self.clock.dt_s).ceil() as u64).max(1);
-        let reach: Vec<Reach> = (0..self.at.len()).map(|i| self.reach_of(i)).collect();
+        let looks: Vec<crate::plant::Looks> =
+            self.lanes.iter().map(|l| l.plant.get().looks()).collect();
+        let reach: Vec<Reach> = (0..self.at.len())
+            .map(|i| self.reach_of(i, &looks))
+            .collect();
         let horizon_s = steps as f64 * self.clock.dt_s;
         let wanted = pack(
             reach_groups(&reach, horizon_s),

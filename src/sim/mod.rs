@@ -57,7 +57,7 @@ pub enum SimError {
         detail: String,
     },
     #[error(
-        "{at}: duration_s: the run is {steps:.3e} plant steps for {robots} robot(s), about {estimate} on the {plant} plant here; runs over {max_steps:.0e} steps or an hour are refused: shorten duration_s (or --duration), coarsen dt_s, or pass --allow-long to run it anyway"
+        "{at}: duration_s: the run is {steps:.3e} plant steps for {robots} robot(s), about {estimate} on the {plant} plant at {assumed_robot_steps_per_s:.1e} robot-steps/s (assumed: a two-core machine's release build; `omnibot bench` measures this one); runs over {max_steps:.0e} steps or an hour are refused: shorten duration_s (or --duration), coarsen dt_s, or pass --allow-long to run it anyway"
     )]
     TooLong {
         /// Where the scene's duration is written (file:line:column).
@@ -66,6 +66,8 @@ pub enum SimError {
         robots: usize,
         plant: &'static str,
         estimate: String,
+        /// The speed the estimate assumes (not this machine's).
+        assumed_robot_steps_per_s: f64,
         max_steps: f64,
     },
     /// A rule of the plant the scene is run on (`--plant rapier` on a scene written for the
@@ -125,7 +127,7 @@ struct Clock {
     steps_per_control: u64,
     steps_per_record: u64,
     /// Steps left until the next control tick and telemetry row (countdowns rather than `step % n`:
-    /// a 64-bit division per tick is measurable here).
+    /// no 64-bit division in the hot loop).
     until_control: u64,
     until_record: u64,
     step: u64,
@@ -348,7 +350,7 @@ impl Sim {
     pub fn contacts(&self) -> Vec<crate::plant::ContactMark> {
         self.lanes
             .iter()
-            .flat_map(|l| l.plant.get().contacts())
+            .flat_map(|l| l.plant.get().looks().contacts)
             .collect()
     }
 
@@ -356,7 +358,7 @@ impl Sim {
     pub fn zones(&self) -> Vec<crate::plant::Zone> {
         self.lanes
             .first()
-            .map_or_else(Vec::new, |l| l.plant.get().zones())
+            .map_or_else(Vec::new, |l| l.plant.get().looks().zones)
     }
 
     /// The run's length (s).

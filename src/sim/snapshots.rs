@@ -69,10 +69,17 @@ impl Sim {
             (now - REFERENCE_WINDOW_S).max(0.0),
             (now + REFERENCE_WINDOW_S).min(duration_s),
         );
+        let looks: Vec<crate::plant::Looks> =
+            self.lanes.iter().map(|l| l.plant.get().looks()).collect();
         let robots: Vec<RobotSnapshot> = self
             .robots()
             .map(|robot| {
                 let (plant, k) = self.plant_of(robot.id);
+                let shows = looks[self.at[robot.id].0]
+                    .robots
+                    .get(k)
+                    .cloned()
+                    .unwrap_or_default();
                 let (drive, tracking, sensed, log) =
                     (&robot.drive, &robot.tracking, &robot.sensed, &robot.log);
                 let params = &robot.params;
@@ -86,8 +93,8 @@ impl Sim {
                     base_radius_m: params.base_radius_m,
                     wheel_radius_m: params.wheel_radius_m,
                     wheel_angles_rad: plant.wheel_angles_rad(k),
-                    roller_angles_rad: plant.roller_angles_rad(k),
-                    roller_layout: plant.roller_layout(k),
+                    roller_angles_rad: shows.roller_angles_rad,
+                    roller_layout: shows.roller_layout,
                     reference_pose: sensed.reference.z.into(),
                     goal: tracking.goal.map(Into::into),
                     trail: if paths { log.trail.clone() } else { Vec::new() },
@@ -116,7 +123,7 @@ impl Sim {
                     },
                     estimates: drive.controller.estimates(),
                     mass_kg: plant.mass_properties(k).0,
-                    payloads: plant.payloads(k),
+                    payloads: shows.payloads,
                 }
             })
             .collect();
@@ -124,11 +131,8 @@ impl Sim {
             t_s: self.time_s(),
             plant: self.plant_name().to_string(),
             robots,
-            zones: self.zones(),
-            obstacles: self
-                .lanes
-                .first()
-                .map_or_else(Vec::new, |l| l.plant.get().obstacles()),
+            zones: looks.first().map_or_else(Vec::new, |l| l.zones.clone()),
+            obstacles: looks.first().map_or_else(Vec::new, |l| l.obstacles.clone()),
         }
     }
 

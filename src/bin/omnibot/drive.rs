@@ -1,25 +1,13 @@
 //! `omnibot drive`: the interactive sandbox window.
 
 use crate::pictures::{self, render_failure};
-use crate::{Failure, PlantArg, bad_input, failed, plant_choice, sim_failure};
+use crate::{Failure, bad_input, failed, plant_choice, sim_failure};
 use omnibot::scene::Scene;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-/// What `omnibot drive` was asked for on the command line.
-pub struct DriveArgs {
-    pub scene: Option<PathBuf>,
-    pub plant: Option<PlantArg>,
-    pub adapter: Option<String>,
-    pub size: (u32, u32),
-    pub top: bool,
-    pub state_file: Option<PathBuf>,
-    pub screenshot_dir: PathBuf,
-    pub quit_after_s: Option<f64>,
-}
-
-pub fn drive(args: DriveArgs) -> Result<(), Failure> {
+pub fn drive(args: crate::args::Drive) -> Result<(), Failure> {
     use omnibot::app::{AppError, DriveOptions, HELP};
-    let DriveArgs {
+    let crate::args::Drive {
         scene,
         plant,
         adapter,
@@ -27,7 +15,7 @@ pub fn drive(args: DriveArgs) -> Result<(), Failure> {
         top,
         state_file,
         screenshot_dir,
-        quit_after_s,
+        quit_after: quit_after_s,
     } = args;
     if let Some(s) = quit_after_s
         && !(s.is_finite() && s > 0.0)

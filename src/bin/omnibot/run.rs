@@ -1,6 +1,6 @@
 //! `omnibot run`: simulate a scene, print each robot's figures, and write its files and pictures.
 
-use crate::PictureArgs;
+use crate::args::PictureArgs;
 use crate::pictures::{self, FrameSeries, render_failure};
 use crate::{Failure, PlantArg, bad_input, failed, new_sim, sim_failure};
 use anyhow::Context;

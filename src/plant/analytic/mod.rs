@@ -121,28 +121,12 @@ impl Body {
     /// roller friction −F_Ti·t_i, and a third of the weight.
     fn contacts(&self, marks: &mut Vec<ContactMark>) {
         use crate::robot::{drive_direction_world, roller_axis_world};
-        let b = self;
-        let (p, z1, z2) = (&b.params, b.state.pose, b.state.twist);
-        let coulomb = |f: f64, v: f64| match b.friction {
-            Friction::None => 0.0,
-            Friction::Constant { force_n } => force_n,
-            Friction::Coulomb { smoothing_mps, .. } => f * (v / smoothing_mps).tanh(),
-        };
-        let (fw, ft) = match b.friction {
-            Friction::Coulomb {
-                wheel_n,
-                transverse_n,
-                ..
-            } => (wheel_n, transverse_n),
-            _ => (0.0, 0.0),
-        };
+        let (p, z1, z2) = (&self.params, self.state.pose, self.state.twist);
+        let [drive, side, speed] = self.model.wheel_forces(z1.z.sin_cos(), &z2);
         for i in 0..3 {
             let d = drive_direction_world(z1.z, i);
             let t = roller_axis_world(z1.z, i);
-            let v = d.x * z2.x + d.y * z2.y + p.base_radius_m * z2.z;
-            let slide = t.x * z2.x + t.y * z2.y;
-            let drive = b.model.alpha_u[i] - p.beta_n_s_per_m * v - coulomb(fw, v);
-            let side = coulomb(ft, slide);
+            let drive = drive[i] - p.beta_n_s_per_m * speed[i];
             marks.push(ContactMark {
                 point_m: [
                     z1.x + p.base_radius_m * t.x,
@@ -150,8 +134,8 @@ impl Body {
                     0.0,
                 ],
                 force_n: [
-                    d.x * drive - t.x * side,
-                    d.y * drive - t.y * side,
+                    d.x * drive - t.x * side[i],
+                    d.y * drive - t.y * side[i],
                     p.mass_kg * 9.81 / 3.0,
                 ],
             });
@@ -163,8 +147,7 @@ impl Body {
 /// are of one kind ([`batch`]); stops at the first that diverges, leaving the ones after it
 /// unstepped, as stepping them one by one would.
 fn step_bodies(bodies: &mut [Body], t_s: f64, dt_s: f64) -> Result<(), PlantError> {
-    // One robot straight to its step: with this (and the batches kept out of line) a one-robot run
-    // measured 4.09–4.10 M steps/s against 3.98–4.03 M without (alternated runs).
+    // One robot straight to its step, past the batching's checks (the batches stay out of line).
     if let [b] = bodies {
         let next = rk4(b, dt_s);
         return b.commit(next, 0, t_s, dt_s);
@@ -257,12 +240,16 @@ impl Plant for AnalyticPlant {
         b.state.twist.y += impulse_n_s[1] / b.params.mass_kg;
     }
 
-    fn contacts(&self) -> Vec<ContactMark> {
-        let mut marks = Vec::with_capacity(3 * self.bodies.len());
+    fn looks(&self) -> super::Looks {
+        let mut contacts = Vec::with_capacity(3 * self.bodies.len());
         for b in &self.bodies {
-            b.contacts(&mut marks);
+            b.contacts(&mut contacts);
         }
-        marks
+        super::Looks {
+            robots: vec![super::RobotLooks::default(); self.bodies.len()],
+            contacts,
+            ..super::Looks::default()
+        }
     }
 }
 

@@ -48,7 +48,10 @@ use roller_wheels::*;
 pub use settings::*;
 pub use transfer::RobotCargo;
 
-use super::{ContactMark, Friction, PayloadBox, Plant, PlantError, RobotState, RollerLayout};
+use super::{
+    ContactMark, Friction, Looks, PayloadBox, Plant, PlantError, RobotLooks, RobotState,
+    RollerLayout,
+};
 use crate::robot::{RobotParams, Vec3, WHEEL_ANGLES_RAD, wrap_angle};
 use rapier3d::prelude::*;
 
@@ -337,6 +340,32 @@ impl RapierPlant {
         });
     }
 
+    fn roller_layout(&self, robot: usize) -> Option<RollerLayout> {
+        if self.settings.wheels != WheelModel::Rollers {
+            return None;
+        }
+        let r = self.robots[robot].params.wheel_radius_m;
+        Some(RollerLayout {
+            rows: 2,
+            per_row: ROLLERS_PER_ROW,
+            centre_radius_m: ROLLER_CENTRE_RADIUS * r,
+            half_length_m: r * ROLLER_HALF_ANGLE_RAD.sin(),
+            envelope_radius_m: r,
+        })
+    }
+
+    /// Each roller's angle about its own axis (rad), per wheel (empty on `contact` wheels).
+    pub fn roller_angles_rad(&self, robot: usize) -> Vec<Vec<f64>> {
+        let wheels = &self.robots[robot].wheels;
+        if wheels.iter().all(|w| w.rollers.is_empty()) {
+            return Vec::new();
+        }
+        wheels
+            .iter()
+            .map(|w| w.rollers.iter().map(|r| r.angle_rad).collect())
+            .collect()
+    }
+
     fn ground_mu(&self, x: f64, y: f64) -> f64 {
         ground_mu_at(&self.settings.zones, self.settings.ground_mu, x, y)
     }
@@ -443,10 +472,6 @@ impl Plant for RapierPlant {
         self.change_payload(robot, mass_kg, inertia_kg_m2);
     }
 
-    fn payloads(&self, robot: usize) -> Vec<PayloadBox> {
-        self.payload_boxes(robot)
-    }
-
     fn wheel_mass_kg(&self) -> Option<f64> {
         Some(self.settings.wheel_mass_kg)
     }
@@ -460,38 +485,9 @@ impl Plant for RapierPlant {
         self.robots[robot].friction
     }
 
-    fn contacts(&self) -> Vec<ContactMark> {
-        self.contact_marks()
-    }
-
     fn wheel_angles_rad(&self, robot: usize) -> [f64; 3] {
         let w = &self.robots[robot].wheels;
         [w[0].angle_rad, w[1].angle_rad, w[2].angle_rad]
-    }
-
-    fn roller_layout(&self, robot: usize) -> Option<RollerLayout> {
-        if self.settings.wheels != WheelModel::Rollers {
-            return None;
-        }
-        let r = self.robots[robot].params.wheel_radius_m;
-        Some(RollerLayout {
-            rows: 2,
-            per_row: ROLLERS_PER_ROW,
-            centre_radius_m: ROLLER_CENTRE_RADIUS * r,
-            half_length_m: r * ROLLER_HALF_ANGLE_RAD.sin(),
-            envelope_radius_m: r,
-        })
-    }
-
-    fn roller_angles_rad(&self, robot: usize) -> Vec<Vec<f64>> {
-        let wheels = &self.robots[robot].wheels;
-        if wheels.iter().all(|w| w.rollers.is_empty()) {
-            return Vec::new();
-        }
-        wheels
-            .iter()
-            .map(|w| w.rollers.iter().map(|r| r.angle_rad).collect())
-            .collect()
     }
 
     fn apply_impulse(&mut self, robot: usize, impulse_n_s: [f64; 2]) {
@@ -500,17 +496,24 @@ impl Plant for RapierPlant {
         }
     }
 
-    fn obstacles(&self) -> Vec<Obstacle> {
-        self.settings.obstacles.clone()
-    }
-
     fn set_zones(&mut self, zones: Vec<Zone>) -> bool {
         self.settings.zones = zones;
         true
     }
 
-    fn zones(&self) -> Vec<Zone> {
-        self.settings.zones.clone()
+    fn looks(&self) -> Looks {
+        Looks {
+            robots: (0..self.robots.len())
+                .map(|i| RobotLooks {
+                    payloads: self.payload_boxes(i),
+                    roller_layout: self.roller_layout(i),
+                    roller_angles_rad: self.roller_angles_rad(i),
+                })
+                .collect(),
+            contacts: self.contact_marks(),
+            obstacles: self.settings.obstacles.clone(),
+            zones: self.settings.zones.clone(),
+        }
     }
 
     fn chassis_height_m(&self, robot: usize) -> Option<f64> {

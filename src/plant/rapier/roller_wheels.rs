@@ -11,8 +11,7 @@
 //! touches: the ground contact is kept within 23°, on the other row's roller). The six rollers off
 //! the ground only spin down under their joint friction, which is integrated here, and their mass
 //! rides on the hub (and most of the links' too: see `LINK_MASS_SHARE`). A wheel is then a multibody of 8 degrees of freedom instead of 14, and Rapier
-//! rebuilds and factors its mass matrix every step (measured: 60 % of a roller step with eight
-//! links). Obstacles meet the wheel's envelope (a round cylinder on the hub), not the rollers.
+//! rebuilds and factors its mass matrix every step (with eight links, most of a roller step). Obstacles meet the wheel's envelope (a round cylinder on the hub), not the rollers.
 
 use super::*;
 

@@ -227,8 +227,8 @@ impl SceneGeometry {
         }
     }
 
-    /// The ground is the clear colour (a full-screen quad costs llvmpipe 8 ms of a 44 ms frame at
-    /// 4× MSAA); only its grid and axes are drawn.
+    /// The ground is the clear colour (a full-screen quad is a large share of a software
+    /// rasteriser's frame at 4× MSAA); only its grid and axes are drawn.
     fn grid(&mut self, b: &Bounds) {
         let (lo, hi) = b.ground_rect();
         // Decimetre lines only where there are few metres to show; metres up to 200 lines across,

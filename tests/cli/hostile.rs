@@ -5,9 +5,7 @@
 //! every scene error names file:line:column; exit codes are 0, 1 or 2; no final-named file is torn
 //! or left from a failed run.
 
-mod common;
-
-use common::{omnibot, temp_dir};
+use crate::common::{omnibot, temp_dir};
 use omnibot::plots::RunPlots;
 use omnibot::render::{Bounds, SceneGeometry};
 use omnibot::scene::Scene;
@@ -409,9 +407,24 @@ fn a_run_past_a_billion_steps_is_refused_with_its_estimate_and_the_way_to_insist
         .expect("refused")
         .to_string();
     assert!(
-        e.contains("3.000e9 plant steps for 1 robot(s), about 12 min on the analytic plant"),
+        e.contains("3.000e9 plant steps for 1 robot(s), about "),
         "{e}"
     );
+    // The estimate is the steps at the speed it says it assumed, and says that it is assumed.
+    let minutes: f64 = e
+        .split("about ")
+        .nth(1)
+        .and_then(|r| r.split(" min on the analytic plant at ").next())
+        .and_then(|m| m.parse().ok())
+        .unwrap_or_else(|| panic!("no estimate in minutes: {e}"));
+    let rate: f64 = e
+        .split(" min on the analytic plant at ")
+        .nth(1)
+        .and_then(|r| r.split(" robot-steps/s (assumed").next())
+        .and_then(|r| r.parse().ok())
+        .unwrap_or_else(|| panic!("no assumed speed: {e}"));
+    assert!((minutes - 3e9 / rate / 60.0).abs() <= 0.5, "{e}");
+    assert!(e.contains("`omnibot bench` measures this one"), "{e}");
     assert!(e.contains("--allow-long"), "{e}");
     // On rollers an hour comes sooner than a billion steps.
     let s = Scene::parse(

@@ -9,9 +9,7 @@ use omnibot::sim::{PlantChoice, Sim};
 use std::path::Path;
 use std::process::Command;
 
-mod common;
-
-use common::temp_dir;
+use crate::common::temp_dir;
 
 const SCENE: &str = r#"Scene(
     name: "drive-test",
@@ -774,7 +772,7 @@ fn p_on_a_composite_robot_sends_its_mass_estimate_to_the_new_mass() {
     // before the scene's own payload at 60 s.
     let state = drive_scene(
         &dir,
-        include_str!("../assets/scenes/adaptation.ron"),
+        include_str!("../../assets/scenes/adaptation.ron"),
         "sleep 1\nxdotool key equal equal\nsleep 2\nxdotool key p\nsleep 5",
     );
     let r = &state["robots"][0];

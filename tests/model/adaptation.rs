@@ -5,7 +5,7 @@
 use omnibot::scene::Scene;
 use omnibot::sim::{PlantChoice, Sim};
 
-const SCENE: &str = include_str!("../assets/scenes/adaptation.ron");
+const SCENE: &str = include_str!("../../assets/scenes/adaptation.ron");
 
 struct Robot {
     /// (t, m̂, Ĵ, true m, true J)

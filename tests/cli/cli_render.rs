@@ -1,14 +1,14 @@
 //! The picture side of the `omnibot` binary: `render` and `run --out` write PNGs (and a GIF) of the
 //! requested size; bad sizes, times, paths and adapters get a clear error, exit code 2, no panic.
 
-mod common;
-
-use common::{omnibot, omnibot_env, temp_dir};
+use crate::common::{omnibot, omnibot_env, temp_dir};
 use std::path::Path;
 use std::process::Output;
 
 fn scene(name: &str) -> String {
-    common::scene_path(name).to_string_lossy().into_owned()
+    crate::common::scene_path(name)
+        .to_string_lossy()
+        .into_owned()
 }
 
 /// Exit code 2, no panic, and every `want` in stderr.

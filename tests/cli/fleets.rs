@@ -3,9 +3,7 @@
 //! telemetry is the same bit for bit on one thread and on two, and each robot tracks as it does
 //! in one shared world.
 
-mod common;
-
-use common::{run_on_threads, temp_dir};
+use crate::common::{run_on_threads, temp_dir};
 use std::path::Path;
 
 /// `n` robots 3 m apart on `wheels`, each on the paper's ellipse around its start, with a payload

@@ -2,9 +2,7 @@
 //! figures are the same bit for bit as one thread's, through events, sensors and seeded realism,
 //! and a robot that diverges stops the run where one thread stops it, with the same error.
 
-mod common;
-
-use common::{run_on_threads, temp_dir};
+use crate::common::{run_on_threads, temp_dir};
 use omnibot::scene::Scene;
 use omnibot::sim::{PlantChoice, Row, Sim};
 

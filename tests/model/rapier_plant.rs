@@ -86,7 +86,7 @@ fn roller_wheels_move_the_chassis_at_the_commanded_twist_and_the_rollers_turn() 
     );
     assert!(plant.roller_rates_rad_s(0, 0).len() == 8);
     // And their angles, for drawing: three wheels of eight rollers, the first wheel's having turned.
-    let angles = plant.roller_angles_rad(0);
+    let angles = plant.looks().robots[0].roller_angles_rad.clone();
     assert_eq!(
         angles.iter().map(Vec::len).collect::<Vec<_>>(),
         vec![8, 8, 8]
@@ -289,7 +289,8 @@ fn the_chassis_rides_at_the_wheel_radius() {
 /// Sum of the contact forces on the robot (N).
 fn total_contact_force(plant: &dyn Plant) -> [f64; 3] {
     plant
-        .contacts()
+        .looks()
+        .contacts
         .iter()
         .fold([0.0; 3], |s, c| [0, 1, 2].map(|k| s[k] + c.force_n[k]))
 }
@@ -314,9 +315,9 @@ fn contact_forces_carry_the_weight_and_push_the_robot_where_it_accelerates() {
         let weight = RobotParams::PAPER.mass_kg * 9.81;
         let f = total_contact_force(&plant);
         assert!(
-            plant.contacts().len() >= 3,
+            plant.looks().contacts.len() >= 3,
             "{wheels:?}: {:?}",
-            plant.contacts()
+            plant.looks().contacts
         );
         assert!(
             (f[2] - weight).abs() < 0.03 * weight,

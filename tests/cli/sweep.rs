@@ -1,9 +1,7 @@
 //! `omnibot sweep`: shards merged give the lines of one run, an interrupted sweep resumes without
 //! redoing finished runs, failing runs are recorded and the sweep goes on, bad input is refused.
 
-mod common;
-
-use common::{omnibot, scene_path, temp_dir};
+use crate::common::{omnibot, scene_path, temp_dir};
 use std::path::Path;
 use std::process::Output;
 

@@ -213,7 +213,7 @@ fn a_payload_rides_on_the_rapier_chassis_as_a_body_and_can_be_taken_off() {
 #[test]
 fn zones_can_be_taken_off_and_put_back_while_running() {
     let scene = omnibot::scene::Scene::parse(
-        include_str!("../assets/scenes/playground.ron"),
+        include_str!("../../assets/scenes/playground.ron"),
         "playground.ron",
     )
     .unwrap();
@@ -228,7 +228,7 @@ fn zones_can_be_taken_off_and_put_back_while_running() {
     // The analytic plant has no ground to patch.
     let mut flat = omnibot::sim::Sim::new(
         &omnibot::scene::Scene::parse(
-            include_str!("../assets/scenes/paper-line.ron"),
+            include_str!("../../assets/scenes/paper-line.ron"),
             "paper-line.ron",
         )
         .unwrap(),
