@@ -20,6 +20,7 @@ pub const MIN_RMS: f64 = 1e-3;
 /// The open-loop run of one robot on one Rapier plant against model (4).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RobotAgreement {
+    /// The robot's name in the scene.
     pub robot: String,
     /// "contact" or "rollers".
     pub plant: String,
@@ -30,17 +31,22 @@ pub struct RobotAgreement {
     pub model_rms: [f64; 3],
     /// How far apart the two end poses are (m, rad).
     pub end_apart_m: f64,
+    /// How far apart the two end headings are (rad).
     pub end_apart_rad: f64,
 }
 
 /// Every robot of a scene on both Rapier plants, and the twists over time for figures.
 #[derive(Debug, Clone, Serialize)]
 pub struct Agreement {
+    /// The scene's display name.
     pub scene: String,
+    /// How long every plant ran, open loop (s).
     pub duration_s: f64,
+    /// The step every plant ran at (s): the scene's, at most [`crate::plant::ROLLERS_DT_S`].
     pub dt_s: f64,
     /// Per robot: "the scene's" or "default sines".
     pub scripts: Vec<String>,
+    /// Per Rapier plant ("contact", then "rollers"), per robot: its agreement with model (4).
     pub rows: Vec<RobotAgreement>,
     /// Per plant ("analytic", "contact", "rollers"), per robot: (t, ẋ, ẏ, θ̇) at each row.
     #[serde(skip)]

@@ -14,19 +14,29 @@ pub const BENCH_SCENE: &str = include_str!("../assets/scenes/paper-ellipse.ron")
 /// One benchmark line.
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchResult {
+    /// The label the caller gave the plant ("analytic", "rapier/contact x8", …).
     pub plant: String,
+    /// The scene's display name.
     pub scene: String,
+    /// The scene's plant step (s).
     pub dt_s: f64,
+    /// The scene's control rate (Hz).
     pub control_rate_hz: f64,
+    /// Simulated time of one run (s).
     pub sim_time_s: f64,
+    /// Plant steps in one run.
     pub steps_per_run: u64,
+    /// Timed runs (after the warm-up run).
     pub runs: usize,
     /// Median over the timed runs.
     pub steps_per_s: f64,
     /// Simulated seconds per wall-clock second (median).
     pub real_time_factor: f64,
+    /// The slowest timed run (plant steps per second).
     pub min_steps_per_s: f64,
+    /// The fastest timed run (plant steps per second).
     pub max_steps_per_s: f64,
+    /// Robots in the scene.
     pub robots: usize,
     /// Plant steps times robots, per second (median).
     pub robot_steps_per_s: f64,

@@ -4,7 +4,7 @@
 //!
 //! Rooms, each owning one thing (see DESIGN.md):
 //! - [`robot`]: parameters, P(θ), the motor model;
-//! - [`reference`]: trajectories giving (Z_r, Ż_r, Z̈_r);
+//! - [`reference`](mod@reference): trajectories giving (Z_r, Ż_r, Z̈_r);
 //! - [`control`]: the `Controller` trait, adaptive and fixed backstepping, voltage scripts;
 //! - [`plant`]: the `Plant` trait, the analytic model (4) and the Rapier plant;
 //! - [`scene`]: RON scene files and their validation;
@@ -12,8 +12,8 @@
 //! - [`agree`]: the plants side by side, open loop (`omnibot agree`);
 //! - [`metrics`], [`telemetry`]: what a run reports;
 //! - `app` (feature `app`): `omnibot drive`, the interactive window;
-//! - [`env`]: learning environments (episodes, observations, rewards; vectorised on every core);
-//! - [`bench`]: the speed benchmark behind `omnibot bench`;
+//! - [`env`](mod@env): learning environments (episodes, observations, rewards; vectorised on every core);
+//! - [`bench`](mod@bench): the speed benchmark behind `omnibot bench`;
 //! - `render` (feature `render`): the wgpu renderer drawing [`snapshot::Snapshot`]s offscreen;
 //! - `report` (feature `render`): `omnibot paper`, the paper's experiments written up;
 //! - [`sweep`]: parameter sweeps over scene fields, sharded and resumable;

@@ -132,16 +132,22 @@ impl Accumulator {
 /// The figures of one robot (the summary adds its name and estimates).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Figures {
+    /// RMS of the position error ‖(x, y) − (x_r, y_r)‖ to the reference over the whole run (m).
     pub rms_position_error_m: f64,
+    /// RMS of the position error over the run's last half (m).
     pub rms_position_error_last_half_m: f64,
     /// RMS from the robot's first event (a payload, a friction change, a new goal) to the end; null without events.
     pub rms_position_error_after_event_m: Option<f64>,
+    /// Position error at the last sample (m).
     pub final_position_error_m: f64,
+    /// Heading error at the last sample, wrapped (rad).
     pub final_heading_error_rad: f64,
     /// From when the error entered 1 cm and 1° for good (the error to the goal for pose goals, to the
     /// reference otherwise); null if it never stayed.
     pub settling_time_s: Option<f64>,
+    /// Largest voltage applied to any wheel, in magnitude (V).
     pub max_abs_voltage_v: f64,
+    /// Largest voltage the law requested for any wheel before saturation, in magnitude (V).
     pub max_requested_voltage_v: f64,
     /// Share of control ticks whose request exceeded the voltage limit.
     pub saturated_fraction: f64,
@@ -149,6 +155,7 @@ pub struct Figures {
     pub max_path_deviation_m: Option<f64>,
     /// Mean and standard deviation of the chassis centre's height (m); null on the analytic plant.
     pub mean_chassis_height_m: Option<f64>,
+    /// Standard deviation of the chassis centre's height (m); null on the analytic plant.
     pub chassis_height_std_m: Option<f64>,
 }
 
@@ -208,29 +215,44 @@ mod tests {
 /// The summary of a run (`summary.json`; other tools read these keys).
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
+    /// The scene's display name.
     pub scene: String,
+    /// The plant the run was on ("analytic", "rapier").
     pub plant: String,
+    /// Simulated time at the end (s).
     pub sim_time_s: f64,
+    /// Plant steps taken.
     pub steps: u64,
+    /// Wall-clock time of the run (s), as the caller measured it.
     pub wall_time_s: f64,
+    /// The scene's seed.
     pub seed: u64,
+    /// Plant integration step (s).
     pub dt_s: f64,
+    /// Controller rate (Hz).
     pub control_rate_hz: f64,
+    /// One line per robot, in the scene's order.
     pub robots: Vec<RobotSummary>,
 }
 
 /// One robot's line of the summary.
 #[derive(Debug, Clone, Serialize)]
 pub struct RobotSummary {
+    /// The robot's name.
     pub name: String,
+    /// The controller's kind ("adaptive", "fixed", "script", ...).
     pub controller: String,
+    /// The robot's figures, flattened into this line.
     #[serde(flatten)]
     pub figures: Figures,
     /// Final estimates; null for controllers without any.
     pub m_hat: Option<f64>,
+    /// Final Ĵ (kg·m²).
     pub j_hat: Option<f64>,
+    /// Final k̂ (N).
     pub k_hat: Option<f64>,
     /// The true mass and inertia at the end (after any payload events).
     pub mass_kg: f64,
+    /// The true inertia J at the end (kg·m²).
     pub inertia_kg_m2: f64,
 }

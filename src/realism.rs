@@ -22,8 +22,11 @@ pub struct RealismSpec {
     /// Gaussian noise on the sensed position (m) and heading (rad), and on the sensed twist
     /// (m/s, rad/s): a pose sensor (motion capture, lidar localisation) or an IMU's drift.
     pub pose_noise_m: f64,
+    /// Gaussian noise on the sensed heading (standard deviation, rad).
     pub heading_noise_rad: f64,
+    /// Gaussian noise on each of the sensed ẋ, ẏ (standard deviation, m/s).
     pub twist_noise_mps: f64,
+    /// Gaussian noise on the sensed turn rate θ̇ (standard deviation, rad/s).
     pub turn_rate_noise_rad_s: f64,
     /// A constant bias on the sensed turn rate, as a gyro's (rad/s).
     pub gyro_bias_rad_s: f64,

@@ -21,8 +21,11 @@ pub trait Lanes<const N: usize>:
     type Token: Copy;
     /// The token of a register that exists.
     fn token(self) -> Self::Token;
+    /// Every lane `x`.
     fn splat(t: Self::Token, x: f64) -> Self;
+    /// The lanes of `a`, in order.
     fn from_array(t: Self::Token, a: [f64; N]) -> Self;
+    /// The lanes, in order.
     fn to_array(self) -> [f64; N];
     /// |x| (the sign bit cleared).
     fn abs(self) -> Self;
@@ -143,6 +146,7 @@ mod avx {
         }
     }
 
+    /// Four doubles in an AVX2 register, made only with an [`Avx2`] token.
     #[derive(Clone, Copy)]
     pub struct F64x4(__m256d);
 

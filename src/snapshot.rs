@@ -8,9 +8,11 @@ use crate::plant::{Obstacle, PayloadBox, RollerLayout, Zone};
 /// The whole scene at one instant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Snapshot {
+    /// Simulated time (s).
     pub t_s: f64,
     /// "analytic" or "rapier".
     pub plant: String,
+    /// Every robot, in the scene's order.
     pub robots: Vec<RobotSnapshot>,
     /// Patches of ground with their own friction.
     pub zones: Vec<Zone>,
@@ -21,6 +23,7 @@ pub struct Snapshot {
 /// One robot at one instant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotSnapshot {
+    /// The robot's name in the scene.
     pub name: String,
     /// True pose (x m, y m, θ rad).
     pub pose: [f64; 3],
@@ -30,6 +33,7 @@ pub struct RobotSnapshot {
     pub chassis_height_m: Option<f64>,
     /// Base radius L and wheel radius r (m), for drawing.
     pub base_radius_m: f64,
+    /// r: wheel radius (m).
     pub wheel_radius_m: f64,
     /// Hub angles relative to the chassis (rad).
     pub wheel_angles_rad: [f64; 3],
@@ -39,6 +43,7 @@ pub struct RobotSnapshot {
     pub roller_layout: Option<RollerLayout>,
     /// The reference pose now, and the goal pose for pose goals.
     pub reference_pose: [f64; 3],
+    /// The end pose of the current pose goal or path (x m, y m, θ rad); `None` for curves.
     pub goal: Option<[f64; 3]>,
     /// Where the robot has been, one point per telemetry tick (m).
     pub trail: Vec<[f64; 2]>,
@@ -46,7 +51,9 @@ pub struct RobotSnapshot {
     pub measured_trail: Vec<[f64; 2]>,
     /// The reference over the whole run (m), sampled for drawing.
     pub reference_path: Vec<[f64; 2]>,
+    /// The controller's m̂, Ĵ, k̂; `None` for controllers without any.
     pub estimates: Option<Estimates>,
+    /// True mass now (kg), payloads included.
     pub mass_kg: f64,
     /// Payload boxes riding on the chassis (plants that simulate them as bodies).
     pub payloads: Vec<PayloadBox>,

@@ -34,6 +34,7 @@ impl<W: Write> CsvWriter<W> {
         Ok(Self { out, names })
     }
 
+    /// Writes row `r` as one CSV line, the robot by its name ("?" for an index without one).
     pub fn write(&mut self, r: &Row) -> io::Result<()> {
         let (p, v, z) = (r.state.pose, r.state.twist, r.reference.z);
         let (u, q) = (r.output.applied_v, r.output.requested_v);

@@ -42,18 +42,28 @@ use winit::window::{Window, WindowId};
 /// Why the sandbox could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum AppError {
+    /// A window or its surface could not be made, or was lost (no display, say).
     #[error(
         "cannot open a window: {0} (a display is needed: on a headless machine run under xvfb-run)"
     )]
     Window(String),
+    /// The renderer failed (no adapter, a device error).
     #[error(transparent)]
     Render(#[from] RenderError),
+    /// The scene could not be read or is not valid.
     #[error(transparent)]
     Scene(#[from] SceneError),
+    /// The simulation could not start or go on.
     #[error(transparent)]
     Sim(#[from] SimError),
+    /// The state file or a screenshot could not be written.
     #[error("{path}: cannot write: {reason}")]
-    Write { path: PathBuf, reason: String },
+    Write {
+        /// The file or folder.
+        path: PathBuf,
+        /// What the system said.
+        reason: String,
+    },
 }
 
 /// How `omnibot drive` starts.
@@ -63,7 +73,9 @@ pub struct DriveOptions {
     pub scene: Option<Scene>,
     /// The scene's file, reloaded when it changes on disk.
     pub scene_path: Option<PathBuf>,
+    /// Which plant to run the scene on (`--plant`).
     pub plant: PlantChoice,
+    /// Which GPU adapter draws the window (`--adapter`).
     pub adapter: AdapterChoice,
     /// Inner window size (px).
     pub size: (u32, u32),
@@ -170,6 +182,7 @@ const PACE_WINDOW_S: f64 = 3.0;
 /// Frame times kept (an hour at 60 fps is 216000).
 const MAX_FRAME_RECORD: usize = 100_000;
 
+/// The keys and mouse of `omnibot drive`: printed when it starts and shown in the panel's help.
 pub const HELP: &str = "\
 omnibot drive — keys and mouse
   left click            send the robot to that point (drag before releasing: its heading)

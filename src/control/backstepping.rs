@@ -11,7 +11,9 @@ use crate::robot::{Mat3, RobotParams, Vec3, p_transpose_inverse, wrap_angle};
 /// Diagonal gains K_p (1/s) and K (N·s/m, N·m·s for the heading row) of law (8).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gains {
+    /// K_p (1/s): the pose-error gain of η = Z₂ + K_p·Z_e − Ż_r, per component (x, y, θ).
     pub k_p: Vec3,
+    /// K (N·s/m for x and y, N·m·s for θ): the gain on η in law (8).
     pub k: Vec3,
 }
 
@@ -85,8 +87,11 @@ pub enum AntiWindup {
 /// Adaptation settings of update laws (12)–(14) / (16)–(18).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AdaptOptions {
+    /// Adaptation gain λ_m of m̂ in law (12) / (16).
     pub lambda_m: f64,
+    /// Adaptation gain λ_j of Ĵ in law (13) / (17).
     pub lambda_j: f64,
+    /// Adaptation gain λ_k of k̂ in law (14) / (18).
     pub lambda_k: f64,
     /// e-modification τ of (16)–(18); `None` uses the plain laws (12)–(14).
     pub tau: Option<f64>,
@@ -94,10 +99,13 @@ pub struct AdaptOptions {
     /// λ_k·τ_k·‖η‖·k̂, so that k̂ ≤ max(k̂₀, √3/τ_k) however long the run (|η|₁ ≤ √3·‖η‖), while
     /// m̂ and Ĵ keep (12)–(13), whose leak would pull them from the truth.
     pub tau_k: Option<f64>,
+    /// What the adaptation does while the voltage request is over the limit.
     pub anti_windup: AntiWindup,
     /// Projection ranges [lo, hi] of m̂ (kg), Ĵ (kg·m²), k̂ (N).
     pub m_range_kg: (f64, f64),
+    /// Projection range [lo, hi] of Ĵ (kg·m²).
     pub j_range_kg_m2: (f64, f64),
+    /// Projection range [lo, hi] of k̂ (N).
     pub k_range_n: (f64, f64),
 }
 

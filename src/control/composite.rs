@@ -89,6 +89,8 @@ pub struct Composite {
 }
 
 impl Composite {
+    /// A fresh estimator: filters at zero, least-squares gain P at `initial_gain` (zero on the
+    /// friction terms unless `friction`), no friction identified yet.
     pub fn new(opts: CompositeOptions) -> Self {
         let mut p = Matrix4::from_diagonal_element(opts.initial_gain);
         if !opts.friction {

@@ -47,8 +47,11 @@ pub struct ControlOutput {
 /// The adaptive parameters m̂ (kg), Ĵ (kg·m²), k̂ (N).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Estimates {
+    /// m̂: the estimated mass (kg).
     pub m_hat_kg: f64,
+    /// Ĵ: the estimated moment of inertia about the vertical axis (kg·m²).
     pub j_hat_kg_m2: f64,
+    /// k̂: the gain of the robust term k̂·sgn(η) of law (8), covering the friction (N).
     pub k_hat_n: f64,
 }
 

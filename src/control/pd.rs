@@ -31,6 +31,7 @@ pub struct Pd {
     pub k_p: [f64; 3],
     /// V/(m/s), V/(m/s), V/(rad/s).
     pub k_d: [f64; 3],
+    /// The supply limit (V): the PD's request is scaled into ±this.
     pub voltage_limit_v: f64,
 }
 
@@ -39,6 +40,7 @@ impl Pd {
     /// friction per wheel they hold 2.4 cm last-half RMS (the adaptive law: 5.7 mm), the rest
     /// being the static error a PD leaves against friction.
     pub const DEFAULT_K_P: [f64; 3] = [800.0, 800.0, 200.0];
+    /// V/(m/s), V/(m/s), V/(rad/s), to go with [`Pd::DEFAULT_K_P`].
     pub const DEFAULT_K_D: [f64; 3] = [60.0, 60.0, 40.0];
 
     /// The voltages before saturation.
@@ -90,6 +92,7 @@ pub struct Held {
 pub struct HeldVoltages(Arc<Mutex<[f64; 3]>>);
 
 impl HeldVoltages {
+    /// Holds `u_v` (V) for the next control ticks, until set again.
     pub fn set(&self, u_v: [f64; 3]) {
         // A poisoned lock only means another thread panicked mid-write of three floats.
         match self.0.lock() {
@@ -98,6 +101,7 @@ impl HeldVoltages {
         }
     }
 
+    /// The voltages held now (V), before the controller's limit.
     pub fn get(&self) -> [f64; 3] {
         match self.0.lock() {
             Ok(g) => *g,

@@ -5,9 +5,13 @@ use super::{ControlInput, ControlOutput, Controller};
 /// One wheel's sinusoid: offset + amplitude·sin(2π·f·t + phase) (V).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sine {
+    /// Amplitude (V).
     pub amplitude_v: f64,
+    /// Frequency f (Hz).
     pub frequency_hz: f64,
+    /// Phase at t = 0 (rad).
     pub phase_rad: f64,
+    /// Constant added to the sinusoid (V).
     pub offset_v: f64,
 }
 
@@ -16,11 +20,18 @@ pub struct Sine {
 pub enum VoltageScript {
     /// (start time s, voltages V): each row holds from its time until the next; 0 V before the first.
     Piecewise {
+        /// The rows, sorted by start time (the lookup bisects them).
         steps: Vec<(f64, [f64; 3])>,
+        /// Each wheel's voltage is clipped to ±this (V).
         limit_v: f64,
     },
     /// One sinusoid per wheel.
-    Sines { wheels: [Sine; 3], limit_v: f64 },
+    Sines {
+        /// Wheels 1, 2, 3 in order.
+        wheels: [Sine; 3],
+        /// Each wheel's voltage is clipped to ±this (V).
+        limit_v: f64,
+    },
 }
 
 impl VoltageScript {

@@ -27,10 +27,14 @@ pub const DEFAULT_SCENE: &str = include_str!("../../assets/scenes/kiwi-env.ron")
 /// Why an environment could not be made or reset.
 #[derive(Debug, thiserror::Error)]
 pub enum EnvError {
+    /// The scene breaks a rule of its file (checked again when the environment is made).
     #[error(transparent)]
     Scene(#[from] SceneError),
+    /// The episode's run could not be built.
     #[error(transparent)]
     Sim(#[from] SimError),
+    /// A setting out of range: a config field, the number of environments, or a count of seeds
+    /// or actions.
     #[error("{0}")]
     Config(String),
 }
@@ -50,7 +54,9 @@ pub enum Task {
 pub struct EnvConfig {
     /// Robot 0 is the agent; the others keep their controllers.
     pub scene: Scene,
+    /// Which plant the runs go on.
     pub plant: PlantChoice,
+    /// What each episode asks of the robot.
     pub task: Task,
     /// Starts are drawn uniformly within ± this of the scene's start, in x and y (m).
     pub start_range_m: f64,
@@ -112,7 +118,9 @@ impl EnvConfig {
 /// One step's outcome.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Step {
+    /// The observation after the step (see [`KiwiEnv::observe`]).
     pub obs: [f64; OBS_DIM],
+    /// The step's reward (see [`KiwiEnv::reward`]).
     pub reward: f64,
     /// The robot left the arena or the plant diverged.
     pub terminated: bool,
@@ -331,6 +339,8 @@ impl KiwiEnv {
         &self.sim
     }
 
+    /// The agent robot's supply limit (V): actions are limited to ±this, and the reward's
+    /// voltage term is relative to it.
     pub fn voltage_limit_v(&self) -> f64 {
         self.voltage_limit_v
     }

@@ -20,8 +20,11 @@ pub struct VecEnv {
 pub struct VecStep {
     /// N × OBS_DIM, row-major.
     pub obs: Vec<f64>,
+    /// One reward per environment (zero for one just reset).
     pub rewards: Vec<f64>,
+    /// Per environment: its robot left the arena or the plant diverged.
     pub terminated: Vec<bool>,
+    /// Per environment: the scene's duration is up.
     pub truncated: Vec<bool>,
 }
 
@@ -44,14 +47,17 @@ impl VecEnv {
         })
     }
 
+    /// How many environments are stepped together.
     pub fn len(&self) -> usize {
         self.envs.len()
     }
 
+    /// Whether there are none (never, for one made by [`VecEnv::new`]).
     pub fn is_empty(&self) -> bool {
         self.envs.is_empty()
     }
 
+    /// The environments, in order.
     pub fn envs(&self) -> &[KiwiEnv] {
         &self.envs
     }

@@ -33,12 +33,18 @@ pub enum Friction {
     None,
     /// F_Wi = F_Ti = `force_n` on every wheel at all times: the paper's "all friction forces are 5 N"
     /// read literally. It cancels in x, y and leaves a constant torque 3·force·L.
-    Constant { force_n: f64 },
+    Constant {
+        /// F_Wi = F_Ti on every wheel (N).
+        force_n: f64,
+    },
     /// Coulomb forces of fixed size opposing each wheel's rolling (F_W) and transverse (F_T) speed,
     /// smoothed as F·tanh(v / v_s) near zero speed.
     Coulomb {
+        /// F_W: the rolling-direction force on each wheel (N).
         wheel_n: f64,
+        /// F_T: the transverse (roller-direction) force on each wheel (N).
         transverse_n: f64,
+        /// v_s of the smoothing tanh(v / v_s) (m/s).
         smoothing_mps: f64,
     },
 }
@@ -68,15 +74,20 @@ impl Friction {
 /// where it acts (m, world frame) and the force on the robot (N, world frame).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactMark {
+    /// Where the force acts (m, world frame).
     pub point_m: [f64; 3],
+    /// The force on the robot (N, world frame).
     pub force_n: [f64; 3],
 }
 
 /// A payload box riding on a chassis: its centre (m), full size (m) and yaw (rad).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PayloadBox {
+    /// The box's centre (m, world frame).
     pub center_m: [f64; 3],
+    /// Its full size along its own axes (m).
     pub size_m: [f64; 3],
+    /// Its heading about the vertical (rad, world frame).
     pub yaw_rad: f64,
 }
 
@@ -85,10 +96,15 @@ pub struct PayloadBox {
 /// on the sphere of radius `envelope_radius_m` about the hub centre (a barrel).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RollerLayout {
+    /// Staggered rows of rollers on the wheel.
     pub rows: usize,
+    /// Rollers in each row.
     pub per_row: usize,
+    /// Distance of each roller's axis from the hub axis (m).
     pub centre_radius_m: f64,
+    /// Half a roller's length (m).
     pub half_length_m: f64,
+    /// Radius of the sphere about the hub centre that the roller surfaces lie on (m).
     pub envelope_radius_m: f64,
 }
 
@@ -99,8 +115,11 @@ pub struct RollerLayout {
 pub struct Looks {
     /// Robot by robot, in the plant's order.
     pub robots: Vec<RobotLooks>,
+    /// The contacts after the last step, with their forces.
     pub contacts: Vec<ContactMark>,
+    /// The static boxes (the Rapier plant only).
     pub obstacles: Vec<Obstacle>,
+    /// The ground's friction patches (the Rapier plant only).
     pub zones: Vec<Zone>,
 }
 
@@ -118,10 +137,14 @@ pub struct RobotLooks {
 /// Why a plant could not advance.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlantError {
+    /// A robot's state stopped being finite or physical (fell through the ground, ran away).
     #[error("robot {robot}: the plant diverged at t = {t_s:.4} s: {detail}")]
     Diverged {
+        /// The robot's index in the plant.
         robot: usize,
+        /// Plant time when it was seen (s).
         t_s: f64,
+        /// What was wrong: the state reached, or why it is not physical.
         detail: String,
     },
 }
@@ -130,6 +153,7 @@ pub enum PlantError {
 pub trait Plant: Send {
     /// "analytic", "rapier", ...
     fn name(&self) -> &'static str;
+    /// How many robots the plant holds (indices 0 to this − 1).
     fn robot_count(&self) -> usize;
     /// The true state of robot `robot`.
     fn state(&self, robot: usize) -> RobotState;

@@ -8,10 +8,13 @@ use std::path::Path;
 /// One line of a [`line_chart`].
 #[derive(Debug, Clone)]
 pub struct ChartLine {
+    /// The legend's text.
     pub label: String,
+    /// (x, y) in the axes' units, in drawing order.
     pub points: Vec<(f64, f64)>,
     /// Index into the robot palette.
     pub color: usize,
+    /// Drawn dashed rather than solid.
     pub dashed: bool,
 }
 
@@ -68,7 +71,9 @@ pub fn line_chart(
 /// One run of a sweep as the chart sees it: its parameter values and the metric (None: failed).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepPoint {
+    /// One value per swept parameter, in the order of `param_names`.
     pub values: Vec<f64>,
+    /// The run's metric; `None`: the run failed.
     pub metric: Option<f64>,
 }
 

@@ -19,8 +19,15 @@ use std::path::PathBuf;
 /// Why the plots could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum PlotError {
+    /// The plotting library failed to draw.
     #[error("drawing the plots: {0}")]
     Draw(String),
+    /// A picture could not be written.
     #[error("{path}: cannot write: {reason}")]
-    Write { path: PathBuf, reason: String },
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        reason: String,
+    },
 }

@@ -15,8 +15,11 @@ use nalgebra::Vector2;
 /// One sample of a reference: pose, velocity and acceleration (SI units, heading in rad).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct RefSample {
+    /// Z_r = (x_r, y_r, θ_r) (m, m, rad).
     pub z: Vec3,
+    /// Ż_r (m/s, m/s, rad/s).
     pub dz: Vec3,
+    /// Z̈_r (m/s², m/s², rad/s²).
     pub ddz: Vec3,
 }
 
@@ -37,7 +40,10 @@ pub enum Heading {
     /// θ_r constant (rad), as in the paper's line and ellipse (π/2).
     Fixed(f64),
     /// θ_r follows the direction of travel plus an offset (rad). Wrapped to (−π, π].
-    Tangent { offset_rad: f64 },
+    Tangent {
+        /// Added to the direction of travel (rad).
+        offset_rad: f64,
+    },
 }
 
 /// A reference trajectory.
@@ -47,25 +53,38 @@ pub enum Reference {
     Pose(Vec3),
     /// §4.3: p(t) = origin + velocity·t.
     Line {
+        /// The position at t = 0 (m, world frame).
         origin_m: Vector2<f64>,
+        /// The constant velocity (m/s, world frame).
         velocity_mps: Vector2<f64>,
+        /// How θ_r is chosen.
         heading: Heading,
     },
     /// §4.4: p(t) = centre + (r₁·cos(φ₀ + ω t), r₂·sin(φ₀ + ω t)).
     Ellipse {
+        /// The centre (m, world frame).
         center_m: Vector2<f64>,
+        /// (r₁, r₂): the semi-axes along x and y (m).
         radii_m: Vector2<f64>,
+        /// ω: the rate of the angle φ₀ + ω t (rad/s).
         omega_rad_s: f64,
+        /// φ₀: the phase at t = 0 (rad).
         phase_rad: f64,
+        /// How θ_r is chosen.
         heading: Heading,
     },
     /// Lemniscate of Gerono: p(t) = centre + (a·sin φ, (b/2)·sin 2φ), φ = φ₀ + ω t: a figure-eight
     /// of width 2a and height b.
     FigureEight {
+        /// The centre (m, world frame).
         center_m: Vector2<f64>,
+        /// (a, b): half the width and the full height (m).
         size_m: Vector2<f64>,
+        /// ω: the rate of the angle φ₀ + ω t (rad/s).
         omega_rad_s: f64,
+        /// φ₀: the phase at t = 0 (rad).
         phase_rad: f64,
+        /// How θ_r is chosen.
         heading: Heading,
     },
     /// A C² path through poses with limits (also a "smooth goal": a path of two poses).
@@ -79,9 +98,13 @@ pub enum Reference {
 /// One constant-acceleration stretch of a hand-driven reference, in world coordinates.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Teleop {
+    /// When the stretch starts (s).
     pub t0_s: f64,
+    /// The pose at `t0_s` (m, m, rad).
     pub z0: Vec3,
+    /// The velocity at `t0_s` (m/s, m/s, rad/s).
     pub v0: Vec3,
+    /// The constant acceleration (m/s², m/s², rad/s²).
     pub a: Vec3,
 }
 
@@ -96,6 +119,7 @@ impl Teleop {
         }
     }
 
+    /// (Z_r, Ż_r, Z̈_r) at `t_s`; before `t0_s`, the pose and velocity at `t0_s`.
     pub fn sample(&self, t_s: f64) -> RefSample {
         let dt = (t_s - self.t0_s).max(0.0);
         RefSample {

@@ -38,10 +38,13 @@ impl Default for Limits {
 /// Why a path could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PathError {
+    /// Fewer than two poses (how many there were).
     #[error("a path needs at least two poses, got {0}")]
     TooFewPoses(usize),
+    /// A pose with a NaN or infinite coordinate (its index).
     #[error("pose {0} of the path is not finite")]
     NonFinitePose(usize),
+    /// A speed or acceleration limit that is not finite and positive (its name).
     #[error("path limit `{0}` must be a finite number > 0")]
     BadLimit(&'static str),
 }

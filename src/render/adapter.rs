@@ -19,9 +19,13 @@ pub enum AdapterChoice {
 /// The adapter a renderer uses, as logged.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct AdapterSummary {
+    /// The adapter's name as its driver reports it (a GPU's model, "llvmpipe ...").
     pub name: String,
+    /// The graphics API it runs on ("Vulkan", "Gl", ...).
     pub backend: String,
+    /// Its kind ("DiscreteGpu", "IntegratedGpu", "Cpu", ...).
     pub device_type: String,
+    /// The driver's own description; may be empty.
     pub driver: String,
 }
 

@@ -11,17 +11,27 @@ use std::time::Instant;
 /// What the render benchmark measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct RenderBenchResult {
+    /// The adapter that drew, as logged ([`super::AdapterSummary`]'s text).
     pub adapter: String,
+    /// MSAA samples per pixel.
     pub msaa_samples: u32,
+    /// Frame width (px).
     pub width: u32,
+    /// Frame height (px).
     pub height: u32,
+    /// The camera view, lower case ("top", "orbit", ...).
     pub camera: String,
+    /// Triangles in one frame's geometry.
     pub triangles: usize,
+    /// Line segments in one frame's geometry.
     pub line_segments: usize,
+    /// Timed frames (after three warm-up frames).
     pub frames: usize,
     /// Snapshot → geometry → draw → readback, median (ms).
     pub frame_ms: f64,
+    /// The quickest timed frame (ms).
     pub min_frame_ms: f64,
+    /// The slowest timed frame (ms).
     pub max_frame_ms: f64,
     /// Of which building the geometry on the CPU, median (ms).
     pub geometry_ms: f64,
@@ -32,8 +42,10 @@ pub struct RenderBenchResult {
 /// Why the benchmark could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderBenchError {
+    /// The scene could not be run to its end.
     #[error(transparent)]
     Sim(#[from] SimError),
+    /// The renderer failed to draw, read back or encode a frame.
     #[error(transparent)]
     Render(#[from] RenderError),
 }

@@ -15,13 +15,20 @@ pub enum CameraView {
     /// Perspective from the south-west, 35° above the ground.
     Orbit,
     /// Perspective close-up of one wheel of one robot, from outside the robot.
-    Wheel { robot: usize, wheel: usize },
+    Wheel {
+        /// The robot's index in the snapshot (out of range: the bounds' centre is shown).
+        robot: usize,
+        /// The wheel's index, 0 to 2 (larger ones show wheel 2).
+        wheel: usize,
+    },
 }
 
 /// A rectangle on the ground holding everything worth showing (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Bounds {
+    /// The corner of least x and y (m).
     pub min: [f32; 2],
+    /// The corner of greatest x and y (m).
     pub max: [f32; 2],
 }
 
@@ -82,6 +89,7 @@ impl Bounds {
         b
     }
 
+    /// The rectangle's centre, on the ground (z = 0) (m).
     pub fn centre(&self) -> Vec3 {
         Vec3::new(
             0.5 * (self.min[0] + self.max[0]),
@@ -111,6 +119,7 @@ impl Bounds {
 /// A camera placed for one frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Camera {
+    /// World to WebGPU clip space (z in [0, 1]).
     pub view_proj: Mat4,
 }
 

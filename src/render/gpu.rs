@@ -224,6 +224,7 @@ impl Gpu {
         })
     }
 
+    /// The adapter in use, for logs.
     pub fn adapter(&self) -> &AdapterSummary {
         &self.adapter
     }
@@ -324,6 +325,7 @@ impl Gpu {
         &self.device
     }
 
+    /// The queue, for callers that own a window surface.
     pub fn queue(&self) -> &wgpu::Queue {
         &self.queue
     }

@@ -5,7 +5,7 @@
 //! - [`camera`]: bounds that frame everything, the top, orbit and wheel views;
 //! - [`gpu`]: adapter choice, pipelines, MSAA target and readback;
 //! - [`overlay`]: the time, a scale bar and robot names written on offscreen frames;
-//! - [`bench`]: frame time, for `omnibot bench --render`.
+//! - [`bench`](mod@bench): frame time, for `omnibot bench --render`.
 //!
 //! The same renderer serves headless runs (software adapters: lavapipe or llvmpipe) and windows.
 
@@ -32,29 +32,59 @@ use std::path::{Path, PathBuf};
 /// Why a frame could not be drawn or written.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
+    /// No adapter matches the choice.
     #[error("no graphics adapter: wanted {wanted}; found {}", if found.is_empty() { "none (install mesa-vulkan-drivers for lavapipe, or Mesa's EGL for llvmpipe)".to_string() } else { found.join("; ") })]
-    NoAdapter { wanted: String, found: Vec<String> },
+    NoAdapter {
+        /// What the choice asked for, in words.
+        wanted: String,
+        /// Every adapter there was, described as in logs.
+        found: Vec<String>,
+    },
+    /// A side of the frame is zero or over the adapter's largest texture.
     #[error(
         "image size {width}x{height} is not allowed: each side must be 1 to {max} pixels on this adapter"
     )]
-    Size { width: u32, height: u32, max: u32 },
+    Size {
+        /// The width asked for (px).
+        width: u32,
+        /// The height asked for (px).
+        height: u32,
+        /// The largest side the adapter allows (px).
+        max: u32,
+    },
+    /// The frame's pixels would not fit the adapter's largest buffer, through which it is read
+    /// back.
     #[error("image size {width}x{height} is too large: {reason}")]
     TooLarge {
+        /// The width asked for (px).
         width: u32,
+        /// The height asked for (px).
         height: u32,
+        /// How far over, and the most the adapter allows.
         reason: String,
     },
+    /// The device could not be made or reported an error, or a frame could not be read back or
+    /// encoded.
     #[error("graphics device: {0}")]
     Device(String),
+    /// A PNG or an animated GIF could not be written.
     #[error("{path}: cannot write: {reason}")]
-    Write { path: PathBuf, reason: String },
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        reason: String,
+    },
 }
 
 /// How one frame is drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RenderOptions {
+    /// Frame width (px).
     pub width: u32,
+    /// Frame height (px).
     pub height: u32,
+    /// Which camera draws the frame.
     pub camera: CameraView,
 }
 
@@ -77,6 +107,8 @@ pub struct Renderer {
 }
 
 impl Renderer {
+    /// An offscreen renderer on the adapter `choice` picks; fails when none matches or its device
+    /// cannot be made.
     pub fn new(choice: &AdapterChoice) -> Result<Self, RenderError> {
         Ok(Self {
             gpu: gpu::Gpu::new(choice)?,
@@ -140,10 +172,12 @@ impl Renderer {
         })
     }
 
+    /// The device, for callers that own a window surface.
     pub fn device(&self) -> &wgpu::Device {
         self.gpu.device()
     }
 
+    /// The queue work is submitted to, for callers that own a window surface.
     pub fn queue(&self) -> &wgpu::Queue {
         self.gpu.queue()
     }

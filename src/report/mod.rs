@@ -23,6 +23,7 @@ use std::path::{Path, PathBuf};
 /// A plant and wheel model the report covers.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PlantKind {
+    /// The analytic plant, model (4).
     Analytic,
     /// Rapier with `contact` wheels.
     Contact,
@@ -31,6 +32,8 @@ pub enum PlantKind {
 }
 
 impl PlantKind {
+    /// Its name in the report's tables and figure file names: "analytic", "rapier-contact",
+    /// "rapier-rollers".
     pub fn label(self) -> &'static str {
         match self {
             PlantKind::Analytic => "analytic",
@@ -52,14 +55,23 @@ impl PlantKind {
 /// Why the report could not be written.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
+    /// A built-in scene of an experiment does not load.
     #[error("built-in scene {0}")]
     Scene(#[from] SceneError),
+    /// A rendered figure could not be drawn or written.
     #[error(transparent)]
     Render(#[from] RenderError),
+    /// A plot could not be drawn or written.
     #[error(transparent)]
     Plot(#[from] PlotError),
+    /// The report's folder or a file in it could not be written.
     #[error("{path}: cannot write: {reason}")]
-    Write { path: PathBuf, reason: String },
+    Write {
+        /// The file or folder.
+        path: PathBuf,
+        /// What went wrong.
+        reason: String,
+    },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

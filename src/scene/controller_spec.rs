@@ -30,8 +30,12 @@ impl Default for ControllerSpec {
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub enum SignSpec {
+    /// The exact sign: the paper's law; it chatters.
     Exact,
+    /// tanh(η/ε): a smooth boundary layer of width ε (> 0).
     Tanh(#[serde(deserialize_with = "check::positive")] f64),
+    /// sat(η/ε): linear inside the layer of width ε (> 0), the sign outside. The default, with
+    /// ε = 0.01.
     Sat(#[serde(deserialize_with = "check::positive")] f64),
 }
 
@@ -51,21 +55,29 @@ impl SignSpec {
     }
 }
 
+/// `Adaptive(...)`: law (8) with adaptation of m̂, Ĵ, k̂; every field is optional.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct AdaptiveSpec {
+    /// K_p of law (8), per component (x, y, θ) (1/s); default 5 each.
     #[serde(default = "defaults::k_p", deserialize_with = "check::positive3")]
     pub k_p: [f64; 3],
+    /// K of law (8), per component (N·s/m for x and y, N·m·s for θ); default 250 each.
     #[serde(default = "defaults::k", deserialize_with = "check::positive3")]
     pub k: [f64; 3],
+    /// How sgn(η) is evaluated.
     #[serde(default)]
     pub sign: SignSpec,
+    /// How a request beyond the voltage limit is brought back into range.
     #[serde(default)]
     pub saturation: Saturation,
+    /// Adaptation gain λ_m of m̂, law (12) / (16); default 10.
     #[serde(default = "defaults::lambda", deserialize_with = "check::non_negative")]
     pub lambda_m: f64,
+    /// Adaptation gain λ_j of Ĵ, law (13) / (17); default 10.
     #[serde(default = "defaults::lambda", deserialize_with = "check::non_negative")]
     pub lambda_j: f64,
+    /// Adaptation gain λ_k of k̂, law (14) / (18); default 10.
     #[serde(default = "defaults::lambda", deserialize_with = "check::non_negative")]
     pub lambda_k: f64,
     /// e-modification time constant τ of (16)–(18); absent = plain laws (12)–(14).
@@ -82,6 +94,7 @@ pub struct AdaptiveSpec {
     /// How m̂ and Ĵ adapt: the paper's (12)–(13), or those plus a prediction-error term.
     #[serde(default)]
     pub estimator: super::EstimatorSpec,
+    /// What the adaptation does while the voltage request is over the limit.
     #[serde(default)]
     pub anti_windup: AntiWindup,
     /// Initial m̂ (kg); defaults to the robot's mass at the start.
@@ -93,10 +106,13 @@ pub struct AdaptiveSpec {
     /// Initial k̂ (N).
     #[serde(default, deserialize_with = "check::non_negative")]
     pub k_hat0: f64,
+    /// Projection range [lo, hi] of m̂ (kg); default (1, 500).
     #[serde(default = "defaults::m_range", deserialize_with = "check::range")]
     pub m_range_kg: (f64, f64),
+    /// Projection range [lo, hi] of Ĵ (kg·m²); default (0.1, 200).
     #[serde(default = "defaults::j_range", deserialize_with = "check::range")]
     pub j_range_kg_m2: (f64, f64),
+    /// Projection range [lo, hi] of k̂ (N); default (0, 100).
     #[serde(default = "defaults::k_range", deserialize_with = "check::range")]
     pub k_range_n: (f64, f64),
 }
@@ -126,15 +142,20 @@ impl Default for AdaptiveSpec {
     }
 }
 
+/// `Fixed(...)`: law (8) with m̂, Ĵ, k̂ held; every field is optional.
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FixedSpec {
+    /// K_p of law (8), per component (x, y, θ) (1/s); default 5 each.
     #[serde(default = "defaults::k_p", deserialize_with = "check::positive3")]
     pub k_p: [f64; 3],
+    /// K of law (8), per component (N·s/m for x and y, N·m·s for θ); default 250 each.
     #[serde(default = "defaults::k", deserialize_with = "check::positive3")]
     pub k: [f64; 3],
+    /// How sgn(η) is evaluated.
     #[serde(default)]
     pub sign: SignSpec,
+    /// How a request beyond the voltage limit is brought back into range.
     #[serde(default)]
     pub saturation: Saturation,
     /// m̂ (kg); defaults to the robot's mass at the start.
@@ -158,24 +179,32 @@ pub enum ScriptSpec {
     Sines([SineSpec; 3]),
 }
 
+/// One row of a piecewise script.
 #[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScriptStep {
+    /// When the row starts (s).
     #[serde(deserialize_with = "check::non_negative")]
     pub at_s: f64,
+    /// (U₁, U₂, U₃), held until the next row (V).
     #[serde(deserialize_with = "check::finite3")]
     pub volts: [f64; 3],
 }
 
+/// One wheel's sinusoid: offset + amplitude·sin(2π·f·t + phase) (V).
 #[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SineSpec {
+    /// Amplitude (V).
     #[serde(deserialize_with = "check::finite")]
     pub amplitude_v: f64,
+    /// Frequency f (Hz).
     #[serde(deserialize_with = "check::non_negative")]
     pub frequency_hz: f64,
+    /// Phase at t = 0 (rad); default 0.
     #[serde(default, deserialize_with = "check::finite")]
     pub phase_rad: f64,
+    /// Constant added to the sinusoid (V); default 0.
     #[serde(default, deserialize_with = "check::finite")]
     pub offset_v: f64,
 }

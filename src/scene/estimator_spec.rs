@@ -9,8 +9,10 @@ use serde::{Deserialize, Serialize};
 /// `estimator:` of `Adaptive(..)`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub enum EstimatorSpec {
+    /// The paper's tracking-error laws (12)–(13): the default.
     #[default]
     Paper,
+    /// Laws (12)–(13) plus a prediction-error term: least squares on a filtered model (4).
     Composite(CompositeSpec),
 }
 
@@ -18,15 +20,21 @@ pub enum EstimatorSpec {
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CompositeSpec {
+    /// λ_f of the filter W = λ_f/(s + λ_f) (rad/s).
     #[serde(deserialize_with = "check::positive")]
     pub filter_rad_s: f64,
+    /// Time over which old data is forgotten (s).
     #[serde(deserialize_with = "check::positive")]
     pub memory_s: f64,
+    /// Least-squares gain at the start: how far the first estimates may be off.
     #[serde(deserialize_with = "check::positive")]
     pub initial_gain: f64,
+    /// The largest the least-squares gain may grow while the motion excites nothing.
     #[serde(deserialize_with = "check::positive")]
     pub max_gain: f64,
+    /// Identify the wheel and roller Coulomb friction (f_W, f_T) and feed it forward.
     pub friction: bool,
+    /// v_s of the friction regressors' tanh(v/v_s) (m/s).
     #[serde(deserialize_with = "check::positive")]
     pub smoothing_mps: f64,
     /// Prediction errors beyond this (N at the wheels) are left out; `None` keeps every sample.
@@ -57,6 +65,7 @@ impl Default for CompositeSpec {
 }
 
 impl CompositeSpec {
+    /// The estimator's options, field for field.
     pub fn to_options(self) -> CompositeOptions {
         CompositeOptions {
             filter_rad_s: self.filter_rad_s,

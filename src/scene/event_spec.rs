@@ -14,6 +14,7 @@ pub struct EventSpec {
     /// Which robot, by name; absent = every robot.
     #[serde(default)]
     pub robot: Option<String>,
+    /// What it does.
     pub action: ActionSpec,
 }
 
@@ -28,8 +29,10 @@ pub enum ActionSpec {
     /// Add a payload (negative values take one off: the last payload of that mass, else the
     /// chassis's own mass).
     AddPayload {
+        /// The payload's mass (kg); negative takes one off.
         #[serde(deserialize_with = "check::finite")]
         mass_kg: f64,
+        /// What it adds to the robot's moment of inertia J (kg·m²); default 0.
         #[serde(default, deserialize_with = "check::finite")]
         inertia_kg_m2: f64,
     },
@@ -39,19 +42,24 @@ pub enum ActionSpec {
     SetFriction(FrictionSpec),
     /// A shove: a horizontal impulse (N·s) on the chassis, in world x and y.
     Push {
+        /// (x, y) of the impulse (N·s, world frame).
         #[serde(deserialize_with = "check::finite2")]
         impulse_n_s: (f64, f64),
     },
     /// A new smooth goal, from the robot's current reference pose.
     NewGoal {
+        /// The goal pose.
         pose: PoseSpec,
+        /// Speed and acceleration limits of the way there; default [`LimitsSpec`]'s.
         #[serde(default)]
         limits: LimitsSpec,
     },
     /// A new C² path from the robot's current reference pose through these poses.
     NewPath {
+        /// The poses to pass through, the last one the end (at least one).
         #[serde(deserialize_with = "check::at_least_one_pose")]
         poses: Vec<PoseSpec>,
+        /// Speed and acceleration limits along the path; default [`LimitsSpec`]'s.
         #[serde(default)]
         limits: LimitsSpec,
     },
@@ -63,13 +71,16 @@ pub enum ActionSpec {
 /// `RemovePayload` takes the last one off.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct MassBook {
+    /// The true mass now (kg), payloads included.
     pub mass_kg: f64,
+    /// The true moment of inertia now (kg·m²), payloads included.
     pub inertia_kg_m2: f64,
     /// (kg, kg·m²) of each payload on, last on last.
     pub payloads: Vec<(f64, f64)>,
 }
 
 impl MassBook {
+    /// A book of a robot with no payload on, at `mass_kg` (kg) and `inertia_kg_m2` (kg·m²).
     pub fn new(mass_kg: f64, inertia_kg_m2: f64) -> Self {
         Self {
             mass_kg,

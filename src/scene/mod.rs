@@ -40,26 +40,40 @@ pub const MAX_SCENE_BYTES: u64 = 10_000_000;
 /// Why a scene could not be loaded.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
+    /// The file could not be read: missing, too large, not UTF-8.
     #[error("{file}: cannot read the scene: {reason}")]
-    Io { file: String, reason: String },
+    Io {
+        /// The file, as given.
+        file: String,
+        /// What went wrong.
+        reason: String,
+    },
+    /// The text is not a scene: RON syntax, an unknown or missing field, a value out of range.
     #[error("{}: {reason}", located(file, Some((*line, *column))))]
     Parse {
+        /// The file's name; empty for text parsed without one.
         file: String,
+        /// Where the parser stopped (1-based line).
         line: usize,
+        /// ... and column (1-based).
         column: usize,
+        /// The parser's message, in the scene's words.
         reason: String,
     },
     /// A rule across fields; `at` is the line and column of the field when the scene has a text.
     #[error("{}: {place}: {reason}", located(file, *at))]
     Invalid {
+        /// The file's name (the scene's name when it was not parsed from text).
         file: String,
+        /// (line, column) of the field, 1-based; `None` without a text or a field written.
         at: Option<(usize, usize)>,
+        /// The field's path (`robots[1].params.mass_kg`).
         place: String,
+        /// Which rule it breaks.
         reason: String,
     },
 }
 
-/// `file:line:column`; text parsed without a file name (`file` empty) is `line:column`.
 /// What the parts of a scene are called in a scene file, for the Rust types serde names in its
 /// errors ("Unexpected field named `foo` in `RobotSpec`" becomes "… in a robot").
 const SCENE_WORDS: &[(&str, &str)] = &[
@@ -111,6 +125,7 @@ fn in_scene_words(reason: &str) -> String {
     out
 }
 
+/// `file:line:column`; text parsed without a file name (`file` empty) is `line:column`.
 pub(crate) fn located(file: &str, at: Option<(usize, usize)>) -> String {
     match (at, file.is_empty()) {
         (Some((line, column)), false) => format!("{file}:{line}:{column}"),
@@ -123,7 +138,9 @@ pub(crate) fn located(file: &str, at: Option<(usize, usize)>) -> String {
 /// The text a scene was parsed from, kept to locate errors found after parsing.
 #[derive(Debug)]
 pub struct Source {
+    /// The file's name, as errors give it.
     pub file: String,
+    /// Where each field is written in the text.
     pub locations: locate::Locations,
 }
 
@@ -134,8 +151,10 @@ pub struct Scene {
     /// Shown in tables and summaries; defaults to the file name without `.ron`.
     #[serde(default)]
     pub name: Option<String>,
+    /// A line about what the scene shows; may be empty.
     #[serde(default)]
     pub description: String,
+    /// The plant and its settings; default the analytic plant.
     #[serde(default)]
     pub plant: PlantSpec,
     /// Plant integration step (s).
@@ -159,6 +178,7 @@ pub struct Scene {
     /// Seed for the random parts of a run (sensor noise, sweeps); the analytic plant uses none.
     #[serde(default, deserialize_with = "check::whole")]
     pub seed: u64,
+    /// The robots, at least one, in the order runs, tables and colours follow.
     #[serde(deserialize_with = "check::at_least_one_robot")]
     pub robots: Vec<RobotSpec>,
     /// Whether robots collide with each other (plants with collisions; the analytic plant has none).
@@ -167,6 +187,7 @@ pub struct Scene {
     /// Static boxes and walls (the Rapier plant only).
     #[serde(default)]
     pub obstacles: Vec<ObstacleSpec>,
+    /// Timed events (payloads, friction, pushes, new goals); a run applies them by time.
     #[serde(default)]
     pub events: Vec<EventSpec>,
     /// Where the scene's fields are written, when it was parsed from text.
@@ -176,7 +197,6 @@ pub struct Scene {
 
 /// The RON dialect of scene files: `Some(..)` may be left out, and enum variants wrapping a struct
 /// may be written `Adaptive(k_p: ..)` instead of `Adaptive((k_p: ..))`.
-/// The RON options scene files are read with (`Some` implied, newtype variants unwrapped).
 pub fn ron_options() -> ron::Options {
     ron::Options::default().with_default_extension(
         ron::extensions::Extensions::IMPLICIT_SOME

@@ -43,6 +43,7 @@ impl PlantSpec {
 #[derive(Debug, Clone, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RapierSpec {
+    /// How the wheels are modelled; default `Contact`.
     #[serde(default)]
     pub wheels: WheelSpec,
     /// F_W as a torque on each hub, F_T across the rollers, both F·tanh(v/v_s) of the wheel's
@@ -88,6 +89,8 @@ impl Default for RapierSpec {
 }
 
 impl RapierSpec {
+    /// The plant's settings, with `robots_collide` and no obstacles yet (the scene adds its own,
+    /// as [`PlantSpec::rapier_settings`] does).
     pub fn to_settings(&self, robots_collide: bool) -> RapierSettings {
         RapierSettings {
             wheels: match self.wheels {
@@ -129,16 +132,20 @@ pub enum WheelSpec {
 pub enum ObstacleSpec {
     /// A box standing on the ground: centre (x, y), full size (x, y, z), turned by `yaw_rad`.
     Box {
+        /// Centre of its footprint, (x, y) (m, world frame).
         #[serde(deserialize_with = "check::finite2")]
         center_m: (f64, f64),
+        /// Full size along its own x, y and up (m), each > 0.
         #[serde(deserialize_with = "check::positive3")]
         size_m: [f64; 3],
+        /// Its heading about the vertical (rad); default 0.
         #[serde(default, deserialize_with = "check::finite")]
         yaw_rad: f64,
     },
 }
 
 impl ObstacleSpec {
+    /// The obstacle the Rapier plant builds (half extents from the full size).
     pub fn to_obstacle(&self) -> Obstacle {
         match self {
             ObstacleSpec::Box {
@@ -158,12 +165,16 @@ impl ObstacleSpec {
 #[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ZoneSpec {
+    /// A label for whoever reads the scene ("ice"); the run does not use it.
     #[serde(default)]
     pub name: Option<String>,
+    /// The corner of least x and y (m, world frame).
     #[serde(deserialize_with = "check::finite2")]
     pub min_m: (f64, f64),
+    /// The corner of greatest x and y (m, world frame).
     #[serde(deserialize_with = "check::finite2")]
     pub max_m: (f64, f64),
+    /// Friction coefficient of the wheels on this patch (≥ 0).
     #[serde(deserialize_with = "check::non_negative")]
     pub mu: f64,
 }
@@ -174,9 +185,11 @@ impl Default for PlantSpec {
     }
 }
 
+/// The analytic plant's settings in a scene.
 #[derive(Debug, Clone, Deserialize, Serialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct AnalyticSpec {
+    /// The wheel friction f̄ of model (4); default Coulomb, 5 N per wheel.
     #[serde(default)]
     pub friction: FrictionSpec,
 }
@@ -185,19 +198,25 @@ pub struct AnalyticSpec {
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub enum FrictionSpec {
+    /// No friction.
     None,
+    /// F_Wi = F_Ti = this on every wheel at all times (N, ≥ 0).
     Constant(#[serde(deserialize_with = "check::non_negative")] f64),
+    /// Coulomb forces opposing each wheel's rolling and transverse speed, F·tanh(v / v_s).
     Coulomb {
+        /// F_W: the rolling-direction force on each wheel (N); default 5.
         #[serde(
             default = "defaults::friction_n",
             deserialize_with = "check::non_negative"
         )]
         wheel_n: f64,
+        /// F_T: the transverse (roller-direction) force on each wheel (N); default 5.
         #[serde(
             default = "defaults::friction_n",
             deserialize_with = "check::non_negative"
         )]
         transverse_n: f64,
+        /// v_s of the smoothing (m/s); default 0.005.
         #[serde(
             default = "defaults::smoothing_mps",
             deserialize_with = "check::positive"
@@ -218,6 +237,7 @@ impl Default for FrictionSpec {
 }
 
 impl FrictionSpec {
+    /// The plants' [`Friction`], as written.
     pub fn to_friction(self) -> Friction {
         match self {
             FrictionSpec::None => Friction::None,

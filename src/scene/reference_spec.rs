@@ -11,15 +11,19 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct LimitsSpec {
+    /// Largest translational speed |ṗ| (m/s); default 0.15.
     #[serde(default = "defaults::speed_mps", deserialize_with = "check::positive")]
     pub speed_mps: f64,
+    /// Largest translational acceleration |p̈| (m/s²); default 0.2.
     #[serde(default = "defaults::accel_mps2", deserialize_with = "check::positive")]
     pub accel_mps2: f64,
+    /// Largest turn rate |θ̇| (rad/s); default 0.4.
     #[serde(
         default = "defaults::turn_rate_rad_s",
         deserialize_with = "check::positive"
     )]
     pub turn_rate_rad_s: f64,
+    /// Largest angular acceleration |θ̈| (rad/s²); default 0.4.
     #[serde(
         default = "defaults::turn_accel_rad_s2",
         deserialize_with = "check::positive"
@@ -50,6 +54,7 @@ impl LimitsSpec {
         }
     }
 
+    /// The path's [`Limits`] (`cruise` is the caller's to apply).
     pub fn to_limits(self) -> Limits {
         Limits {
             speed_mps: self.speed_mps,
@@ -91,7 +96,9 @@ pub enum ReferenceSpec {
     Pose(PoseSpec),
     /// A smooth goal: go from the start pose to `pose` along a limited C² path.
     Goal {
+        /// The goal pose.
         pose: PoseSpec,
+        /// Speed and acceleration limits of the way there.
         #[serde(default)]
         limits: LimitsSpec,
         /// When to set off (s).
@@ -100,45 +107,61 @@ pub enum ReferenceSpec {
     },
     /// A C² path through the listed poses (the robot's start pose is not added).
     Path {
+        /// The poses, at least two; the first is where the path starts.
         #[serde(deserialize_with = "check::at_least_two")]
         poses: Vec<PoseSpec>,
+        /// Speed and acceleration limits along the path.
         #[serde(default)]
         limits: LimitsSpec,
+        /// When to set off (s); default 0.
         #[serde(default, deserialize_with = "check::non_negative")]
         start_s: f64,
     },
     /// §4.3: origin + velocity·t.
     Line {
+        /// The position at t = 0 (m, world frame); default (0, 0).
         #[serde(default, deserialize_with = "check::finite2")]
         origin_m: (f64, f64),
+        /// The constant velocity (m/s, world frame).
         #[serde(deserialize_with = "check::finite2")]
         velocity_mps: (f64, f64),
+        /// How θ_r is chosen; default `Fixed(π/2)`, as in the paper.
         #[serde(default = "default_heading")]
         heading: HeadingSpec,
     },
     /// §4.4: centre + (r₁ cos(φ₀ + ωt), r₂ sin(φ₀ + ωt)).
     Ellipse {
+        /// The centre (m, world frame); default (0, 0).
         #[serde(default, deserialize_with = "check::finite2")]
         center_m: (f64, f64),
+        /// (r₁, r₂): the semi-axes along x and y (m), each > 0.
         #[serde(deserialize_with = "check::positive2")]
         radii_m: (f64, f64),
+        /// ω: the rate of the angle φ₀ + ωt (rad/s).
         #[serde(deserialize_with = "check::finite")]
         omega_rad_s: f64,
+        /// φ₀: the phase at t = 0 (rad); default 0.
         #[serde(default, deserialize_with = "check::finite")]
         phase_rad: f64,
+        /// How θ_r is chosen; default `Fixed(π/2)`, as in the paper.
         #[serde(default = "default_heading")]
         heading: HeadingSpec,
     },
     /// A figure-eight (lemniscate of Gerono) of width 2·size.0 and height size.1.
     FigureEight {
+        /// The centre (m, world frame); default (0, 0).
         #[serde(default, deserialize_with = "check::finite2")]
         center_m: (f64, f64),
+        /// (a, b): half the width and the full height (m), each > 0.
         #[serde(deserialize_with = "check::positive2")]
         size_m: (f64, f64),
+        /// ω: the rate of the angle φ = φ₀ + ωt (rad/s).
         #[serde(deserialize_with = "check::finite")]
         omega_rad_s: f64,
+        /// φ₀: the phase at t = 0 (rad); default 0.
         #[serde(default, deserialize_with = "check::finite")]
         phase_rad: f64,
+        /// How θ_r is chosen; default `Fixed(π/2)`, as in the paper.
         #[serde(default = "default_heading")]
         heading: HeadingSpec,
     },

@@ -13,10 +13,13 @@ pub struct RobotSpec {
     /// Defaults to "robot" (or "robot-N" when there are several).
     #[serde(default)]
     pub name: Option<String>,
+    /// Overrides of the paper's parameters; default none.
     #[serde(default)]
     pub params: ParamsSpec,
+    /// Where it starts (x, y, θ); default the origin at heading 0.
     #[serde(default)]
     pub start: PoseSpec,
+    /// Which controller drives it; default `Adaptive()`.
     #[serde(default)]
     pub controller: ControllerSpec,
     /// What the controller sees: the true state, or encoder dead reckoning.
@@ -81,23 +84,31 @@ impl SensorSpec {
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct ParamsSpec {
+    /// L: distance from the centre to each wheel (m); the paper's 0.23.
     #[serde(default, deserialize_with = "check::opt_positive")]
     pub base_radius_m: Option<f64>,
+    /// r: wheel radius (m); the paper's 0.058.
     #[serde(default, deserialize_with = "check::opt_positive")]
     pub wheel_radius_m: Option<f64>,
+    /// m: total mass (kg); the paper's 35.
     #[serde(default, deserialize_with = "check::opt_positive")]
     pub mass_kg: Option<f64>,
+    /// J: moment of inertia about the vertical axis (kg·m²); the paper's 10.
     #[serde(default, deserialize_with = "check::opt_positive")]
     pub inertia_kg_m2: Option<f64>,
+    /// α of eq. (2): force per volt (N/V); the paper's 0.757.
     #[serde(default, deserialize_with = "check::opt_positive")]
     pub alpha_n_per_v: Option<f64>,
+    /// β of eq. (2): back-EMF drag per unit rim speed (N·s/m); the paper's 25.74.
     #[serde(default, deserialize_with = "check::opt_non_negative")]
     pub beta_n_s_per_m: Option<f64>,
+    /// The motor drivers' supply limit |U_i| ≤ this (V); the paper's 24.
     #[serde(default, deserialize_with = "check::opt_positive")]
     pub voltage_limit_v: Option<f64>,
 }
 
 impl ParamsSpec {
+    /// The robot's parameters: these overrides over [`RobotParams::PAPER`].
     pub fn to_params(self) -> RobotParams {
         let d = RobotParams::PAPER;
         RobotParams {
@@ -116,15 +127,19 @@ impl ParamsSpec {
 #[derive(Debug, Clone, Copy, Deserialize, Serialize, Default, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PoseSpec {
+    /// x (m); default 0.
     #[serde(default, deserialize_with = "check::finite")]
     pub x: f64,
+    /// y (m); default 0.
     #[serde(default, deserialize_with = "check::finite")]
     pub y: f64,
+    /// θ (rad); default 0.
     #[serde(default, deserialize_with = "check::finite")]
     pub theta: f64,
 }
 
 impl PoseSpec {
+    /// (x, y, θ) as a vector.
     pub fn to_vec(self) -> Vec3 {
         Vec3::new(self.x, self.y, self.theta)
     }

@@ -23,7 +23,6 @@ pub const MAX_SUBSTEPS: u8 = 16;
 const MIN_WHEEL_RADIUS_M: f64 = 1e-3;
 
 impl Scene {
-    /// An error at `place`, located in the scene's text when it has one.
     /// Where field `place` is written: "file:line:column", or the file (or scene) name alone.
     pub fn whereabouts(&self, place: &str) -> String {
         match &self.source {
@@ -32,6 +31,8 @@ impl Scene {
         }
     }
 
+    /// The [`SceneError::Invalid`] of field `place` (a path: `robots[0].params.mass_kg`) breaking
+    /// a rule (`reason`), located in the scene's text when it has one.
     pub fn invalid(&self, place: impl Into<String>, reason: impl Into<String>) -> SceneError {
         let place = place.into();
         let (file, at) = match &self.source {

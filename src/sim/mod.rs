@@ -41,49 +41,74 @@ use crate::snapshot::{RobotSnapshot, Snapshot};
 pub enum PlantChoice {
     /// What the scene says.
     Scene,
+    /// The analytic plant, model (4), whatever the scene says.
     Analytic,
+    /// The Rapier plant, with the scene's Rapier settings or the defaults.
     Rapier,
 }
 
 /// Why a run could not start or go on.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
+    /// The duration asked for is not a finite number of seconds > 0.
     #[error("duration must be a finite number > 0 s, got {0}")]
     BadDuration(f64),
+    /// A robot's state stopped being finite or physical.
     #[error("robot \"{robot}\": the plant diverged at t = {t_s:.4} s: {detail}")]
     Diverged {
+        /// The robot's name.
         robot: String,
+        /// Simulated time when it was seen (s).
         t_s: f64,
+        /// What was wrong, as the plant tells it.
         detail: String,
     },
+    /// The run would take too long: over the most plant steps, or over an hour at the assumed
+    /// speed.
     #[error(
         "{at}: duration_s: the run is {steps:.3e} plant steps for {robots} robot(s), about {estimate} on the {plant} plant at {assumed_robot_steps_per_s:.1e} robot-steps/s (assumed: a two-core machine's release build; `omnibot bench` measures this one); runs over {max_steps:.0e} steps or an hour are refused: shorten duration_s (or --duration), coarsen dt_s, or pass --allow-long to run it anyway"
     )]
     TooLong {
         /// Where the scene's duration is written (file:line:column).
         at: String,
+        /// Plant steps the run would take.
         steps: f64,
+        /// Robots in the scene.
         robots: usize,
+        /// The plant it would run on, in words ("analytic", "Rapier (contact wheels)", ...).
         plant: &'static str,
+        /// The wall time it would take, in words.
         estimate: String,
         /// The speed the estimate assumes (not this machine's).
         assumed_robot_steps_per_s: f64,
+        /// The most plant steps a run may take.
         max_steps: f64,
     },
     /// A rule of the plant the scene is run on (`--plant rapier` on a scene written for the
     /// analytic plant), located in the scene's file.
     #[error(transparent)]
     Scene(#[from] crate::scene::SceneError),
+    /// No robot of the scene has this name.
     #[error("no robot named \"{0}\" in the scene")]
     UnknownRobot(String),
     /// An action asked of a running robot (from the window, code or Python) that would leave it
     /// impossible, checked as a scene file's events are.
     #[error("robot \"{robot}\": {reason}")]
-    Refused { robot: String, reason: String },
+    Refused {
+        /// The robot's name.
+        robot: String,
+        /// Why it was refused.
+        reason: String,
+    },
+    /// The path of a new goal or path (or of the robot's own reference, at t = 0) cannot be
+    /// built.
     #[error("event at t = {t_s} s for robot \"{robot}\": {source}")]
     Event {
+        /// Simulated time of the event (s).
         t_s: f64,
+        /// The robot's name.
         robot: String,
+        /// Why the path cannot be built.
         source: PathError,
     },
 }
@@ -168,10 +193,12 @@ impl Sim {
         (self.clock.step, self.clock.total_steps)
     }
 
+    /// Whether every step of the run is done.
     pub fn is_done(&self) -> bool {
         self.clock.step >= self.clock.total_steps
     }
 
+    /// The robots' names, in the scene's order.
     pub fn robot_names(&self) -> Vec<&str> {
         self.names.iter().map(String::as_str).collect()
     }

@@ -119,8 +119,11 @@ pub fn write_sorted(path: &Path, lines: &BTreeMap<u64, String>) -> Result<(), Sw
 /// What a merge found: the lines, sorted by run, and the runs of the sweep that none of the files
 /// holds.
 pub struct Merged {
+    /// Every run's line, by run index.
     pub lines: BTreeMap<u64, String>,
+    /// Runs in the whole sweep.
     pub total: u64,
+    /// Runs of the sweep none of the files holds.
     pub missing: u64,
 }
 

@@ -30,37 +30,86 @@ pub const ALIASES: [(&str, &str); 6] = [
 /// Why a sweep could not be set up or written.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
+    /// A `--param` not of the form `PATH=LO..HI:N` (the spec as given).
     #[error("--param `{0}`: expected PATH=LO..HI:N, e.g. robots.0.params.mass_kg=20..80:8")]
     ParamSyntax(String),
+    /// A `--param` whose bounds or count cannot be used (not a finite number, N = 0, ...).
     #[error("--param `{spec}`: {reason}")]
-    ParamValue { spec: String, reason: String },
-    #[error("unknown parameter path `{path}`: {reason}")]
-    UnknownPath { path: String, reason: String },
-    #[error("--shard {0}: expected I/N with 1 ≤ I ≤ N")]
-    Shard(String),
-    #[error("the scene cannot be written as a sweep base: {0}")]
-    Encode(String),
-    #[error("{path}: {reason}")]
-    Io { path: PathBuf, reason: String },
-    #[error("{path}:{line}: not a sweep line: {reason}")]
-    BadLine {
-        path: PathBuf,
-        line: usize,
+    ParamValue {
+        /// The spec as given.
+        spec: String,
+        /// What is wrong with it.
         reason: String,
     },
-    #[error("run {run} appears twice with different results ({a} and {b})")]
-    Conflict { run: u64, a: String, b: String },
+    /// A parameter path that names no number of the scene, or one its values do not fit.
+    #[error("unknown parameter path `{path}`: {reason}")]
+    UnknownPath {
+        /// The parameter as the user wrote it (an alias or a path).
+        path: String,
+        /// Where the path fails, or why the values do not fit.
+        reason: String,
+    },
+    /// A `--shard` not of the form `I/N` with 1 ≤ I ≤ N (as given).
+    #[error("--shard {0}: expected I/N with 1 ≤ I ≤ N")]
+    Shard(String),
+    /// The scene could not be turned into the JSON tree runs edit.
+    #[error("the scene cannot be written as a sweep base: {0}")]
+    Encode(String),
+    /// A runs file could not be read or written.
     #[error("{path}: {reason}")]
-    Mismatch { path: PathBuf, reason: String },
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        reason: String,
+    },
+    /// A complete line of a runs file that is not JSON with a run index.
+    #[error("{path}:{line}: not a sweep line: {reason}")]
+    BadLine {
+        /// The file.
+        path: PathBuf,
+        /// The line (1-based).
+        line: usize,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// Two lines of one run that differ, in one file or across merged ones.
+    #[error("run {run} appears twice with different results ({a} and {b})")]
+    Conflict {
+        /// The run's index.
+        run: u64,
+        /// The first line seen.
+        a: String,
+        /// The other.
+        b: String,
+    },
+    /// A runs file of another sweep (or with no fingerprint, or no runs).
+    #[error("{path}: {reason}")]
+    Mismatch {
+        /// The file.
+        path: PathBuf,
+        /// How it does not match.
+        reason: String,
+    },
+    /// More runs than [`MAX_RUNS`] in all, or than [`MAX_RUNS_PER_PROCESS`] in one shard.
     #[error("the sweep has {runs} run(s){scope}; {limit}: {advice}")]
     TooMany {
+        /// The runs asked for (the whole sweep's, or the shard's).
         runs: u64,
+        /// Which shard, in words (" in shard I/N of T"); empty for the whole sweep.
         scope: String,
+        /// The limit passed, in words.
         limit: String,
+        /// What to do instead.
         advice: String,
     },
+    /// A shard file to merge does not exist.
     #[error("{}: no such shard file", path.display())]
-    Missing { path: PathBuf },
+    Missing {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A merge lacks runs of the sweep (without `partial`), or holds runs past its end.
     #[error("{0}")]
     Incomplete(String),
 }
@@ -77,8 +126,11 @@ pub struct ParamRange {
     pub name: String,
     /// The path it stands for.
     pub path: String,
+    /// The first value.
     pub lo: f64,
+    /// The last value (may be below `lo`).
     pub hi: f64,
+    /// How many values, evenly spaced from `lo` to `hi` (at least 1).
     pub n: usize,
 }
 
@@ -152,13 +204,17 @@ impl ParamRange {
 /// A whole sweep: which points, how often each, which share of them this process runs.
 #[derive(Debug, Clone)]
 pub struct SweepPlan {
+    /// The swept parameters; the grid varies the last fastest.
     pub params: Vec<ParamRange>,
+    /// Runs at each point, the k-th (from 0) with seed `seed` + k.
     pub runs_per_point: u64,
+    /// Seed of the runs and of the Monte Carlo draws.
     pub seed: u64,
     /// Draw this many points uniformly from the ranges instead of the grid.
     pub monte_carlo: Option<u64>,
     /// (I, N), 1-based: run only runs whose index ≡ I − 1 (mod N).
     pub shard: (usize, usize),
+    /// The plant every run goes on.
     pub plant: PlantChoice,
 }
 
@@ -179,10 +235,15 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize), SweepError> {
 /// One run of the sweep: its index, its point and its parameter values.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunSpec {
+    /// The run's index in the sweep: point × runs per point + rep.
     pub run: u64,
+    /// The point's index (grid order, or the draw's).
     pub point: u64,
+    /// Which run of its point, from 0.
     pub rep: u64,
+    /// The scene's seed for this run: the plan's seed + `rep` (unless the sweep sets `seed`).
     pub seed: u64,
+    /// (name as written, value) of each parameter.
     pub values: Vec<(String, f64)>,
 }
 

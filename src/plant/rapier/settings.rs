@@ -65,25 +65,34 @@ pub fn chassis_share(
 /// A rectangle of ground with its own friction coefficient (ice, carpet).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Zone {
+    /// The corner of least x and y (m, world frame).
     pub min_m: [f64; 2],
+    /// The corner of greatest x and y (m, world frame).
     pub max_m: [f64; 2],
+    /// Friction coefficient of the wheels on this patch.
     pub mu: f64,
 }
 
 /// A static box standing on the ground.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Obstacle {
+    /// Centre of its footprint, (x, y) (m, world frame).
     pub center_m: [f64; 2],
+    /// Half its size along its own x, y and up (m); it stands on the ground, its centre
+    /// `half_extents_m[2]` up.
     pub half_extents_m: [f64; 3],
+    /// Its heading about the vertical (rad).
     pub yaw_rad: f64,
 }
 
 /// Settings of the Rapier plant shared by all its robots.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RapierSettings {
+    /// How the wheels touch the ground.
     pub wheels: WheelModel,
     /// Ground friction coefficient outside zones (the wheels' grip).
     pub ground_mu: f64,
+    /// Patches of ground with their own friction coefficient.
     pub zones: Vec<Zone>,
     /// Mass of each wheel (kg), part of the robot's total mass m.
     pub wheel_mass_kg: f64,

@@ -21,8 +21,11 @@ pub use view::View;
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct MeshVertex {
+    /// Where it is (m, world frame, z up).
     pub position: [f32; 3],
+    /// The triangle's unit normal by its winding (world frame); lighting takes its absolute value.
     pub normal: [f32; 3],
+    /// Its colour (sRGB with alpha, 0..=1).
     pub color: [f32; 4],
 }
 
@@ -31,18 +34,26 @@ pub struct MeshVertex {
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct LineVertex {
+    /// The segment's first end (m, world frame).
     pub a: [f32; 3],
+    /// The segment's second end (m, world frame).
     pub b: [f32; 3],
+    /// The line's colour (sRGB with alpha, 0..=1).
     pub color: [f32; 4],
+    /// The line's width on screen (px).
     pub width_px: f32,
+    /// Which side of the segment this corner lies on: −1 or +1.
     pub side: f32,
+    /// Which end this corner belongs to: 0 at a, 1 at b.
     pub end: f32,
 }
 
 /// Everything one frame draws.
 #[derive(Debug, Default, Clone, PartialEq)]
 pub struct SceneGeometry {
+    /// Three vertices per triangle, no index buffer.
     pub triangles: Vec<MeshVertex>,
+    /// Six vertices (two triangles) per wide segment.
     pub lines: Vec<LineVertex>,
 }
 

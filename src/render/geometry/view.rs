@@ -7,7 +7,9 @@ use super::*;
 /// the triangles it builds, uploads and rasterises).
 #[derive(Debug, Clone, Copy)]
 pub struct View {
+    /// World to WebGPU clip space, as the frame is drawn with.
     pub view_proj: Mat4,
+    /// The frame's size (px): width, height.
     pub size_px: [u32; 2],
 }
 
