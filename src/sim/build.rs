@@ -260,6 +260,7 @@ impl Sim {
             regroup: collide.then_some(Regroup {
                 per_lane,
                 max_lanes,
+                due_step: 0,
             }),
             clock: Clock {
                 dt_s: scene.dt_s,

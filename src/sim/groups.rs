@@ -20,6 +20,9 @@ const REACH_MARGIN_M: f64 = 0.05;
 pub(super) struct Regroup {
     pub(super) per_lane: usize,
     pub(super) max_lanes: usize,
+    /// The tick by which the robots are grouped again (sooner after an event, which may have
+    /// shoved one).
+    pub(super) due_step: u64,
 }
 
 /// A robot now, as far as reaching others goes.
@@ -130,14 +133,20 @@ impl Sim {
         }
     }
 
-    /// Before a stretch of a run whose robots can collide: the lanes its reach groups make, robots
-    /// moved where they changed (lanes whose robots stay together keep their worlds). Returns the
-    /// most ticks the stretch may run.
+    /// Before a stretch of a run whose robots can collide, once every [`REACH_HORIZON_S`] (and
+    /// after every event): the lanes its reach groups make, robots moved where they changed (lanes
+    /// whose robots stay together keep their worlds). Returns the most ticks the stretch may run.
     pub(super) fn regroup(&mut self) -> u64 {
-        let Some(rule) = self.regroup else {
+        let Some(rule) = &mut self.regroup else {
             return u64::MAX;
         };
+        let step = self.clock.step;
+        if step < rule.due_step {
+            return rule.due_step - step;
+        }
         let steps = ((REACH_HORIZON_S / self.clock.dt_s).ceil() as u64).max(1);
+        rule.due_step = step + steps;
+        let rule = *rule;
         let looks: Vec<crate::plant::Looks> =
             self.lanes.iter().map(|l| l.plant.get().looks()).collect();
         let reach: Vec<Reach> = (0..self.at.len())

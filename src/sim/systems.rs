@@ -21,6 +21,10 @@ pub(super) fn events_system(sim: &mut Sim, t: f64) -> Result<(), SimError> {
             apply_action(robot, plant, k, &action, t)?;
         }
         sim.next_event += 1;
+        // An event may shove a robot or change its mass: group by reach again before stepping.
+        if let Some(r) = &mut sim.regroup {
+            r.due_step = sim.clock.step;
+        }
     }
     Ok(())
 }

@@ -126,9 +126,9 @@ fn robots_that_drive_into_each_other_meet_in_one_world_and_collide_on_any_number
     // Far apart at rest: lanes of four that hold no robot within reach of another lane's.
     assert_eq!(sim.lanes(), [vec![0, 1, 2, 3], vec![4, 5, 6, 7]]);
     let (mut together, mut closest) = (false, f64::INFINITY);
+    let mut chunked = Vec::new();
     while !sim.is_done() {
-        let mut x = [0.0; 8];
-        sim.advance_by(50, &mut |row| x[row.robot] = row.state.pose.x)
+        sim.advance_by(50, &mut |row| chunked.push(row_bits(row)))
             .unwrap();
         together |= sim.lanes().iter().any(|l| l.contains(&3) && l.contains(&4));
         let (a, b) = (
@@ -138,6 +138,16 @@ fn robots_that_drive_into_each_other_meet_in_one_world_and_collide_on_any_number
         closest = closest.min((a.pose[0] - b.pose[0]).hypot(a.pose[1] - b.pose[1]));
     }
     assert!(together, "r3 and r4 never shared a lane");
+    // Grouping happens at the same ticks however the run is driven: in chunks or all at once.
+    let mut whole = Vec::new();
+    Sim::new(&scene, PlantChoice::Scene, None)
+        .unwrap()
+        .run(&mut |row| whole.push(row_bits(row)))
+        .unwrap();
+    assert!(
+        chunked == whole,
+        "rows differ between chunks of 50 ticks and one run"
+    );
     // The chassis (radius 0.172 m) met: they did not pass through each other.
     assert!(
         (0.3..1.0).contains(&closest),
@@ -168,4 +178,73 @@ fn robots_that_can_collide_but_stay_apart_step_in_lanes_and_track_as_in_one_worl
             "last-half RMS {a} m colliding, {b} m in worlds of their own"
         );
     }
+}
+
+#[test]
+fn roller_robots_moved_between_worlds_keep_their_payload_and_collide_alike_on_one_thread_and_two() {
+    let robots: String = (0..3)
+        .map(|i| {
+            let x = [0.0, 1.2, 5.0][i];
+            format!(
+                r#"(name: "r{i}", start: (x: {x}, y: 0.0, theta: 0.0), controller: Adaptive()),"#
+            )
+        })
+        .collect();
+    let text = format!(
+        r#"Scene(
+    plant: Rapier(wheels: Rollers, friction: Coulomb(wheel_n: 5.0, transverse_n: 5.0, smoothing_mps: 0.005)),
+    dt_s: 0.001,
+    duration_s: 3.0,
+    record_rate_hz: 100.0,
+    robots_collide: true,
+    robots: [{robots}],
+    events: [
+        (at_s: 0.05, robot: "r1", action: AddPayload(mass_kg: 8.0, inertia_kg_m2: 0.2)),
+        (at_s: 0.1, robot: "r0", action: NewGoal(pose: (x: 1.2, y: 0.0, theta: 0.0), limits: (speed_mps: 0.5, accel_mps2: 1.0, cruise: true))),
+        (at_s: 0.1, robot: "r1", action: NewGoal(pose: (x: 0.0, y: 0.0, theta: 0.0), limits: (speed_mps: 0.5, accel_mps2: 1.0, cruise: true))),
+    ],
+)"#
+    );
+    let scene = omnibot::scene::Scene::parse(&text, "rollers-head-on.ron").unwrap();
+    let mut sim = omnibot::sim::Sim::new(&scene, omnibot::sim::PlantChoice::Scene, None).unwrap();
+    // A world each at rest, r0 and r1 together once they near each other.
+    assert_eq!(sim.lanes(), [vec![0], vec![1], vec![2]]);
+    let mut closest = f64::INFINITY;
+    let mut together = false;
+    while !sim.is_done() {
+        sim.advance_by(20, &mut |_| {}).unwrap();
+        together |= sim.lanes().contains(&vec![0, 1]);
+        let (a, b) = (
+            sim.snapshot_robot("r0").unwrap(),
+            sim.snapshot_robot("r1").unwrap(),
+        );
+        closest = closest.min((a.pose[0] - b.pose[0]).hypot(a.pose[1] - b.pose[1]));
+    }
+    assert!(together, "r0 and r1 never shared a world");
+    assert!(
+        (0.3..0.6).contains(&closest),
+        "closest approach {closest:.3} m"
+    );
+    // The payload went along: r1 still carries its box and its mass.
+    let snap = sim.snapshot();
+    assert_eq!(snap.robots[1].payloads.len(), 1);
+    assert_eq!(snap.robots[1].mass_kg, 43.0);
+    let dir = temp_dir("rollers-head-on");
+    let (one, _) = run(&dir, "head-on", &text, 1);
+    let (two, _) = run(&dir, "head-on", &text, 2);
+    assert!(one == two, "telemetry differs between one thread and two");
+}
+
+/// A row's time, robot and state, as bits.
+fn row_bits(row: &omnibot::sim::Row) -> Vec<u64> {
+    let mut v = vec![row.t_s.to_bits(), row.robot as u64];
+    v.extend(
+        row.state
+            .pose
+            .iter()
+            .chain(row.state.twist.iter())
+            .map(|x| x.to_bits()),
+    );
+    v.extend(row.output.applied_v.iter().map(|x| x.to_bits()));
+    v
 }

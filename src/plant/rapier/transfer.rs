@@ -133,6 +133,9 @@ impl RapierPlant {
         for &(m, j) in &cargo.payloads {
             self.change_payload(k, m, j);
         }
+        // The robot's mass and inertia are its parameters' (payloads included), not the start's
+        // plus the payloads once more.
+        self.set_mass_properties(k, cargo.params.mass_kg, cargo.params.inertia_kg_m2);
         let world = &mut self.world;
         let r = &mut self.robots[k];
         r.u_v = cargo.u_v;
@@ -169,6 +172,62 @@ impl RapierPlant {
             for (link, (_, _, body)) in w.row_links.iter().zip(&wc.links) {
                 body.put(&mut world.bodies[link.body]);
             }
+        }
+        // The colliders follow their bodies now, not at the next step: what is drawn and what
+        // the next collision pass sees is where the robot is.
+        world
+            .bodies
+            .propagate_modified_body_positions_to_colliders(&mut world.colliders);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A robot moved to another world is there in the state it left — pose, twist, heading,
+    /// wheel and roller angles, mass with its payload, the payload's box — and goes on moving as
+    /// it would have (not bit for bit: the new world starts without the old one's warm start).
+    #[test]
+    fn a_robot_moved_to_another_world_arrives_as_it_left_and_moves_on_alike() {
+        for wheels in [WheelModel::Contact, WheelModel::Rollers] {
+            let settings = RapierSettings {
+                wheels,
+                ..RapierSettings::default()
+            };
+            let friction = Friction::Coulomb {
+                wheel_n: 5.0,
+                transverse_n: 5.0,
+                smoothing_mps: 0.005,
+            };
+            let start = RobotState {
+                pose: Vec3::new(0.3, -0.2, 0.4),
+                twist: Vec3::zeros(),
+            };
+            let mut a = RapierPlant::new(settings, 1e-3, [(RobotParams::PAPER, friction, start)]);
+            a.set_voltages(0, [6.0, -9.0, 3.0]);
+            for k in 0..400 {
+                if k == 100 {
+                    a.add_payload(0, 8.0, 0.2);
+                }
+                a.step(1e-3).unwrap();
+            }
+            let mut b = a.empty_like();
+            b.put_robot(&a.take_robot(0));
+            assert_eq!(a.state(0), b.state(0), "{wheels:?}");
+            assert_eq!(a.mass_properties(0), b.mass_properties(0));
+            assert_eq!(a.wheel_angles_rad(0), b.wheel_angles_rad(0));
+            assert_eq!(a.looks().robots, b.looks().robots);
+            assert_eq!(a.chassis_height_m(0), b.chassis_height_m(0));
+            for _ in 0..300 {
+                a.step(1e-3).unwrap();
+                b.step(1e-3).unwrap();
+            }
+            let (sa, sb) = (a.state(0), b.state(0));
+            assert!(
+                (sa.pose - sb.pose).norm() < 1e-3 && (sa.twist - sb.twist).norm() < 1e-2,
+                "{wheels:?}: {sa:?} against {sb:?}"
+            );
         }
     }
 }
