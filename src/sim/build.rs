@@ -10,14 +10,14 @@ pub const MAX_STEPS: f64 = 1e9;
 pub const MAX_ESTIMATED_S: f64 = 3600.0;
 
 /// Robot-steps per second the too-long guard assumes for each plant: what a two-core machine's
-/// release build runs one robot at, rounded up so that estimates err short. It is an assumption,
-/// not this machine's speed, and the refusal says so (`omnibot bench` measures the machine). On
-/// Rapier each solver substep beyond the first costs about half a step.
+/// release build runs one robot at (`omnibot bench`'s single-robot rows), rounded up so that
+/// estimates err short. It is an assumption, not this machine's speed, and the refusal says so.
+/// On Rapier each solver substep beyond the first costs about half a step.
 fn assumed_robot_steps_per_s(rapier: bool, rollers: bool, substeps: usize) -> f64 {
     let one_substep = match (rapier, rollers) {
         (false, _) => return 4e6,
-        (true, false) => 2.2e5,
-        (true, true) => 4.2e4,
+        (true, false) => 1.3e5,
+        (true, true) => 2.8e4,
     };
     one_substep * 2.0 / (1.0 + substeps as f64)
 }

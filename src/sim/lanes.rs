@@ -1,18 +1,20 @@
 //! How ticks run: the one place that decides which robots step together and on which threads.
 //!
 //! The robots live in lanes, each with the plant that holds exactly its robots (for Rapier, a
-//! world of its own); which robots share a lane is `groups`'. A stretch of ticks — up to the next scene event, at most [`STRETCH_STEPS`]
-//! — runs lane by lane: each lane runs every tick of the stretch for its robots (sense,
+//! world of its own); which robots share a lane is `groups`'. A stretch of ticks — up to the next
+//! scene event, at most [`STRETCH_STEPS`] — runs lane by lane: each lane runs every tick of the stretch for its robots (sense,
 //! reference, control, actuate, its plant's step, metrics and rows), on whichever of rayon's
 //! threads is free, or all of them on the calling thread. Lanes are made from the robot count and
 //! the robots' places alone, never from the threads, and every robot computes what it computes in
 //! its lane whichever thread runs it, so telemetry is the same bit for bit on any number of
 //! threads. Rows come back in the order of one thread: tick by tick, robot by robot.
 //!
-//! False sharing: robots (`Robot`) and the analytic plant's bodies are aligned to 128 bytes. When
-//! they were not, the first robot of the second lane ran several times slower than its neighbours,
-//! but only while the first lane ran beside it: the two threads wrote robots k−1 and k, which
-//! shared cache lines in every array they lived in.
+//! False sharing: two lanes' threads never write one cache line. Each lane owns its robots' array
+//! and its plant's bodies, and `Robot`, the analytic plant's bodies and `Lane` itself (its plant's
+//! clock is written every step) are aligned to 128 bytes, the pair of lines an adjacent-line
+//! prefetcher fetches. (A lane-boundary slowdown once seen with robots k−1 and k of two lanes side
+//! by side in shared arrays did not reproduce when measured per robot; this rules it out by
+//! construction rather than by moving robots out and back for every stretch.)
 
 use super::*;
 use rayon::prelude::*;

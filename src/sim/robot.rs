@@ -14,7 +14,7 @@ use crate::sensor::Sensor;
 ///
 /// Aligned to 128 bytes (two cache lines, the pair an adjacent-line prefetcher fetches) so that
 /// robots written by two threads — the last of one lane, the first of the next — never share a
-/// line; see `lanes` for what that cost when they did.
+/// line (see `lanes`).
 #[repr(align(128))]
 pub(super) struct Robot {
     /// Index of the robot in the scene, in telemetry and in snapshots.

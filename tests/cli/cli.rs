@@ -531,7 +531,7 @@ fn exit_codes_follow_one_rule_bad_input_2_failed_output_1() {
     assert_eq!(
         String::from_utf8_lossy(&out.stderr).trim(),
         "error: --only \"rapier/wheels\" matches no bench row (rows: analytic, rapier/contact, \
-         rapier/rollers, analytic x8, rapier/contact x8, rapier/rollers x4, contact x8 colliding, rollers x4 colliding)"
+         rapier/rollers, analytic x8, rapier/contact x8, rapier/rollers x4, rapier/contact x8 colliding, rapier/rollers x4 colliding)"
     );
     assert!(out.stdout.is_empty());
 }

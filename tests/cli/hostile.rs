@@ -437,7 +437,8 @@ fn a_run_past_a_billion_steps_is_refused_with_its_estimate_and_the_way_to_insist
         .expect("refused")
         .to_string();
     assert!(
-        e.contains("about 2.6 h on the Rapier (roller wheels) plant"),
+        e.contains("plant steps for 2 robot(s), about ")
+            && e.contains(" h on the Rapier (roller wheels) plant at "),
         "{e}"
     );
     assert!(Sim::new_unbounded(&s, PlantChoice::Scene, Some(0.01)).is_ok());

@@ -76,12 +76,12 @@ pub fn bench(json: bool, runs: usize, only: Option<&str>) -> Result<(), Failure>
         ("rapier/contact x8", &contact8, PlantChoice::Rapier),
         ("rapier/rollers x4", &rollers4, PlantChoice::Scene),
         (
-            "contact x8 colliding",
+            "rapier/contact x8 colliding",
             &contact8_collide,
             PlantChoice::Rapier,
         ),
         (
-            "rollers x4 colliding",
+            "rapier/rollers x4 colliding",
             &rollers4_collide,
             PlantChoice::Scene,
         ),
@@ -121,7 +121,7 @@ pub fn bench(json: bool, runs: usize, only: Option<&str>) -> Result<(), Failure>
         } else {
             writeln!(
                 stdout,
-                "{:<18} {:>4} s sim, dt {} s, control {} Hz: {:>10.0} steps/s median of {} (min {:.0}, max {:.0}), {:.0}× real time, {:.0} robot-steps/s, {} cores busy",
+                "{:<27} {:>4} s sim, dt {} s, control {} Hz: {:>10.0} steps/s median of {} (min {:.0}, max {:.0}), {:.0}× real time, {:.0} robot-steps/s, {} cores busy",
                 r.plant, r.sim_time_s, r.dt_s, r.control_rate_hz, r.steps_per_s, r.runs, r.min_steps_per_s, r.max_steps_per_s, r.real_time_factor,
                 r.robot_steps_per_s,
                 r.cpu_cores_used.map_or("?".to_string(), |c| format!("{c:.2}"))
