@@ -125,6 +125,20 @@ fn in_scene_words(reason: &str) -> String {
     out
 }
 
+/// The identifier-like word at 1-based `line`, `column` of `text` (empty where there is none).
+fn word_at(text: &str, line: usize, column: usize) -> String {
+    text.lines()
+        .nth(line.saturating_sub(1))
+        .map(|l| {
+            l.chars()
+                .skip(column.saturating_sub(1))
+                .skip_while(|c| c.is_whitespace())
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
 /// `file:line:column`; text parsed without a file name (`file` empty) is `line:column`.
 pub(crate) fn located(file: &str, at: Option<(usize, usize)>) -> String {
     match (at, file.is_empty()) {
@@ -251,6 +265,13 @@ impl Scene {
         let mut scene: Scene = ron_options().from_str(text).map_err(|e| {
             let (line, column) = (e.span.start.line, e.span.start.col);
             let mut reason = in_scene_words(&e.code.to_string());
+            // `nan` or `Infinity` where a number goes: say what it read and what RON calls them.
+            let word = word_at(text, line, column);
+            if reason == "Expected float" && !word.is_empty() {
+                reason = format!(
+                    "expected a number, got `{word}` (RON writes NaN and inf, and a scene needs finite numbers)"
+                );
+            }
             // The value checks do not know their field; name it from the text before the error.
             if reason.starts_with("expected")
                 && let Some(field) = field_before(text, line, column)

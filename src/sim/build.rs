@@ -69,6 +69,7 @@ impl Sim {
         duration_s: Option<f64>,
         bounded: bool,
     ) -> Result<Sim, SimError> {
+        let duration_override = duration_s;
         let duration_s = duration_s.unwrap_or(scene.duration_s);
         if !(duration_s.is_finite() && duration_s > 0.0) {
             return Err(SimError::BadDuration(duration_s));
@@ -98,7 +99,12 @@ impl Sim {
             let estimate_s = steps * robots as f64 / rate;
             if steps > MAX_STEPS || estimate_s > MAX_ESTIMATED_S {
                 return Err(SimError::TooLong {
-                    at: scene.whereabouts("duration_s"),
+                    // The duration asked instead of the scene's (`--duration`, Python's
+                    // `duration_s`), or the scene's own.
+                    at: match duration_override {
+                        Some(_) => "the duration asked instead of the scene's".to_string(),
+                        None => format!("{}: duration_s", scene.whereabouts("duration_s")),
+                    },
                     steps,
                     robots,
                     plant: match (rapier, rollers) {

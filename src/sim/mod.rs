@@ -66,10 +66,11 @@ pub enum SimError {
     /// The run would take too long: over the most plant steps, or over an hour at the assumed
     /// speed.
     #[error(
-        "{at}: duration_s: the run is {steps:.3e} plant steps for {robots} robot(s), about {estimate} on the {plant} plant at {assumed_robot_steps_per_s:.1e} robot-steps/s (assumed: a two-core machine's release build; `omnibot bench` measures this one); runs over {max_steps:.0e} steps or an hour are refused: shorten duration_s (or --duration), coarsen dt_s, or pass --allow-long to run it anyway"
+        "{at}: the run is {steps:.3e} plant steps for {robots} robot(s), about {estimate} on the {plant} plant at {assumed_robot_steps_per_s:.1e} robot-steps/s (assumed: a two-core machine's release build; `omnibot bench` measures this one); runs over {max_steps:.0e} steps or an hour are refused: shorten duration_s (or --duration), coarsen dt_s, or pass --allow-long to run it anyway"
     )]
     TooLong {
-        /// Where the scene's duration is written (file:line:column).
+        /// Where the duration came from: the scene's `duration_s` (file:line:column: duration_s),
+        /// or the duration asked instead of it.
         at: String,
         /// Plant steps the run would take.
         steps: f64,

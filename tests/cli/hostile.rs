@@ -594,3 +594,30 @@ fn the_binary_checks_and_runs_a_sample_of_the_corpus_with_and_without_pictures()
         "the sample exercises too little: {ran} run, {drew} drawn"
     );
 }
+
+#[test]
+fn a_word_where_a_number_goes_is_named_with_its_field_and_what_ron_calls_nan_and_inf() {
+    for (word, column) in [("nan", 34), ("Infinity", 34), ("infinity", 34)] {
+        let text = format!("Scene(robots: [(params: (mass_kg: {word}))])");
+        let e = Scene::parse(&text, "x.ron").unwrap_err().to_string();
+        assert_eq!(
+            e,
+            format!(
+                "x.ron:1:{column}: `mass_kg`: expected a number, got `{word}` (RON writes NaN and inf, and a scene needs finite numbers)"
+            )
+        );
+    }
+}
+
+#[test]
+fn a_duration_asked_past_the_guard_is_named_as_asked_not_as_the_scenes() {
+    let s = Scene::parse("Scene(duration_s: 10.0, robots: [()])", "x.ron").unwrap();
+    let e = Sim::new(&s, PlantChoice::Rapier, Some(1e7))
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(
+        e.starts_with("the duration asked instead of the scene's: the run is 1.000e10 plant steps"),
+        "{e}"
+    );
+}
