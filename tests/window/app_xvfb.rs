@@ -682,11 +682,16 @@ fn paused_the_sandbox_steps_10_ms_a_press_and_looks_back_along_its_timeline() {
         .collect();
     times.sort_by(f64::total_cmp);
     assert!(times.len() >= 2, "{times:?}");
+    // The names round to 0.1 s (a tie such as 3.65 s may go either way); the state's time is
+    // exact: the paused instant plus twenty steps, looking back and forward again leaving it.
+    let t_s = state["t_s"].as_f64().unwrap();
     assert!(
-        (times[1] - times[0] - 0.2).abs() < 0.051,
-        "steps moved {:.2} s: {times:?}",
-        times[1] - times[0]
+        (t_s - times[0] - 0.2).abs() <= 0.05 + 1e-9,
+        "steps moved {:.3} s from the first shot's {:.1} s: {times:?}",
+        t_s - times[0],
+        times[0]
     );
+    assert!((times[1] - t_s).abs() <= 0.05 + 1e-9, "{t_s} s, {times:?}");
 }
 
 #[test]
