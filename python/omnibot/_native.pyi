@@ -40,6 +40,10 @@ class Scene:
     def control_rate_hz(self) -> float: ...
     def to_json(self) -> str:
         """The scene as JSON text (the tree sweeps edit)."""
+    @staticmethod
+    def _from_json(text: str) -> Scene:
+        """The scene of ``to_json``'s text (what unpickling calls); ``ValueError`` if it is none."""
+    def __reduce__(self) -> tuple[Any, tuple[str]]: ...
 
 Controller = Callable[
     [

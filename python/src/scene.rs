@@ -65,6 +65,22 @@ impl PyScene {
             .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))
     }
 
+    /// The scene from `to_json`'s text, checked as a parsed one is (what unpickling calls).
+    #[staticmethod]
+    fn _from_json(text: &str) -> PyResult<Self> {
+        let scene: Scene = serde_json::from_str(text)
+            .map_err(|e| pyo3::exceptions::PyValueError::new_err(format!("not a scene: {e}")))?;
+        scene.check().map_err(scene_error)?;
+        Ok(Self { scene })
+    }
+
+    /// Pickling: a scene travels as its JSON tree (to worker processes, Dask, Ray), the same
+    /// scene on arrival.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (String,))> {
+        let rebuild = slf.get_type().getattr("_from_json")?;
+        Ok((rebuild, (slf.get().to_json()?,)))
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "Scene(name={:?}, robots={:?}, duration_s={})",

@@ -46,3 +46,24 @@ def test_rules_across_fields_are_located_in_text():
 def test_a_missing_file_is_a_scene_error(tmp_path):
     with pytest.raises(omnibot.SceneError, match="cannot read"):
         omnibot.Scene.load(tmp_path / "nope.ron")
+
+
+def test_a_scene_pickles_to_the_same_scene_and_the_same_run(scenes):
+    import pickle
+
+    import numpy as np
+
+    s = omnibot.Scene.load(scenes / "fleet.ron")
+    back = pickle.loads(pickle.dumps(s))
+    assert back.to_json() == s.to_json()
+    assert back.name == s.name and back.robot_names == s.robot_names
+    runs = []
+    for scene in (s, back):
+        sim = omnibot.Sim(scene)
+        sim.run(0.5)
+        runs.append(sim.telemetry())
+    for column in runs[0]:
+        a, b = runs[0][column], runs[1][column]
+        assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), column
+    with pytest.raises(ValueError, match="not a scene"):
+        omnibot.Scene._from_json('{"robots": 3}')
