@@ -70,6 +70,11 @@ for i in $(seq 1 150); do
   sleep 0.2
 done
 [ -n "$WID" ] || {{ echo "no window"; kill $PID; exit 3; }}
+# The window may map at another size first (no window manager): wait for the one asked.
+for i in $(seq 1 50); do
+  [ "$(xdotool getwindowgeometry "$WID" 2>/dev/null | awk '/Geometry/ {{print $2}}')" = "{w}x{h}" ] && break
+  sleep 0.2
+done
 sleep 1.5
 xdotool windowfocus --sync "$WID"
 {actions}
