@@ -70,11 +70,6 @@ for i in $(seq 1 150); do
   sleep 0.2
 done
 [ -n "$WID" ] || {{ echo "no window"; kill $PID; exit 3; }}
-# The window may map at another size first (no window manager): wait for the one asked.
-for i in $(seq 1 50); do
-  [ "$(xdotool getwindowgeometry "$WID" 2>/dev/null | awk '/Geometry/ {{print $2}}')" = "{w}x{h}" ] && break
-  sleep 0.2
-done
 sleep 1.5
 xdotool windowfocus --sync "$WID"
 {actions}
@@ -238,7 +233,11 @@ fn window_shot(dir: &Path) -> image::RgbaImage {
     let shot = std::fs::read_dir(dir.join("shots"))
         .unwrap()
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .find(|p| p.to_string_lossy().contains("omnibot-window-"))
+        // By file name: the test's folder is named after the test binary, `omnibot-window-…` too.
+        .find(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("omnibot-window-"))
+        })
         .expect("no window screenshot");
     image::open(&shot).unwrap().to_rgba8()
 }
