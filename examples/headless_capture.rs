@@ -20,7 +20,7 @@ fn main() -> anyhow::Result<()> {
     sim.run(&mut |_| {})?;
     let mut renderer = Renderer::new(&AdapterChoice::Auto)?;
     let image = renderer.render(
-        &sim.snapshot(),
+        &sim.view(),
         &RenderOptions {
             width: 1280,
             height: 720,

@@ -10,7 +10,7 @@ pub const SETTLE_POSITION_M: f64 = 0.01;
 pub const SETTLE_HEADING_RAD: f64 = std::f64::consts::PI / 180.0;
 
 /// Accumulates one robot's figures.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct Accumulator {
     half_s: f64,
     event_s: Option<f64>,

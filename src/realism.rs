@@ -132,9 +132,10 @@ fn normal(rng: &mut fastrand::Rng) -> f64 {
 }
 
 /// One robot's imperfections while it runs.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Realism {
     spec: RealismSpec,
+    #[serde(with = "rng_state")]
     rng: fastrand::Rng,
     /// Counts lost so far per wheel (rad), and the last true hub angles.
     lost_rad: [f64; 3],
@@ -296,5 +297,18 @@ mod tests {
             (xs.iter().map(|x| x * x).sum::<f64>() / xs.len() as f64).sqrt()
         };
         assert!((sd - 0.01).abs() < 0.0005, "{sd}");
+    }
+}
+
+/// `serde(with)` for a seeded stream: its state, from which it goes on exactly.
+pub(crate) mod rng_state {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub(crate) fn serialize<S: Serializer>(rng: &fastrand::Rng, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_u64(rng.get_seed())
+    }
+
+    pub(crate) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<fastrand::Rng, D::Error> {
+        Ok(fastrand::Rng::with_seed(u64::deserialize(d)?))
     }
 }

@@ -23,7 +23,7 @@ pub const WHEEL_ANGLES_RAD: [f64; 3] = [
 ];
 
 /// Physical parameters of one Kiwi-drive robot. Defaults are the paper's (§4) with a ±24 V supply.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct RobotParams {
     /// L: distance from the centre to each wheel (m).
     pub base_radius_m: f64,

@@ -9,7 +9,7 @@ use std::collections::VecDeque;
 use std::f64::consts::TAU;
 
 /// How a robot senses itself.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub enum Sensor {
     /// The plant's true pose and twist.
     Truth,
@@ -35,7 +35,7 @@ impl Sensor {
 /// Encoder dead reckoning: counts → rim displacements Δs → ΔZ = P⁻¹(θ_mid)·Δs, and the twist as
 /// the pose change over a sliding window (a count is 0.3 mm of rim at 1200 counts per turn, so a
 /// single 1 ms difference would be 0.3 m/s of noise).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Odometry {
     rad_per_count: f64,
     wheel_radius_m: f64,

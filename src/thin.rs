@@ -4,7 +4,7 @@
 //! keeps every row.
 
 /// Decides which samples of a stream a bounded series keeps.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Keep {
     max: usize,
     every: u64,

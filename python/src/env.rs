@@ -174,7 +174,7 @@ impl PyKiwiEnv {
         camera: &str,
     ) -> PyResult<Bound<'py, PyAny>> {
         let mut g = lock(&self.inner)?;
-        let snap = g.env.sim().snapshot();
+        let snap = g.env.sim().view();
         render_array(py, &mut g.renderer, &snap, width, height, camera)
     }
 }
@@ -292,7 +292,7 @@ impl PyVecEnv {
         let env = g.env.envs().get(index).ok_or_else(|| {
             PyValueError::new_err(format!("no environment {index} of {}", g.env.len()))
         })?;
-        let snap = env.sim().snapshot();
+        let snap = env.sim().view();
         render_array(py, &mut g.renderer, &snap, width, height, camera)
     }
 }

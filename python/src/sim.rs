@@ -454,7 +454,7 @@ impl PySim {
         camera: &str,
     ) -> PyResult<Bound<'py, PyAny>> {
         let mut g = self.lock()?;
-        let snap = g.sim.snapshot();
+        let snap = g.sim.view();
         render_array(py, &mut g.renderer, &snap, width, height, camera)
     }
 

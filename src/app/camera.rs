@@ -129,7 +129,7 @@ mod tests {
         // Scripts map world points to window pixels with `render::Camera`; the window must agree.
         let scene = crate::scene::Scene::parse(super::super::PLAYGROUND, "playground.ron").unwrap();
         let sim = crate::sim::Sim::new(&scene, crate::sim::PlantChoice::Scene, None).unwrap();
-        let snap = sim.snapshot();
+        let snap = sim.view();
         let app = OrbitCamera::framing(&snap, 16.0 / 9.0, true).view_proj();
         let offline =
             Camera::frame(CameraView::Top, &snap, &Bounds::of(&snap), 16.0 / 9.0).view_proj;

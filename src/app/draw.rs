@@ -87,7 +87,7 @@ impl App {
             .scene_width(config.width, window.scale_factor()) as f32
             / config.height.max(1) as f32;
         let top = self.session.camera.top;
-        self.session.camera = OrbitCamera::framing(&self.session.sim.snapshot(), aspect, top);
+        self.session.camera = OrbitCamera::framing(&self.session.sim.view(), aspect, top);
         let panel = Layer::new(renderer.device(), config.format);
         let marks = Layer::new(renderer.device(), config.format);
         let egui_state = egui_winit::State::new(
@@ -137,7 +137,7 @@ impl App {
         let start = Instant::now();
         self.session.step_physics()?;
         self.session.follow();
-        let snap = self.session.snapshot();
+        let snap = self.session.view();
         let Some(g) = &mut self.gfx else {
             return Ok(());
         };

@@ -127,7 +127,7 @@ impl Session {
 
     /// The state file: what happened in the session, for scripts and tests.
     pub(super) fn state_json(&self) -> serde_json::Value {
-        let snap = self.sim.snapshot();
+        let snap = self.sim.view();
         let wall = self.clock.wall_start.elapsed().as_secs_f64();
         let mut ms = self.clock.frame_ms.clone();
         ms.sort_by(f64::total_cmp);

@@ -60,7 +60,7 @@ impl Session {
         };
         let sim = Sim::new_unbounded(&scene, opts.plant, Some(SESSION_S))?;
         let aspect = opts.size.0 as f32 / opts.size.1.max(1) as f32;
-        let camera = OrbitCamera::framing(&sim.snapshot(), aspect, opts.top);
+        let camera = OrbitCamera::framing(&sim.view(), aspect, opts.top);
         let controls = controls_of(&scene, &sim);
         let mut session = Self {
             robot: first_robot(&sim),
@@ -115,7 +115,7 @@ impl Session {
         self.ice_removed.clear();
         if !same {
             let aspect = self.camera.aspect;
-            self.camera = OrbitCamera::framing(&self.sim.snapshot(), aspect, self.camera.top);
+            self.camera = OrbitCamera::framing(&self.sim.view(), aspect, self.camera.top);
         }
         Ok(())
     }
@@ -186,7 +186,7 @@ impl Session {
                 break;
             }
             if self.sim.progress().0.is_multiple_of(keep_every) {
-                self.timeline.record(self.sim.snapshot_light());
+                self.timeline.record(self.sim.view_light());
             }
             let panel = &mut self.panel;
             self.sim.advance(&mut |row| panel.record(row, selected))?;
@@ -223,7 +223,7 @@ impl Session {
 
     /// The robot whose chassis covers ground point `p`, if any.
     pub(super) fn robot_at(&self, p: [f64; 2]) -> Option<String> {
-        let snap = self.sim.snapshot();
+        let snap = self.sim.view();
         snap.robots
             .iter()
             .filter(|r| (r.pose[0] - p[0]).hypot(r.pose[1] - p[1]) < r.base_radius_m)
@@ -285,7 +285,7 @@ impl Session {
                 self.pull(steer_every as f64 * dt)?;
             }
             if self.sim.progress().0.is_multiple_of(keep_every) {
-                self.timeline.record(self.sim.snapshot_light());
+                self.timeline.record(self.sim.view_light());
             }
             let panel = &mut self.panel;
             self.sim.advance(&mut |row| panel.record(row, selected))?;
@@ -393,8 +393,8 @@ impl Session {
         self.sim.snapshot_robot(&self.robot).map(|r| r.pose)
     }
 
-    pub(super) fn snapshot(&self) -> Snapshot {
-        let mut snap = self.sim.snapshot();
+    pub(super) fn view(&self) -> Snapshot {
+        let mut snap = self.sim.view();
         // Paused and looking back: that instant, not the present.
         if let Some(past) = self.timeline.viewed(&snap) {
             return past;

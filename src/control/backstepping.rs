@@ -9,7 +9,7 @@ use super::{ControlInput, ControlOutput, Controller, Estimates, Saturation};
 use crate::robot::{Mat3, RobotParams, Vec3, p_transpose_inverse, wrap_angle};
 
 /// Diagonal gains K_p (1/s) and K (N·s/m, N·m·s for the heading row) of law (8).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Gains {
     /// K_p (1/s): the pose-error gain of η = Z₂ + K_p·Z_e − Ż_r, per component (x, y, θ).
     pub k_p: Vec3,
@@ -28,7 +28,7 @@ impl Default for Gains {
 }
 
 /// How sgn(η) of law (8) is evaluated.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum SignMode {
     /// The exact sign: the paper's law; it chatters.
     Exact,
@@ -85,7 +85,7 @@ pub enum AntiWindup {
 }
 
 /// Adaptation settings of update laws (12)–(14) / (16)–(18).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AdaptOptions {
     /// Adaptation gain λ_m of m̂ in law (12) / (16).
     pub lambda_m: f64,
@@ -126,7 +126,7 @@ impl Default for AdaptOptions {
 }
 
 /// Law (8), with adaptation ([`Backstepping::adaptive`]) or with fixed estimates ([`Backstepping::fixed`]).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Backstepping {
     /// What the controller knows of the robot: α, β, L and the voltage limit (m, J are estimated).
     model: RobotParams,
@@ -342,6 +342,10 @@ impl Controller for Backstepping {
         } else {
             "fixed"
         }
+    }
+
+    fn saved(&self) -> Option<super::SavedController> {
+        Some(super::SavedController::Backstepping(self.clone()))
     }
 }
 

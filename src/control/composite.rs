@@ -19,7 +19,7 @@ use nalgebra::{Matrix3, Matrix3x4, Matrix4, Vector4};
 const MAX_REJECT_S: f64 = 1.0;
 
 /// Settings of the composite estimator.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CompositeOptions {
     /// λ_f of the filter W = λ_f/(s + λ_f) (rad/s): above the motion's frequencies, below the noise.
     pub filter_rad_s: f64,
@@ -64,7 +64,7 @@ impl Default for CompositeOptions {
 }
 
 /// The estimator's filters, least-squares gain and friction estimates between ticks.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Composite {
     opts: CompositeOptions,
     /// W[Z₂], W[q], W[g_W], W[g_T].

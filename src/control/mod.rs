@@ -8,11 +8,14 @@
 mod backstepping;
 mod composite;
 mod pd;
+mod saved;
 mod script;
 
 pub use backstepping::{AdaptOptions, AntiWindup, Backstepping, Gains, SignMode};
 pub use composite::{Composite, CompositeOptions};
 pub use pd::{Held, HeldVoltages, Pd, effort_to_wheels, limited};
+pub use saved::SavedController;
+pub(crate) use saved::boxed as saved_boxed;
 pub use script::{Sine, VoltageScript};
 
 use crate::reference::RefSample;
@@ -34,7 +37,7 @@ pub struct ControlInput {
 }
 
 /// A controller's decision for one tick.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct ControlOutput {
     /// Voltages sent to the motors (V).
     pub applied_v: [f64; 3],
@@ -45,7 +48,7 @@ pub struct ControlOutput {
 }
 
 /// The adaptive parameters m̂ (kg), Ĵ (kg·m²), k̂ (N).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Estimates {
     /// m̂: the estimated mass (kg).
     pub m_hat_kg: f64,
@@ -77,6 +80,11 @@ pub trait Controller: Send + Sync + std::fmt::Debug {
     fn kind(&self) -> &'static str;
     /// A pose goal arrived mid-run (a new reference); most controllers need do nothing.
     fn on_new_reference(&mut self) {}
+    /// The controller as data, every part of its state included, for a snapshot of the run; None
+    /// for one that cannot be written down (a user's law, which a snapshot refuses).
+    fn saved(&self) -> Option<SavedController> {
+        None
+    }
 }
 
 /// How a voltage request beyond the limit is brought back into range.

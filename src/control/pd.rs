@@ -25,7 +25,7 @@ pub fn effort_to_wheels(theta_rad: f64, g: [f64; 3]) -> [f64; 3] {
 
 /// PD on the pose error, in volts: g = k_p ⊙ (Z_r − Z) + k_d ⊙ (Ż_r − Ż) (heading error wrapped),
 /// mapped to the wheels by [`effort_to_wheels`] and scaled into ±`voltage_limit_v`.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Pd {
     /// V/m, V/m, V/rad.
     pub k_p: [f64; 3],
@@ -77,6 +77,10 @@ impl Controller for Pd {
     fn kind(&self) -> &'static str {
         "pd"
     }
+
+    fn saved(&self) -> Option<super::SavedController> {
+        Some(super::SavedController::Pd(self.clone()))
+    }
 }
 
 /// Voltages set from outside between ticks (`HeldVoltages::set`) and applied, limited, at each
@@ -127,6 +131,13 @@ impl Controller for Held {
 
     fn kind(&self) -> &'static str {
         "held"
+    }
+
+    fn saved(&self) -> Option<super::SavedController> {
+        Some(super::SavedController::Held {
+            volts_v: self.volts.get(),
+            voltage_limit_v: self.voltage_limit_v,
+        })
     }
 }
 

@@ -3,7 +3,7 @@
 use super::{ControlInput, ControlOutput, Controller};
 
 /// One wheel's sinusoid: offset + amplitude·sin(2π·f·t + phase) (V).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Sine {
     /// Amplitude (V).
     pub amplitude_v: f64,
@@ -16,7 +16,7 @@ pub struct Sine {
 }
 
 /// Voltages given as a function of time, ignoring the state. Clipped to ±limit per wheel.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum VoltageScript {
     /// (start time s, voltages V): each row holds from its time until the next; 0 V before the first.
     Piecewise {
@@ -77,6 +77,10 @@ impl Controller for VoltageScript {
 
     fn kind(&self) -> &'static str {
         "script"
+    }
+
+    fn saved(&self) -> Option<super::SavedController> {
+        Some(super::SavedController::Script(self.clone()))
     }
 }
 

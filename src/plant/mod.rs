@@ -18,7 +18,7 @@ pub use rapier::{
 use crate::robot::Vec3;
 
 /// The true state of one robot.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct RobotState {
     /// Z₁ = (x, y, θ): metres, radians (θ is continuous, not wrapped).
     pub pose: Vec3,
@@ -27,7 +27,7 @@ pub struct RobotState {
 }
 
 /// Wheel–ground friction of the analytic model (docs/model.md): f̄ = Pᵀ·F_W + [Σ F_Ti·t_i ; 0].
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Friction {
     /// No friction.
     None,

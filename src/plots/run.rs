@@ -93,7 +93,7 @@ impl RunPlots {
             .map(|p| p.voltage_limit_v)
             .collect();
         let mut plots = Self::new(&names, &limits);
-        let world = sim.framing_snapshot();
+        let world = sim.framing_view();
         plots.set_world(scene.event_marks(), world.zones, world.obstacles);
         plots
     }

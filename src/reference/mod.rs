@@ -13,7 +13,7 @@ use crate::robot::Vec3;
 use nalgebra::Vector2;
 
 /// One sample of a reference: pose, velocity and acceleration (SI units, heading in rad).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct RefSample {
     /// Z_r = (x_r, y_r, θ_r) (m, m, rad).
     pub z: Vec3,
@@ -35,7 +35,7 @@ impl RefSample {
 }
 
 /// How a curve's heading is chosen.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Heading {
     /// θ_r constant (rad), as in the paper's line and ellipse (π/2).
     Fixed(f64),
@@ -47,7 +47,7 @@ pub enum Heading {
 }
 
 /// A reference trajectory.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum Reference {
     /// A fixed pose: the stabilization (regulation) problem, a raw step if the robot starts elsewhere.
     Pose(Vec3),
@@ -96,7 +96,7 @@ pub enum Reference {
 }
 
 /// One constant-acceleration stretch of a hand-driven reference, in world coordinates.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Teleop {
     /// When the stretch starts (s).
     pub t0_s: f64,

@@ -10,7 +10,7 @@ use crate::reference::RefSample;
 use crate::robot::{Vec3, wrap_angle};
 
 /// Speed and acceleration limits of a path (SI units).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Limits {
     /// Largest translational speed |ṗ| (m/s).
     pub speed_mps: f64,
@@ -50,7 +50,7 @@ pub enum PathError {
 }
 
 /// A C² path through poses, starting at rest at `start_s` and ending at rest.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Path {
     /// Absolute knot times (s), one more than the segments.
     knot_t_s: Vec<f64>,

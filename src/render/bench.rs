@@ -72,7 +72,7 @@ pub fn bench_render(
 ) -> Result<RenderBenchResult, RenderBenchError> {
     let mut sim = Sim::new(scene, PlantChoice::Scene, None)?;
     sim.run(&mut |_| {})?;
-    let snap = sim.snapshot();
+    let snap = sim.view();
     let opts = super::RenderOptions {
         width,
         height,

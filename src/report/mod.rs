@@ -202,7 +202,7 @@ fn run_one(exp: Experiment, kind: PlantKind, scene: &Scene) -> Outcome {
             summary: sim.summary(start.elapsed().as_secs_f64()),
             plots,
             heading,
-            snapshot: sim.snapshot(),
+            snapshot: sim.view(),
             traces,
         })
     })()

@@ -313,6 +313,26 @@ impl Scene {
         s
     }
 
+    /// The scene as JSON text, every field written out (defaults included): what snapshots and
+    /// recorded sessions carry, and [`Scene::from_json`] reads back to the same scene.
+    pub fn to_json(&self) -> String {
+        // A scene is plain data of strings, numbers and lists: serde_json cannot fail on it.
+        serde_json::to_string(self).unwrap_or_default()
+    }
+
+    /// The scene of [`Scene::to_json`]'s text, checked as a parsed one is. `what` names the text
+    /// in errors (a recording's file, "a snapshot").
+    pub fn from_json(text: &str, what: &str) -> Result<Scene, SceneError> {
+        let scene: Scene = serde_json::from_str(text).map_err(|e| SceneError::Parse {
+            file: what.to_string(),
+            line: e.line(),
+            column: e.column(),
+            reason: format!("not a scene: {e}"),
+        })?;
+        scene.check()?;
+        Ok(scene)
+    }
+
     /// The scene's name, for tables.
     pub fn display_name(&self) -> &str {
         self.name.as_deref().unwrap_or("scene")

@@ -32,7 +32,7 @@ pub struct LimitsSpec {
     /// A goal (of one pose) speeds up, cruises at these limits and brakes, in the least time a C²
     /// reference takes ([`Path::cruise`]), instead of the rest-to-rest quintic, which reaches its
     /// peak speed only midway (1.875·d/v against d/v + v/a). Paths of several poses ignore it.
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    #[serde(default)]
     pub cruise: bool,
 }
 

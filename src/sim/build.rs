@@ -256,6 +256,7 @@ impl Sim {
             .collect();
         let mut sim = Sim {
             scene_name: scene.display_name().to_string(),
+            scene_json: scene.to_json(),
             seed: scene.seed,
             lanes,
             at: vec![(0, 0); n],

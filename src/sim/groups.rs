@@ -16,7 +16,7 @@ pub(super) const REACH_HORIZON_S: f64 = 0.2;
 const REACH_MARGIN_M: f64 = 0.05;
 
 /// How the lanes of a run whose robots can collide are made, stretch by stretch.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub(super) struct Regroup {
     pub(super) per_lane: usize,
     pub(super) max_lanes: usize,

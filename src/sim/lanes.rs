@@ -27,6 +27,7 @@ const STRETCH_STEPS: u64 = 4096;
 /// plant. Aligned as robots are: a plant's clock, written every step, must not share a line with
 /// the next lane.
 #[repr(align(128))]
+#[derive(serde::Serialize, serde::Deserialize)]
 pub(super) struct Lane {
     pub(super) robots: Vec<Robot>,
     pub(super) plant: LanePlant,
@@ -34,6 +35,7 @@ pub(super) struct Lane {
 
 /// The plants a lane can hold: the sim builds them, and moves robots between Rapier worlds
 /// (`groups`).
+#[derive(serde::Serialize, serde::Deserialize)]
 pub(super) enum LanePlant {
     Analytic(crate::plant::AnalyticPlant),
     Rapier(Box<crate::plant::RapierPlant>),

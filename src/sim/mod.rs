@@ -14,12 +14,14 @@ mod build;
 mod groups;
 mod lanes;
 mod robot;
+mod saving;
 mod snapshots;
 mod systems;
 mod views;
 
 pub use build::{MAX_ESTIMATED_S, MAX_STEPS};
 pub use lanes::one_of_many;
+pub use saving::{SNAPSHOT_FORMAT, SimSnapshot, SnapshotError};
 pub use views::{RobotBrief, RobotView, Row};
 
 use groups::Regroup;
@@ -114,6 +116,7 @@ pub enum SimError {
     },
 }
 
+#[derive(serde::Serialize, serde::Deserialize)]
 struct Event {
     at_s: f64,
     robot: Option<usize>,
@@ -121,9 +124,13 @@ struct Event {
 }
 
 /// A running scene: its robots in lanes (each lane the robots of one plant, see `lanes`), the
-/// clock and the event queue.
+/// clock and the event queue. Everything in it is data a snapshot keeps (`saving`), but for
+/// where its lanes may run, which the process that restores it decides.
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Sim {
     scene_name: String,
+    /// The scene it runs, as JSON: what a snapshot restored onto a run must match.
+    scene_json: String,
     seed: u64,
     lanes: Vec<Lane>,
     /// Where robot i is: (lane, index in the lane and in the lane's plant).
@@ -133,6 +140,7 @@ pub struct Sim {
     next_event: usize,
     clock: Clock,
     /// How the lanes may run (`lanes::Threads`).
+    #[serde(skip, default = "Threads::for_new_run")]
     threads: Threads,
     /// For robots that can collide: how their lanes follow them (`groups`).
     regroup: Option<Regroup>,
@@ -146,7 +154,7 @@ const TELEOP_LOOKAHEAD_S: f64 = 0.5;
 const REFERENCE_WINDOW_S: f64 = 90.0;
 
 /// Fixed-step time keeping, and when the controllers tick and telemetry is written.
-#[derive(Clone)]
+#[derive(Clone, serde::Serialize, serde::Deserialize)]
 struct Clock {
     dt_s: f64,
     control_rate_hz: f64,

@@ -16,6 +16,7 @@ use crate::sensor::Sensor;
 /// robots written by two threads — the last of one lane, the first of the next — never share a
 /// line (see `lanes`).
 #[repr(align(128))]
+#[derive(serde::Serialize, serde::Deserialize)]
 pub(super) struct Robot {
     /// Index of the robot in the scene, in telemetry and in snapshots.
     pub(super) id: usize,
@@ -29,7 +30,9 @@ pub(super) struct Robot {
 }
 
 /// The controller and the voltages it holds until its next tick.
+#[derive(serde::Serialize, serde::Deserialize)]
 pub(super) struct Drive {
+    #[serde(with = "crate::control::saved_boxed")]
     pub(super) controller: Box<dyn Controller>,
     pub(super) output: ControlOutput,
     /// The robot's supply (V), for PWM quantisation.
@@ -42,6 +45,7 @@ pub(super) struct Drive {
 
 /// What the robot follows: its reference, and for pose goals the goal (settling) and the start–goal
 /// segment (straightness).
+#[derive(serde::Serialize, serde::Deserialize)]
 pub(super) struct Tracking {
     pub(super) reference: Reference,
     /// The scene's own reference, to go back to after the user drove the robot by hand.
@@ -51,6 +55,7 @@ pub(super) struct Tracking {
 }
 
 /// The robot's sensor, and this tick's true and measured state and reference.
+#[derive(serde::Serialize, serde::Deserialize)]
 pub(super) struct Sensed {
     pub(super) sensor: Sensor,
     /// The plant's state: what the figures judge.
@@ -65,6 +70,7 @@ pub(super) struct Sensed {
 
 /// What the run leaves behind: the figures, and the points the robot (and its estimate) passed,
 /// one per telemetry tick, for snapshots.
+#[derive(serde::Serialize, serde::Deserialize)]
 pub(super) struct Log {
     pub(super) metrics: Accumulator,
     pub(super) trail: Vec<[f64; 2]>,

@@ -49,14 +49,15 @@ impl Sim {
         })
     }
 
-    /// A plain-data picture of the scene now, for renderers.
-    pub fn snapshot(&self) -> Snapshot {
+    /// A plain-data picture of the scene now, for renderers (the state that decides the run is
+    /// [`Sim::snapshot`]).
+    pub fn view(&self) -> Snapshot {
         self.snapshot_of(true)
     }
 
-    /// A snapshot without trails and reference paths: what an instant is, cheap enough to keep
+    /// A view without trails and reference paths: what an instant is, cheap enough to keep
     /// many of (the sandbox's timeline).
-    pub fn snapshot_light(&self) -> Snapshot {
+    pub fn view_light(&self) -> Snapshot {
         self.snapshot_of(false)
     }
 
@@ -139,8 +140,8 @@ impl Sim {
     /// What a fixed camera must show to follow the whole run: the snapshot now, with each robot's
     /// reference sampled over the entire run, a body's reach around it and the poses its events
     /// send it to added to its trail. For framing a series of pictures once (GIFs, frame sequences), not for drawing.
-    pub fn framing_snapshot(&self) -> Snapshot {
-        let mut snap = self.snapshot();
+    pub fn framing_view(&self) -> Snapshot {
+        let mut snap = self.view();
         let duration_s = self.clock.total_steps as f64 * self.clock.dt_s;
         let n = 4 * REFERENCE_PATH_POINTS;
         for robot in self.robots() {

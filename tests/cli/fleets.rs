@@ -226,7 +226,7 @@ fn roller_robots_moved_between_worlds_keep_their_payload_and_collide_alike_on_on
         "closest approach {closest:.3} m"
     );
     // The payload went along: r1 still carries its box and its mass.
-    let snap = sim.snapshot();
+    let snap = sim.view();
     assert_eq!(snap.robots[1].payloads.len(), 1);
     assert_eq!(snap.robots[1].mass_kg, 43.0);
     let dir = temp_dir("rollers-head-on");

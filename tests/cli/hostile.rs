@@ -282,7 +282,7 @@ fn exercise(name: &str, text: &str, plots: bool) -> Outcome {
             Err(SimError::Diverged { .. } | SimError::Event { .. }) => Outcome::Failed,
             Err(e) => return Err(format!("unexpected run error: {e}")),
         };
-        let snap = sim.snapshot();
+        let snap = sim.view();
         let g = SceneGeometry::build(&snap, &Bounds::of(&snap));
         let vertices = g.triangles.len() + g.lines.len();
         if vertices > 20_000_000 {

@@ -101,7 +101,7 @@ fn a_fleet_in_lanes_gives_the_rows_and_figures_of_one_tick_at_a_time() {
         serde_json::to_string(&sb).unwrap()
     );
     assert_eq!(lanes.progress(), single.progress());
-    let (pa, pb) = (lanes.snapshot(), single.snapshot());
+    let (pa, pb) = (lanes.view(), single.view());
     assert_eq!(pa.robots[8].trail, pb.robots[8].trail);
     // The events took effect: the payload, the new goal.
     assert_eq!(sa.robots[3].mass_kg, 45.0);

@@ -103,7 +103,7 @@ fn a_snapshot_holds_poses_wheels_goals_paths_and_zones_as_plain_data() {
     let mut sim = Sim::new(&scene, omnibot::sim::PlantChoice::Scene, Some(5.0)).unwrap();
     let mut rows = 0;
     sim.run(&mut |_| rows += 1).unwrap();
-    let snap = sim.snapshot();
+    let snap = sim.view();
     assert_eq!((snap.plant.as_str(), snap.t_s), ("rapier", 5.0));
     assert_eq!(snap.zones.len(), 1);
     assert_eq!(snap.zones[0].mu, 0.1);
@@ -128,7 +128,7 @@ fn a_snapshot_holds_poses_wheels_goals_paths_and_zones_as_plain_data() {
     )
     .unwrap();
     let sim = Sim::new(&goals, omnibot::sim::PlantChoice::Analytic, None).unwrap();
-    assert_eq!(sim.snapshot().robots[0].goal, Some([1.0, 0.0, 0.0]));
+    assert_eq!(sim.view().robots[0].goal, Some([1.0, 0.0, 0.0]));
 }
 
 #[test]
@@ -164,7 +164,7 @@ fn a_wall_stops_a_robot_sent_through_it() {
             "{wheels}: pressed against the wall it stays put: {:?}",
             s.pose
         );
-        assert_eq!(sim.snapshot().obstacles.len(), 1);
+        assert_eq!(sim.view().obstacles.len(), 1);
     }
     let scene = Scene::parse(text, "wall.ron").unwrap();
     // The analytic plant has no obstacles, and says so.
@@ -184,7 +184,7 @@ fn a_payload_rides_on_the_rapier_chassis_as_a_body_and_can_be_taken_off() {
     let scene = Scene::parse(text, "payload.ron").unwrap();
     let mut sim = Sim::new(&scene, PlantChoice::Scene, Some(4.0)).unwrap();
     sim.run(&mut |_| {}).unwrap();
-    let snap = sim.snapshot();
+    let snap = sim.view();
     let r = &snap.robots[0];
     assert_eq!(r.payloads.len(), 1);
     let p = r.payloads[0];
@@ -202,7 +202,7 @@ fn a_payload_rides_on_the_rapier_chassis_as_a_body_and_can_be_taken_off() {
     let mut sim = Sim::new(&scene, PlantChoice::Scene, None).unwrap();
     sim.run(&mut |_| {}).unwrap();
     let s = sim.summary(0.0);
-    assert!(sim.snapshot().robots[0].payloads.is_empty());
+    assert!(sim.view().robots[0].payloads.is_empty());
     assert_eq!(
         (s.robots[0].mass_kg, s.robots[0].inertia_kg_m2),
         (35.0, 10.0)
@@ -222,7 +222,7 @@ fn zones_can_be_taken_off_and_put_back_while_running() {
     assert_eq!(zones.len(), 2);
     assert!(sim.set_zones(zones[1..].to_vec()));
     sim.advance(&mut |_| {}).unwrap();
-    assert_eq!(sim.snapshot().zones, zones[1..].to_vec());
+    assert_eq!(sim.view().zones, zones[1..].to_vec());
     assert!(sim.set_zones(zones.clone()));
     assert_eq!(sim.zones(), zones);
     // The analytic plant has no ground to patch.

@@ -14,7 +14,7 @@ fn snapshot_of(scene: &str, plant: PlantChoice, t_s: f64) -> Snapshot {
     let scene = Scene::load(&path).unwrap();
     let mut sim = Sim::new(&scene, plant, Some(t_s)).unwrap();
     sim.run(&mut |_| {}).unwrap();
-    sim.snapshot()
+    sim.view()
 }
 
 #[test]
@@ -95,16 +95,16 @@ fn geometry_draws_the_paths_that_exist_and_eight_rollers_per_wheel() {
 
 #[test]
 fn a_series_framed_at_the_start_holds_the_whole_body_wherever_the_run_takes_it() {
-    // GIFs and frame sequences fix their camera from `framing_snapshot` before the run.
+    // GIFs and frame sequences fix their camera from `framing_view` before the run.
     for scene in ["paper-ellipse.ron", "figure-eight.ron", "paper-line.ron"] {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("assets/scenes")
             .join(scene);
         let scene = Scene::load(&path).unwrap();
         let mut sim = Sim::new(&scene, PlantChoice::Analytic, Some(30.0)).unwrap();
-        let bounds = Bounds::of(&sim.framing_snapshot());
+        let bounds = Bounds::of(&sim.framing_view());
         sim.run(&mut |_| {}).unwrap();
-        for r in &sim.snapshot().robots {
+        for r in &sim.view().robots {
             let pad = (r.base_radius_m + r.wheel_radius_m) as f32;
             // Every place the body was, with a millimetre for the robot's tracking error.
             for p in r.trail.iter().skip(r.trail.len() / 4) {

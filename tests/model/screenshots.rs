@@ -36,7 +36,7 @@ fn snapshot_at(scene: &str, t_s: f64) -> Snapshot {
     while !sim.is_done() && sim.time_s() + 0.5 * scene.dt_s < t_s {
         sim.advance(&mut |_| {}).expect("scene runs");
     }
-    sim.snapshot()
+    sim.view()
 }
 
 fn renderer() -> Renderer {

@@ -210,7 +210,7 @@ fn pixel_in(text: &str, x: f64, y: f64) -> (i64, i64) {
     let scene = Scene::parse(text, "drive-test").unwrap();
     let snap = Sim::new(&scene, PlantChoice::Scene, Some(24.0 * 3600.0))
         .unwrap()
-        .snapshot();
+        .view();
     // The scene takes the window left of the 300 px panel.
     let aspect = (SIZE.0 - PANEL_PX) as f32 / SIZE.1 as f32;
     let cam = Camera::frame(CameraView::Top, &snap, &Bounds::of(&snap), aspect);
@@ -618,7 +618,7 @@ fn t_and_r_keep_the_zoom_and_c_follows_the_robot() {
     let scene = Scene::parse(SCENE, "drive-test").unwrap();
     let snap = Sim::new(&scene, PlantChoice::Scene, Some(60.0))
         .unwrap()
-        .snapshot();
+        .view();
     let b = Bounds::of(&snap);
     let aspect = f64::from(SIZE.0 - PANEL_PX) / f64::from(SIZE.1);
     let first = (1.06 * 0.5 * f64::from(b.max[1] - b.min[1]))

@@ -37,7 +37,7 @@ pub fn render(
     while !sim.is_done() && sim.time_s() + 0.5 * scene.dt_s < at_s {
         sim.advance(&mut |_| {}).map_err(sim_failure)?;
     }
-    let snap = sim.snapshot();
+    let snap = sim.view();
     let img = renderer.render(&snap, &opts).map_err(render_failure)?;
     write_png(&img, out).map_err(render_failure)?;
     outln!(

@@ -141,7 +141,7 @@ pub fn run(
                 Some(FrameSeries::new(
                     pics.frames.unwrap_or(60),
                     sim.duration_s(),
-                    &sim.framing_snapshot(),
+                    &sim.framing_view(),
                     pics.frames.map(|_| dir.join("frames")),
                     pics.gif.then(|| dir.join("run.gif")).as_deref(),
                 )?)
@@ -178,7 +178,7 @@ pub fn run(
             && f.due(sim.time_s(), dt_s)
         {
             let t0 = Instant::now();
-            f.take(renderer, opts, &sim.snapshot(), dt_s)?;
+            f.take(renderer, opts, &sim.view(), dt_s)?;
             picture_time += t0.elapsed();
         }
         if sim.is_done() {
@@ -259,7 +259,7 @@ pub fn run(
         }
         if let Some(mut pics) = pictures {
             // With a frame series, final.png is its last frame: the same framing.
-            let snap = sim.snapshot();
+            let snap = sim.view();
             let img = match &pics.frames {
                 Some(f) => pics.renderer.render_framed(&snap, &pics.opts, f.bounds()),
                 None => pics.renderer.render(&snap, &pics.opts),

@@ -16,7 +16,7 @@ const SIN_60: f64 = 0.866_025_403_784_438_6;
 
 /// One robot of model (4). Aligned to 128 bytes (two cache lines) so that bodies written by two
 /// threads never share a line (see `sim::lanes`).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 #[repr(align(128))]
 struct Body {
     params: RobotParams,
@@ -29,7 +29,7 @@ struct Body {
 }
 
 /// Robots moving by model (4), independently of one another (they pass through each other).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct AnalyticPlant {
     bodies: Vec<Body>,
     t_s: f64,

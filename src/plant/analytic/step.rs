@@ -68,7 +68,7 @@ impl<L> V<L> {
 }
 
 /// The friction law, lane by lane (every lane of one kind).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub(super) enum FrictionN<L> {
     None,
     Constant(L),
@@ -191,7 +191,7 @@ impl Coulomb for crate::simd::F64x4 {
 /// What model (4) needs within a step, with the divisions done once (the RK4 stages are serial
 /// and use it four times), for N robots; for one robot kept in its body and rebuilt when the mass
 /// or the friction change.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub(super) struct Model<L> {
     pub(super) l: L,
     /// α·U (N per wheel), constant over the step (zero-order hold).

@@ -9,7 +9,7 @@ use super::*;
 pub(super) const MOTOR_DAMPING: f32 = 1.0e6;
 
 /// The parts of a `contact` wheel: its ball collider and its friction joint to the ground.
-#[derive(Debug)]
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 pub(super) struct ContactWheel {
     pub(super) collider: ColliderHandle,
     pub(super) grip: ImpulseJointHandle,

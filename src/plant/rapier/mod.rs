@@ -37,6 +37,7 @@ mod drive;
 mod hook;
 mod payloads;
 mod roller_wheels;
+mod saved;
 mod settings;
 mod transfer;
 
@@ -68,7 +69,7 @@ const OBSTACLE_GROUP: Group = Group::GROUP_4;
 /// What stands on the ground and the ground itself: chassis, payloads and `contact` wheels meet both.
 const SOLID_GROUPS: Group = GROUND_GROUP.union(OBSTACLE_GROUP);
 
-#[derive(Debug)]
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 struct Wheel {
     /// The hub body (for `rollers`, the root of the wheel's multibody).
     body: RigidBodyHandle,
@@ -90,7 +91,7 @@ struct Wheel {
 }
 
 /// One roller of a `rollers` wheel.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 struct Roller {
     /// Its joint frame on the hub (x its own axis).
     frame: Pose,
@@ -101,7 +102,7 @@ struct Roller {
 }
 
 /// A roller link of a wheel's multibody, standing for one roller of its row at a time.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 struct RowLink {
     body: RigidBodyHandle,
     /// Its link in the wheel's multibody and its degree of freedom there.
@@ -111,7 +112,7 @@ struct RowLink {
     seated: usize,
 }
 
-#[derive(Debug)]
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 struct Robot {
     params: RobotParams,
     friction: Friction,

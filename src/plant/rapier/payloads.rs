@@ -8,7 +8,7 @@ const PAYLOAD_SIDE_M: f64 = 0.25;
 const PAYLOAD_DENSITY_KG_M3: f64 = 800.0;
 
 /// A box fixed on top of a chassis.
-#[derive(Debug)]
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 pub(super) struct Payload {
     /// Its box, a collider of the chassis body.
     pub(super) collider: ColliderHandle,

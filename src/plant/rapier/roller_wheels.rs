@@ -54,11 +54,21 @@ pub(super) const ROLLER_SURFACE_MU: f32 = 100.0;
 /// The time constant of the normal force a `rollers` wheel's F_T limit μ·N uses (s).
 const NORMAL_SMOOTHING_S: f32 = 0.01;
 
-#[derive(Debug)]
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
 pub(super) struct RollerSlide {
     pub(super) joint: ImpulseJointHandle,
     /// The wheel's normal force of the last step (N), from its rollers' contacts.
     pub(super) normal_n: f32,
+}
+
+/// The barrel of every roller of a robot's wheels (see `Barrel`).
+pub(super) fn roller_shape(params: &RobotParams) -> SharedShape {
+    let r = params.wheel_radius_m;
+    SharedShape::new(Barrel {
+        envelope_radius: r as f32,
+        axis_offset: (ROLLER_CENTRE_RADIUS * r) as f32,
+        half_length: (r * ROLLER_HALF_ANGLE_RAD.sin()) as f32,
+    })
 }
 
 impl RapierPlant {
@@ -75,14 +85,8 @@ impl RapierPlant {
     ) {
         let r = params.wheel_radius_m;
         let rc = ROLLER_CENTRE_RADIUS * r;
-        let half_angle = ROLLER_HALF_ANGLE_RAD;
-        let s_max = r * half_angle.sin();
         let rho0 = r - rc;
-        let shape = SharedShape::new(Barrel {
-            envelope_radius: r as f32,
-            axis_offset: rc as f32,
-            half_length: s_max as f32,
-        });
+        let shape = roller_shape(params);
         let props = roller_link_mass_properties(r);
         for row in 0..2 {
             let axial = if row == 0 {

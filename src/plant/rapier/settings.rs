@@ -5,7 +5,7 @@
 use super::*;
 
 /// How the wheels touch the ground.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum WheelModel {
     /// One round collider per wheel, anisotropic friction by joint motors (fast).
     Contact,
@@ -63,7 +63,7 @@ pub fn chassis_share(
 }
 
 /// A rectangle of ground with its own friction coefficient (ice, carpet).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Zone {
     /// The corner of least x and y (m, world frame).
     pub min_m: [f64; 2],
@@ -74,7 +74,7 @@ pub struct Zone {
 }
 
 /// A static box standing on the ground.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Obstacle {
     /// Centre of its footprint, (x, y) (m, world frame).
     pub center_m: [f64; 2],
@@ -86,7 +86,7 @@ pub struct Obstacle {
 }
 
 /// Settings of the Rapier plant shared by all its robots.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RapierSettings {
     /// How the wheels touch the ground.
     pub wheels: WheelModel,

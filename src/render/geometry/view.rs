@@ -72,7 +72,7 @@ mod tests {
         );
         let scene = crate::scene::Scene::load(std::path::Path::new(path)).unwrap();
         let sim = crate::sim::Sim::new(&scene, crate::sim::PlantChoice::Scene, None).unwrap();
-        let snap = sim.snapshot();
+        let snap = sim.view();
         let p = snap.robots[0].pose;
         let (x, y) = (p[0] as f32, p[1] as f32);
         let bounds = Bounds {
