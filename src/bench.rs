@@ -142,3 +142,63 @@ pub fn bench(
         cpu_cores_used: cpu_s.map(|c| c / wall_s.max(1e-9)),
     })
 }
+
+/// What a snapshot of a run costs: its size, and the time to take it and to restore from it.
+#[derive(Debug, Clone, Serialize)]
+pub struct SnapshotCost {
+    /// The label the caller gave the plant.
+    pub plant: String,
+    /// Robots in the run.
+    pub robots: usize,
+    /// Simulated time of the snapshot (s).
+    pub at_s: f64,
+    /// The snapshot's size (bytes).
+    pub bytes: usize,
+    /// Median time of `Sim::snapshot` (ms).
+    pub snapshot_ms: f64,
+    /// Median time of `Sim::from_snapshot` on its bytes, checks included (ms).
+    pub restore_ms: f64,
+    /// Timed snapshots and restores.
+    pub runs: usize,
+}
+
+/// Runs `scene` on `plant` to `at_s`, then times `runs` snapshots and restores of it.
+pub fn snapshot_cost(
+    scene: &Scene,
+    plant: PlantChoice,
+    label: &str,
+    at_s: f64,
+    runs: usize,
+) -> Result<SnapshotCost, Box<dyn std::error::Error + Send + Sync>> {
+    let mut sim = Sim::new(scene, plant, Some(at_s + 1.0))?;
+    let k = (at_s / scene.dt_s).round() as u64;
+    sim.advance_by(k, &mut |_| {})?;
+    let runs = runs.max(1);
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let mut taken = Vec::with_capacity(runs);
+    let mut restored = Vec::with_capacity(runs);
+    let mut bytes = 0;
+    for _ in 0..runs {
+        let start = Instant::now();
+        let snap = sim.snapshot()?;
+        taken.push(start.elapsed().as_secs_f64() * 1e3);
+        bytes = snap.len();
+        let raw = snap.as_bytes().to_vec();
+        let start = Instant::now();
+        let back = Sim::from_snapshot(&crate::sim::SimSnapshot::from_bytes(raw)?)?;
+        restored.push(start.elapsed().as_secs_f64() * 1e3);
+        drop(back);
+    }
+    Ok(SnapshotCost {
+        plant: label.to_string(),
+        robots: scene.robots.len(),
+        at_s: sim.time_s(),
+        bytes,
+        snapshot_ms: median(taken),
+        restore_ms: median(restored),
+        runs,
+    })
+}

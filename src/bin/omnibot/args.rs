@@ -193,6 +193,9 @@ pub struct Bench {
     /// Measure the renderer instead: frame time at 1280x720 with the ellipse's full 60 s trail.
     #[arg(long)]
     pub render: bool,
+    /// Measure snapshots instead: their size and the time to take and restore one, per plant.
+    #[arg(long, conflicts_with_all = ["render", "only"])]
+    pub snapshots: bool,
     /// Graphics adapter for --render (see `omnibot render --help`); `software` by default.
     #[arg(long, requires = "render")]
     pub adapter: Option<String>,

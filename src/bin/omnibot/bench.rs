@@ -131,3 +131,42 @@ pub fn bench(json: bool, runs: usize, only: Option<&str>) -> Result<(), Failure>
     }
     Ok(())
 }
+
+/// `bench --snapshots`: the size of a snapshot and the time to take and restore it, one robot of
+/// the ellipse on each plant and the contact fleet of eight, 10 s and 60 s into the run (the trails
+/// grow with the run).
+pub fn bench_snapshots(json: bool, runs: usize) -> Result<(), Failure> {
+    let scene = Scene::parse(omnibot::bench::BENCH_SCENE, "paper-ellipse.ron (built in)")
+        .map_err(failed)?;
+    let rollers = scene.on_roller_wheels();
+    let contact8 = omnibot::bench::fleet(&scene, 8, 60.0, true);
+    if cfg!(debug_assertions) && !json {
+        eprintln!(
+            "note: this is a debug build; run `cargo run --release -- bench --snapshots` for figures worth reporting"
+        );
+    }
+    let rows = [
+        ("analytic", &scene, PlantChoice::Analytic, 10.0),
+        ("analytic", &scene, PlantChoice::Analytic, 60.0),
+        ("rapier/contact", &scene, PlantChoice::Rapier, 10.0),
+        ("rapier/contact", &scene, PlantChoice::Rapier, 60.0),
+        ("rapier/rollers", &rollers, PlantChoice::Scene, 10.0),
+        ("rapier/contact x8 colliding", &contact8, PlantChoice::Rapier, 10.0),
+    ];
+    let mut stdout = std::io::stdout().lock();
+    for (label, scene, plant, at_s) in rows {
+        let r = omnibot::bench::snapshot_cost(scene, plant, label, at_s, (runs * 10).max(20))
+            .map_err(|e| failed(anyhow::anyhow!("{e}")))?;
+        if json {
+            writeln!(stdout, "{}", serde_json::to_string(&r).map_err(failed)?).map_err(failed)?;
+        } else {
+            writeln!(
+                stdout,
+                "snapshot {:<27} at {:>3.0} s: {:>8} bytes, take {:.3} ms, restore {:.3} ms (median of {})",
+                r.plant, r.at_s, r.bytes, r.snapshot_ms, r.restore_ms, r.runs
+            )
+            .map_err(failed)?;
+        }
+    }
+    Ok(())
+}

@@ -207,6 +207,7 @@ fn main() -> ExitCode {
         Command::Bench(a) if a.render => {
             bench::bench_render(a.json, a.runs as usize, a.adapter.as_deref())
         }
+        Command::Bench(a) if a.snapshots => bench::bench_snapshots(a.json, a.runs as usize),
         Command::Bench(a) => bench::bench(a.json, a.runs as usize, a.only.as_deref()),
     };
     match result {
