@@ -33,6 +33,7 @@ pub mod metrics;
 pub mod plant;
 pub mod plots;
 pub mod realism;
+pub mod recording;
 pub mod reference;
 #[cfg(feature = "render")]
 pub mod render;

@@ -34,6 +34,11 @@ impl<W: Write> CsvWriter<W> {
         Ok(Self { out, names })
     }
 
+    /// The robots' names from now on (another scene was loaded).
+    pub fn set_names(&mut self, names: Vec<String>) {
+        self.names = names.iter().map(|n| csv_field(n)).collect();
+    }
+
     /// Writes row `r` as one CSV line, the robot by its name ("?" for an index without one).
     pub fn write(&mut self, r: &Row) -> io::Result<()> {
         let (p, v, z) = (r.state.pose, r.state.twist, r.reference.z);

@@ -21,6 +21,11 @@ impl Keep {
         }
     }
 
+    /// Every how many samples of the stream one is kept now.
+    pub fn every(&self) -> u64 {
+        self.every
+    }
+
     /// Whether the next sample of the stream is kept.
     pub fn take(&mut self) -> bool {
         let keep = self.seen.is_multiple_of(self.every);

@@ -6,10 +6,10 @@ use crate::errors::{SimError, sim_error};
 use numpy::{PyArray1, PyArrayMethods};
 use omnibot::control::{Held, HeldVoltages};
 use omnibot::render::{AdapterChoice, CameraView, RenderOptions, Renderer};
-use omnibot::sim::{PlantChoice, Row, Sim};
+use omnibot::sim::{PlantChoice, Row, Sim, SimSnapshot};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict};
 use std::collections::HashMap;
 use std::sync::Mutex;
 
@@ -513,6 +513,53 @@ impl PySim {
             .map_err(sim_error)?;
         g.held.insert(name.to_string(), h);
         Ok(())
+    }
+
+    /// Everything that decides the run from here, as bytes: `Sim.restore(data)` goes on from it
+    /// bit for bit (telemetry kept so far is not in it). Refused for a robot driven by a Python
+    /// controller, whose state the snapshot cannot hold.
+    fn snapshot<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        let g = self.lock()?;
+        g.check_running()?;
+        let snap = g
+            .sim
+            .snapshot()
+            .map_err(|e| SimError::new_err(e.to_string()))?;
+        Ok(PyBytes::new(py, snap.as_bytes()))
+    }
+
+    /// The run a snapshot's bytes hold, going on from its tick. Bytes of another omnibot
+    /// version, truncated or changed ones are refused (`SimError`, with the reason).
+    #[staticmethod]
+    #[pyo3(signature = (data, record = true))]
+    fn restore(data: &[u8], record: bool) -> PyResult<Self> {
+        let snap = SimSnapshot::from_bytes(data.to_vec())
+            .map_err(|e| SimError::new_err(e.to_string()))?;
+        let sim = Sim::from_snapshot(&snap).map_err(|e| SimError::new_err(e.to_string()))?;
+        Ok(Self {
+            inner: Mutex::new(Inner {
+                sim,
+                record,
+                rows: Vec::new(),
+                errors: Default::default(),
+                python_controllers: false,
+                held: HashMap::new(),
+                stopped: None,
+                renderer: None,
+                wall_s: 0.0,
+            }),
+        })
+    }
+
+    /// Pickling: a Sim travels as its snapshot (to a worker process), the same run on arrival.
+    fn __reduce__<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>, bool))> {
+        let py = slf.py();
+        let rebuild = slf.get_type().getattr("restore")?;
+        let this = slf.borrow();
+        let record = this.lock()?.record;
+        Ok((rebuild, (this.snapshot(py)?, record)))
     }
 
     fn __repr__(&self) -> String {

@@ -91,8 +91,14 @@ impl Session {
         };
         let mut params = self.sim.robot_params().get(i).copied().unwrap_or_default();
         params.voltage_limit_v = voltage_limit_v;
-        self.sim
-            .set_controller(&self.robot, crate::scene::build_controller(&spec, &params))?;
+        let set = crate::recording::SessionAction::SetController {
+            robot: self.robot.clone(),
+            spec: spec.clone(),
+            params,
+        };
+        if self.act_on(set)?.is_none() {
+            return Ok(());
+        }
         let last_adaptive = match (&c.spec, &spec) {
             (ControllerSpec::Adaptive(a), ControllerSpec::Fixed(_)) => Some(a.clone()),
             _ => c.last_adaptive,

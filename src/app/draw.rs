@@ -237,6 +237,8 @@ impl App {
             self.session.timeline.back_s(),
             self.session.timeline.span_s(),
         );
+        self.session.panel.recording = self.session.recording_to();
+        self.session.panel.playing = self.session.playing();
         let panel = &mut self.session.panel;
         let mut out = g.panel.ctx.run_ui(raw, |ui| {
             let names: Vec<&str> = SCENES.iter().map(|(n, _)| *n).collect();
@@ -314,8 +316,14 @@ impl App {
         if requests.apply_controller {
             self.session.apply_controller()?;
         }
+        if requests.branch {
+            self.session.branch()?;
+        }
+        if requests.toggle_recording {
+            self.session.toggle_recording()?;
+        }
         if let Some(back) = requests.look_back_s {
-            self.session.clock.paused = true;
+            self.session.pause();
             self.session.timeline.look_back_s(back);
         }
         if let Some(i) = requests.load_scene {

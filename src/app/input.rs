@@ -9,13 +9,16 @@ impl Session {
             KeyCode::Escape => el.exit(),
             KeyCode::Space => {
                 self.clock.paused = !self.clock.paused;
+                self.note_pause(self.clock.paused);
                 if !self.clock.paused {
                     self.timeline.live();
                 }
             }
+            KeyCode::KeyB => self.branch()?,
+            KeyCode::F9 => self.toggle_recording()?,
             KeyCode::Period => self.single_step()?,
             KeyCode::Comma => {
-                self.clock.paused = true;
+                self.pause();
                 self.timeline.back(1);
             }
             KeyCode::Equal | KeyCode::NumpadAdd => {
@@ -43,7 +46,12 @@ impl Session {
             })?,
             KeyCode::Tab => self.switch_controller()?,
             KeyCode::KeyO => {
-                self.sim.restore_reference(&self.robot)?;
+                let back = crate::recording::SessionAction::RestoreReference {
+                    robot: self.robot.clone(),
+                };
+                if self.act_on(back)?.is_none() {
+                    return Ok(());
+                }
                 self.hand_driven = false;
                 self.input.waypoints.clear();
                 self.last_goal = None;

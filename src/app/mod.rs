@@ -16,6 +16,7 @@ mod layers;
 mod marks;
 mod panel;
 mod readouts;
+mod recorded;
 mod session;
 mod settings;
 mod timeline;
@@ -56,6 +57,12 @@ pub enum AppError {
     /// The simulation could not start or go on.
     #[error(transparent)]
     Sim(#[from] SimError),
+    /// A recording could not be written or played.
+    #[error(transparent)]
+    Recording(#[from] crate::recording::RecordingError),
+    /// The run could not go back to an instant of its history.
+    #[error("cannot go on from that instant: {0}")]
+    Branch(String),
     /// The state file or a screenshot could not be written.
     #[error("{path}: cannot write: {reason}")]
     Write {
@@ -87,6 +94,13 @@ pub struct DriveOptions {
     pub screenshot_dir: PathBuf,
     /// Close after this many wall seconds (as Esc would).
     pub quit_after_s: Option<f64>,
+    /// Record the session into this file (`--record`; F9 starts and stops one too).
+    pub record: Option<PathBuf>,
+    /// Write the session's telemetry here, as `run` writes telemetry.csv (`--telemetry`).
+    pub telemetry: Option<PathBuf>,
+    /// Play this recording back in the window (`omnibot replay --window`): its scene, plant and
+    /// actions; B takes over from the instant shown.
+    pub playback: Option<crate::recording::Recording>,
 }
 
 /// The playground: one robot on Rapier, an ice patch and a few obstacles.
@@ -201,6 +215,8 @@ omnibot drive — keys and mouse
   Tab                   adaptive / fixed-gain controller
   O                     back to the scene's own reference (after a goal or driving)
   Space                 pause; paused: . steps 10 ms, , looks 0.1 s back (. forward again)
+  B                     looking back: go on from the instant shown (the user in control)
+  F9                    start / stop recording the session (replay it: omnibot replay FILE)
   R                     reset the scene          1–9  load a shipped scene
   + / -                 speed 0.25×–8× (the physics is the same at every speed)
   F12                   save a screenshot PNG (shift+F12: the whole window, panel too)
@@ -262,9 +278,12 @@ pub fn drive(opts: DriveOptions) -> Result<(), AppError> {
         .map_err(|e| AppError::Window(e.to_string()))?;
     // Let the GPU finish before the state is read and the window goes.
     std::thread::sleep(Duration::from_millis(10));
+    // The recording and telemetry are finished whatever ended the session.
+    let closed = app.session.close_records();
     if let Some(e) = app.session.error.take() {
         return Err(e);
     }
+    closed?;
     let mut state = app.session.state_json();
     if let Some(g) = &app.gfx {
         let c = g.panel_cache.counts;

@@ -67,6 +67,10 @@ pub struct Requests {
     pub look_back_s: Option<f64>,
     /// Where the panel is on screen (egui points); None when hidden.
     pub panel_rect: Option<egui::Rect>,
+    /// "Go on from here" (B): the run continues from the instant looked at.
+    pub branch: bool,
+    /// "Record" / "stop recording" (F9).
+    pub toggle_recording: bool,
 }
 
 /// One plot: its lines' names and points.
@@ -96,6 +100,10 @@ pub struct Panel {
     /// The robot whose telemetry the plots show.
     selected: usize,
     shown: Option<Shown>,
+    /// The file the session is being recorded to, if it is.
+    pub recording: Option<String>,
+    /// Whether a recording plays (the user takes over with B).
+    pub playing: bool,
 }
 
 impl Panel {
@@ -139,6 +147,16 @@ impl Panel {
 
     pub fn clear(&mut self) {
         self.samples.clear();
+        self.shown = None;
+    }
+
+    /// Forgets the samples after `t_s` (the run went back there).
+    pub fn keep_up_to(&mut self, t_s: f64) {
+        for s in &mut self.samples {
+            while s.back().is_some_and(|x| x.t > t_s) {
+                s.pop_back();
+            }
+        }
         self.shown = None;
     }
 
@@ -269,6 +287,26 @@ impl Panel {
                         .max_decimals(1);
                     if ui.add(timeline).changed() {
                         req.look_back_s = Some(back);
+                    }
+                    ui.horizontal(|ui| {
+                        let go_on = egui::Button::new("go on from here (B)");
+                        if ui.add_enabled(back_s > 0.0, go_on).clicked() {
+                            req.branch = true;
+                        }
+                        let label = if self.recording.is_some() {
+                            "stop recording (F9)"
+                        } else {
+                            "record (F9)"
+                        };
+                        if ui.button(label).clicked() {
+                            req.toggle_recording = true;
+                        }
+                    });
+                    if let Some(path) = &self.recording {
+                        ui.label(format!("recording to {path}"));
+                    }
+                    if self.playing {
+                        ui.label("playing a recording: look back and B to take over");
                     }
                     ui.separator();
                     // The plots first: at 1280×720 all of them show without scrolling.

@@ -5,6 +5,7 @@
 
 use super::input::drag_heading;
 use super::*;
+use crate::recording::SessionAction;
 
 /// What the sandbox is doing, kept between frames.
 /// A scene file the sandbox reloads when it changes.
@@ -50,6 +51,10 @@ pub(super) struct Session {
     pub(super) ice_removed: Vec<crate::plant::Zone>,
     /// K: contact points, their forces and the zones' μ drawn over the view.
     pub(super) show_contacts: bool,
+    /// Snapshots of the run and the entries of its line, to go back to (B).
+    pub(super) history: crate::recording::history::History,
+    /// The recording, telemetry file and playback (`recorded`).
+    pub(super) records: super::recorded::Records,
 }
 
 impl Session {
@@ -58,7 +63,13 @@ impl Session {
             Some(s) => s.clone(),
             None => Scene::parse(PLAYGROUND, "playground.ron")?,
         };
-        let sim = Sim::new_unbounded(&scene, opts.plant, Some(SESSION_S))?;
+        let sim = Sim::new_unbounded(
+            &scene,
+            opts.plant,
+            Some(super::recorded::session_length_s(&opts)),
+        )?;
+        let history = super::recorded::history_of(&sim)?;
+        let records = super::recorded::Records::open(&opts, &scene, &sim)?;
         let aspect = opts.size.0 as f32 / opts.size.1.max(1) as f32;
         let camera = OrbitCamera::framing(&sim.view(), aspect, opts.top);
         let controls = controls_of(&scene, &sim);
@@ -88,6 +99,8 @@ impl Session {
             panel: Panel::default(),
             ice_removed: Vec::new(),
             show_contacts: false,
+            history,
+            records,
             opts,
         };
         session.sync_panel();
@@ -97,8 +110,18 @@ impl Session {
     /// Loads `scene` afresh (R: the same one, keeping the camera and the selected robot; 1–9 and
     /// the panel: another, framed anew).
     pub(super) fn load(&mut self, scene: Scene) -> Result<(), AppError> {
+        let load = SessionAction::Load {
+            scene: scene.to_json(),
+        };
+        if self.act_on(load)?.is_some() {
+            self.after_load(scene);
+        }
+        Ok(())
+    }
+
+    /// The window's own state for a scene just loaded into the run.
+    pub(super) fn after_load(&mut self, scene: Scene) {
         let same = scene.display_name() == self.scene.display_name();
-        self.sim = Sim::new_unbounded(&scene, self.opts.plant, Some(SESSION_S))?;
         if !(same && self.sim.robot_names().contains(&self.robot.as_str())) {
             self.robot = first_robot(&self.sim);
         }
@@ -117,7 +140,6 @@ impl Session {
             let aspect = self.camera.aspect;
             self.camera = OrbitCamera::framing(&self.sim.view(), aspect, self.camera.top);
         }
-        Ok(())
     }
 
     /// Loads shipped scene `i` of `SCENES` (keys 1–9, the panel's list); the file is no longer
@@ -165,7 +187,7 @@ impl Session {
     /// back.
     pub(super) fn single_step(&mut self) -> Result<(), AppError> {
         if !self.clock.paused {
-            self.clock.paused = true;
+            self.pause();
             return Ok(());
         }
         if !self.timeline.is_live() {
@@ -175,21 +197,14 @@ impl Session {
         let dt = self.scene.dt_s;
         let n = ((STEP_S / dt).round() as usize).max(1);
         let keep_every = ((super::timeline::EVERY_S / dt).round() as u64).max(1);
-        let selected = self
-            .sim
-            .robot_names()
-            .iter()
-            .position(|r| *r == self.robot)
-            .unwrap_or(0);
         for _ in 0..n {
-            if self.sim.is_done() {
+            if self.play_due()? || self.sim.is_done() {
                 break;
             }
             if self.sim.progress().0.is_multiple_of(keep_every) {
-                self.timeline.record(self.sim.view_light());
+                self.keep_instant();
             }
-            let panel = &mut self.panel;
-            self.sim.advance(&mut |row| panel.record(row, selected))?;
+            self.tick()?;
         }
         Ok(())
     }
@@ -271,24 +286,24 @@ impl Session {
         // 8× more simulation, and a reference re-planned that seldom (in the robot frame, from a
         // heading 8× staler) is not the one the robot gets at 1×. Speed changes no physics.
         let steer_every = ((STEER_PERIOD_S / dt).round() as usize).max(1);
-        let selected = self
-            .sim
-            .robot_names()
-            .iter()
-            .position(|n| *n == self.robot)
-            .unwrap_or(0);
         let keep_every = ((super::timeline::EVERY_S / dt).round() as u64).max(1);
         let mut steps = 0;
         while self.clock.accumulator_s >= dt && steps < max_steps && !self.sim.is_done() {
+            if self.play_due()? {
+                // The recording ends here: the run stays where the session closed.
+                self.pause();
+                self.clock.accumulator_s = 0.0;
+                self.notice = Some(("the recording ends here".to_string(), Instant::now()));
+                return Ok(());
+            }
             if self.sim.progress().0.is_multiple_of(steer_every as u64) {
                 self.steer()?;
                 self.pull(steer_every as f64 * dt)?;
             }
             if self.sim.progress().0.is_multiple_of(keep_every) {
-                self.timeline.record(self.sim.view_light());
+                self.keep_instant();
             }
-            let panel = &mut self.panel;
-            self.sim.advance(&mut |row| panel.record(row, selected))?;
+            self.tick()?;
             self.clock.accumulator_s -= dt;
             steps += 1;
         }
@@ -311,12 +326,12 @@ impl Session {
         let m = r.mass_kg;
         let (k, c) = (SPRING_N_PER_M, 2.0 * (SPRING_N_PER_M * m).sqrt());
         let f = [0, 1].map(|i| k * (anchor[i] - r.pose[i]) - c * r.twist[i]);
-        self.sim.schedule(
-            Some(&name),
-            ActionSpec::Push {
+        self.act_on(SessionAction::Schedule {
+            robot: Some(name),
+            action: ActionSpec::Push {
                 impulse_n_s: (f[0] * span_s, f[1] * span_s),
             },
-        )?;
+        })?;
         Ok(())
     }
 
@@ -361,12 +376,12 @@ impl Session {
             // deceleration, so that the robot stops where it was let go (with 0.3 s it crept on:
             // 0.37 rad more in 3 s after Q was released).
             let horizon_s = if driving { 0.3 } else { STEER_PERIOD_S };
-            self.sim.steer(
-                &self.robot,
-                v,
-                Vec3::new(DRIVE_ACCEL[0], DRIVE_ACCEL[1], DRIVE_ACCEL[2]),
+            self.act_on(SessionAction::Steer {
+                robot: self.robot.clone(),
+                v_cmd: [v.x, v.y, v.z],
+                accel: DRIVE_ACCEL,
                 horizon_s,
-            )?;
+            })?;
         }
         Ok(())
     }
@@ -466,14 +481,17 @@ impl Session {
     /// Asks `action` of the selected robot; one the simulation refuses (it would leave the robot
     /// impossible) is said in the panel, and the session goes on.
     pub(super) fn act(&mut self, action: ActionSpec) -> Result<(), AppError> {
-        match self.sim.schedule(Some(&self.robot), action) {
-            Err(e @ SimError::Refused { .. }) => {
-                eprintln!("drive: refused: {e}");
-                self.notice = Some((format!("refused: {e}"), Instant::now()));
-                Ok(())
-            }
-            other => Ok(other?),
-        }
+        self.act_on(SessionAction::Schedule {
+            robot: Some(self.robot.clone()),
+            action,
+        })?;
+        Ok(())
+    }
+
+    /// Keeps the instant now in the timeline, with where the run's line is.
+    fn keep_instant(&mut self) {
+        let at = (self.sim.progress().0, self.history.entries());
+        self.timeline.record(self.sim.view_light(), at);
     }
 
     /// I: takes the slippery patches (μ < 0.3) off the floor, or puts them back.
@@ -481,12 +499,21 @@ impl Session {
         let mut zones = self.sim.zones();
         if self.ice_removed.is_empty() {
             let (ice, rest): (Vec<_>, Vec<_>) = zones.into_iter().partition(|z| z.mu < 0.3);
-            if !ice.is_empty() && self.sim.set_zones(rest) {
+            if !ice.is_empty()
+                && self
+                    .act_on(SessionAction::SetZones { zones: rest })
+                    .is_ok_and(|a| a.is_some())
+            {
                 self.ice_removed = ice;
             }
         } else {
-            zones.append(&mut self.ice_removed);
-            self.sim.set_zones(zones);
+            zones.extend(self.ice_removed.iter().copied());
+            if self
+                .act_on(SessionAction::SetZones { zones })
+                .is_ok_and(|a| a.is_some())
+            {
+                self.ice_removed.clear();
+            }
         }
     }
 
@@ -517,6 +544,9 @@ mod tests {
             state_file: None,
             screenshot_dir: std::env::temp_dir(),
             quit_after_s: None,
+            record: None,
+            telemetry: None,
+            playback: None,
         })
         .unwrap()
     }

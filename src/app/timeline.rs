@@ -1,6 +1,8 @@
 //! The session's recent past as plain data, to pause and look back at: a light snapshot (poses,
 //! estimates, payloads; no trails) every 0.1 s of simulated time over the last 60 s. A look at the
 //! past rebuilds the trails from the kept poses and takes the reference paths of the present.
+//! Each instant carries where the run was (its tick and the entries of its line applied), so
+//! that the run can go on from it (`recorded`).
 
 use crate::snapshot::Snapshot;
 use std::collections::VecDeque;
@@ -13,23 +15,46 @@ pub const SPAN_S: f64 = 60.0;
 #[derive(Debug, Default)]
 pub struct Timeline {
     frames: VecDeque<Snapshot>,
+    /// (tick, entries of the line applied) of each frame.
+    at: VecDeque<(u64, usize)>,
     /// How many kept instants back the view is (0: the present).
     back: usize,
 }
 
 impl Timeline {
     /// Keeps `snap` (a light snapshot), dropping what is older than SPAN_S.
-    pub fn record(&mut self, snap: Snapshot) {
+    pub fn record(&mut self, snap: Snapshot, at: (u64, usize)) {
         self.frames.push_back(snap);
+        self.at.push_back(at);
         while self.frames.len() > (SPAN_S / EVERY_S) as usize + 1 {
             self.frames.pop_front();
+            self.at.pop_front();
         }
     }
 
     /// Forgets the past (a reset or another scene).
     pub fn clear(&mut self) {
         self.frames.clear();
+        self.at.clear();
         self.back = 0;
+    }
+
+    /// Forgets the instants after tick `step` (the run went back there).
+    pub fn keep_up_to(&mut self, step: u64) {
+        while self.at.back().is_some_and(|&(s, _)| s > step) {
+            self.at.pop_back();
+            self.frames.pop_back();
+        }
+        self.back = self.back.min(self.frames.len().saturating_sub(1));
+    }
+
+    /// Where the run was at the instant looked at (tick, entries of its line); None when the
+    /// view is the present.
+    pub fn viewed_at(&self) -> Option<(u64, usize)> {
+        if self.back == 0 || self.frames.is_empty() {
+            return None;
+        }
+        self.at.get(self.at.len() - 1 - self.back).copied()
     }
 
     /// Looks `n` instants further back (at most to the oldest kept).

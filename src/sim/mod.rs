@@ -21,7 +21,7 @@ mod views;
 
 pub use build::{MAX_ESTIMATED_S, MAX_STEPS};
 pub use lanes::one_of_many;
-pub use saving::{SNAPSHOT_FORMAT, SimSnapshot, SnapshotError};
+pub use saving::{SNAPSHOT_FORMAT, SimSnapshot, SnapshotError, TrailMark};
 pub use views::{RobotBrief, RobotView, Row};
 
 use groups::Regroup;
@@ -195,6 +195,11 @@ impl Sim {
     /// Simulated time now (s).
     pub fn time_s(&self) -> f64 {
         self.clock.time_s()
+    }
+
+    /// The plant step (s).
+    pub fn dt_s(&self) -> f64 {
+        self.clock.dt_s
     }
 
     /// Steps done and steps in the whole run.

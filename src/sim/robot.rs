@@ -73,7 +73,9 @@ pub(super) struct Sensed {
 #[derive(serde::Serialize, serde::Deserialize)]
 pub(super) struct Log {
     pub(super) metrics: Accumulator,
+    #[serde(serialize_with = "super::saving::trail")]
     pub(super) trail: Vec<[f64; 2]>,
+    #[serde(serialize_with = "super::saving::trail")]
     pub(super) measured_trail: Vec<[f64; 2]>,
     /// Which recorded ticks the trails keep (they stay under MAX_TRAIL_POINTS).
     pub(super) trail_keep: crate::thin::Keep,

@@ -316,3 +316,67 @@ impl Sim {
         &self.scene_json
     }
 }
+
+thread_local! {
+    /// Set while a snapshot for [`Sim::snapshot_sharing_trails`] is written.
+    static WITHOUT_TRAILS: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// `serde(serialize_with)` of a robot's trails: written whole, or empty in a snapshot whose
+/// trails are taken from the live run on restoring.
+pub(super) fn trail<S: serde::Serializer>(t: &Vec<[f64; 2]>, s: S) -> Result<S::Ok, S::Error> {
+    if WITHOUT_TRAILS.get() {
+        s.collect_seq(std::iter::empty::<[f64; 2]>())
+    } else {
+        t.serialize(s)
+    }
+}
+
+/// How long a robot's trails were when a snapshot without them was taken.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TrailMark {
+    trail: usize,
+    measured: usize,
+    every: u64,
+}
+
+impl Sim {
+    /// A snapshot without the robots' trails (the points drawn behind them), and how long they
+    /// were: a session's history keeps many, and a trail is the run's largest part (16 bytes per
+    /// robot per telemetry row, twice). [`Sim::adopt_trails`] gives a run restored from it the
+    /// trails of the run it was taken from, as they were.
+    pub fn snapshot_sharing_trails(&self) -> Result<(SimSnapshot, Vec<TrailMark>), SnapshotError> {
+        let marks = self
+            .robots()
+            .map(|r| TrailMark {
+                trail: r.log.trail.len(),
+                measured: r.log.measured_trail.len(),
+                every: r.log.trail_keep.every(),
+            })
+            .collect();
+        let before = WITHOUT_TRAILS.replace(true);
+        let snap = self.snapshot();
+        WITHOUT_TRAILS.set(before);
+        Ok((snap?, marks))
+    }
+
+    /// Gives this run (restored from [`Sim::snapshot_sharing_trails`]) the trails `later` has, up
+    /// to the marks: what they were at the snapshot, when `later` is the same run gone on. Points
+    /// thinned out of `later` since (runs over a million telemetry rows) stay out.
+    pub fn adopt_trails(&mut self, later: &Sim, marks: &[TrailMark]) {
+        for (i, m) in marks.iter().enumerate().take(self.at.len()) {
+            if i >= later.at.len() {
+                break;
+            }
+            let source = &later.robot(i).log;
+            let halvings = (source.trail_keep.every() / m.every.max(1)).max(1).ilog2();
+            let keep = |n: usize| n.div_ceil(1 << halvings);
+            let trail = source.trail[..keep(m.trail).min(source.trail.len())].to_vec();
+            let measured =
+                source.measured_trail[..keep(m.measured).min(source.measured_trail.len())].to_vec();
+            let (robot, ..) = self.robot_mut(i);
+            robot.log.trail = trail;
+            robot.log.measured_trail = measured;
+        }
+    }
+}

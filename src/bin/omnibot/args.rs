@@ -156,6 +156,43 @@ pub struct Drive {
     /// sessions and frame-rate measurements.
     #[arg(long, value_name = "SECONDS")]
     pub quit_after: Option<f64>,
+    /// Record the session (every goal, key, payload, panel change, reset, pause and branch at
+    /// its tick) into FILE when the window closes; `omnibot replay FILE` plays it back.
+    #[arg(long, value_name = "FILE")]
+    pub record: Option<PathBuf>,
+    /// Write the session's telemetry into FILE (as `run --out` writes telemetry.csv) when the
+    /// window closes.
+    #[arg(long, value_name = "FILE")]
+    pub telemetry: Option<PathBuf>,
+}
+
+/// The arguments of `omnibot replay`.
+#[derive(clap::Args)]
+pub struct Replay {
+    /// A recording of `omnibot drive --record FILE` (or F9 in the window).
+    pub recording: PathBuf,
+    /// Write telemetry.csv, summary.json, plots.png and final.png into this directory, as
+    /// `run --out` does.
+    #[arg(long, value_name = "DIR", conflicts_with = "window")]
+    pub out: Option<PathBuf>,
+    /// Print the figures as JSON.
+    #[arg(long, conflicts_with = "window")]
+    pub json: bool,
+    #[command(flatten)]
+    pub pictures: PictureArgs,
+    /// Play it in the window instead (its size --size, its adapter --adapter), with the
+    /// timeline: pause, look back, and B to take over from the instant shown.
+    #[arg(long)]
+    pub window: bool,
+    /// Write the session's state as JSON here when the window closes (with --window).
+    #[arg(long, requires = "window")]
+    pub state_file: Option<PathBuf>,
+    /// Where F12 saves screenshots (with --window).
+    #[arg(long, requires = "window", default_value = ".")]
+    pub screenshot_dir: PathBuf,
+    /// Close the window after this many seconds (wall clock), with --window.
+    #[arg(long, value_name = "SECONDS", requires = "window")]
+    pub quit_after: Option<f64>,
 }
 
 /// The arguments of `omnibot agree`.

@@ -6,7 +6,7 @@ use omnibot::scene::Scene;
 use std::path::Path;
 
 pub fn drive(args: crate::args::Drive) -> Result<(), Failure> {
-    use omnibot::app::{AppError, DriveOptions, HELP};
+    use omnibot::app::{DriveOptions, HELP};
     let crate::args::Drive {
         scene,
         plant,
@@ -16,6 +16,8 @@ pub fn drive(args: crate::args::Drive) -> Result<(), Failure> {
         state_file,
         screenshot_dir,
         quit_after: quit_after_s,
+        record,
+        telemetry,
     } = args;
     if let Some(s) = quit_after_s
         && !(s.is_finite() && s > 0.0)
@@ -29,11 +31,11 @@ pub fn drive(args: crate::args::Drive) -> Result<(), Failure> {
         Some(p) => Some(Scene::load(p).map_err(bad_input)?),
         None => None,
     };
-    if let Some(p) = &state_file {
+    for p in [&state_file, &record, &telemetry].into_iter().flatten() {
         pictures::check_writable(p)?;
     }
     eprintln!("{HELP}");
-    omnibot::app::drive(DriveOptions {
+    window(DriveOptions {
         scene,
         scene_path: scene_path.map(Path::to_path_buf),
         plant: plant_choice(plant),
@@ -43,11 +45,19 @@ pub fn drive(args: crate::args::Drive) -> Result<(), Failure> {
         state_file,
         screenshot_dir,
         quit_after_s,
+        record,
+        telemetry,
+        playback: None,
     })
-    .map_err(|e| match e {
-        AppError::Window(_) | AppError::Scene(_) => bad_input(e),
+}
+
+/// Opens the window; its failures as the command's.
+pub fn window(opts: omnibot::app::DriveOptions) -> Result<(), Failure> {
+    use omnibot::app::AppError;
+    omnibot::app::drive(opts).map_err(|e| match e {
+        AppError::Window(_) | AppError::Scene(_) | AppError::Recording(_) => bad_input(e),
         AppError::Render(r) => render_failure(r),
         AppError::Sim(s) => sim_failure(s),
-        AppError::Write { .. } => failed(e),
+        AppError::Write { .. } | AppError::Branch(_) => failed(e),
     })
 }

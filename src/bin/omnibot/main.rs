@@ -17,6 +17,7 @@ mod drive;
 mod paper;
 mod pictures;
 mod render;
+mod replay;
 mod run;
 mod sweep;
 
@@ -72,6 +73,9 @@ enum Command {
     /// Open the interactive sandbox: click the floor to send the robot there, drive with W A S D.
     #[command(allow_negative_numbers = true)]
     Drive(args::Drive),
+    /// Play back a session recorded by `drive --record FILE` (or F9): headless, its telemetry and
+    /// pictures as `run` writes them; with --window, in the window.
+    Replay(args::Replay),
     /// Run a scene's robots open loop (their scene's voltage script, or default sines) on model (4)
     /// and on both Rapier wheel models, and print how far each Rapier plant's twist is from the model's.
     Agree(args::Agree),
@@ -187,6 +191,7 @@ fn main() -> ExitCode {
         Command::Check(a) => check::check(&a.scene, a.allow_long),
         Command::Agree(a) => agree::agree(&a.scene, a.duration, a.json),
         Command::Drive(a) => drive::drive(a),
+        Command::Replay(a) => replay::replay(a),
         Command::Sweep(a) => sweep::sweep(
             &a.scene,
             &a.params,

@@ -9,6 +9,7 @@ use omnibot::metrics::Summary;
 use omnibot::plots::RunPlots;
 use omnibot::render::{RenderOptions, write_png};
 use omnibot::scene::Scene;
+use omnibot::sim::{Row, Sim};
 use omnibot::telemetry::CsvWriter;
 use std::io::{BufWriter, IsTerminal};
 use std::path::{Path, PathBuf};
@@ -103,6 +104,55 @@ struct RunPictures {
     frames: Option<FrameSeries>,
 }
 
+/// What `run` and `replay` step: a scene's run, or a recorded session played back.
+pub trait Runner {
+    /// The run now.
+    fn sim(&self) -> &Sim;
+    /// Whether it is over.
+    fn done(&self) -> bool;
+    /// (steps done, steps in all), for the progress bar.
+    fn progress(&self) -> (u64, u64);
+    /// Simulated seconds the whole of it spans (frames are spread over it).
+    fn span_s(&self) -> f64;
+    /// Up to `steps` ticks, rows to `record`; the scene when one was loaded (the run began
+    /// again on it).
+    fn advance(
+        &mut self,
+        steps: u64,
+        record: &mut dyn FnMut(&Row),
+    ) -> Result<Option<Scene>, Failure>;
+}
+
+/// A scene's run.
+struct SceneRun(Sim);
+
+impl Runner for SceneRun {
+    fn sim(&self) -> &Sim {
+        &self.0
+    }
+
+    fn done(&self) -> bool {
+        self.0.is_done()
+    }
+
+    fn progress(&self) -> (u64, u64) {
+        self.0.progress()
+    }
+
+    fn span_s(&self) -> f64 {
+        self.0.duration_s()
+    }
+
+    fn advance(
+        &mut self,
+        steps: u64,
+        record: &mut dyn FnMut(&Row),
+    ) -> Result<Option<Scene>, Failure> {
+        self.0.advance_by(steps, record).map_err(sim_failure)?;
+        Ok(None)
+    }
+}
+
 pub fn run(
     path: &Path,
     out: Option<&Path>,
@@ -112,9 +162,21 @@ pub fn run(
     allow_long: bool,
     pics_args: &PictureArgs,
 ) -> Result<(), Failure> {
-    let pics = pics_args;
     let scene = Scene::load(path).map_err(bad_input)?;
-    let mut sim = new_sim(&scene, plant, duration, allow_long)?;
+    let sim = new_sim(&scene, plant, duration, allow_long)?;
+    run_with(&mut SceneRun(sim), scene, out, json, pics_args)
+}
+
+/// Runs `runner` to its end: the figures on stdout, and with `out` the files and pictures.
+pub fn run_with(
+    runner: &mut dyn Runner,
+    mut scene: Scene,
+    out: Option<&Path>,
+    json: bool,
+    pics_args: &PictureArgs,
+) -> Result<(), Failure> {
+    let pics = pics_args;
+    let sim = runner.sim();
     let names: Vec<String> = sim.robot_names().into_iter().map(String::from).collect();
     let mut out_dir = match out {
         Some(dir) => Some(OutDir::create(dir, names.clone())?),
@@ -140,7 +202,7 @@ pub fn run(
             let frames = if pics.frames.is_some() || pics.gif {
                 Some(FrameSeries::new(
                     pics.frames.unwrap_or(60),
-                    sim.duration_s(),
+                    runner.span_s(),
                     &sim.framing_view(),
                     pics.frames.map(|_| dir.join("frames")),
                     pics.gif.then(|| dir.join("run.gif")).as_deref(),
@@ -157,7 +219,7 @@ pub fn run(
         _ => None,
     };
 
-    let bar = ProgressBar::with_draw_target(Some(sim.progress().1), ProgressDrawTarget::hidden());
+    let bar = ProgressBar::with_draw_target(Some(runner.progress().1), ProgressDrawTarget::hidden());
     bar.set_style(
         ProgressStyle::with_template("{spinner} sim {msg} [{bar:30}] {percent}% eta {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar())
@@ -167,9 +229,10 @@ pub fn run(
     let start = Instant::now();
     // Time spent drawing frames, kept out of the simulation's wall time.
     let mut picture_time = Duration::ZERO;
-    let dt_s = scene.dt_s;
     let mut write_error: Option<std::io::Error> = None;
     loop {
+        let dt_s = scene.dt_s;
+        let sim = runner.sim();
         if let Some(RunPictures {
             renderer,
             opts,
@@ -181,7 +244,7 @@ pub fn run(
             f.take(renderer, opts, &sim.view(), dt_s)?;
             picture_time += t0.elapsed();
         }
-        if sim.is_done() {
+        if runner.done() {
             break;
         }
         let mut record = |row: &omnibot::sim::Row| {
@@ -197,7 +260,7 @@ pub fn run(
         };
         // Runs that take frames go tick by tick; the rest to the next progress update at once
         // (robots that never meet run on every core then).
-        let (done, _) = sim.progress();
+        let (done, _) = runner.progress();
         let steps = if matches!(
             pictures,
             Some(RunPictures {
@@ -209,9 +272,9 @@ pub fn run(
         } else {
             PROGRESS_STEPS - done % PROGRESS_STEPS
         };
-        if let Err(e) = sim.advance_by(steps, &mut record) {
+        let advanced = runner.advance(steps, &mut record);
+        if let Err(mut failure) = advanced {
             bar.finish_and_clear();
-            let mut failure = sim_failure(e);
             if let Some(o) = out_dir {
                 // Keep what was recorded: it shows how the run went wrong.
                 let kept = o.dir.join("telemetry.csv.partial");
@@ -230,7 +293,20 @@ pub fn run(
             }
             return Err(failure);
         }
-        let (done, _) = sim.progress();
+        if let Ok(Some(loaded)) = advanced {
+            // Another scene: its robots from here on.
+            let sim = runner.sim();
+            if plots.is_some() {
+                plots = Some(RunPlots::of_sim(sim, &loaded));
+            }
+            if let Some(o) = out_dir.as_mut() {
+                o.telemetry
+                    .set_names(sim.robot_names().into_iter().map(String::from).collect());
+            }
+            scene = loaded;
+        }
+        let (done, _) = runner.progress();
+        let sim = runner.sim();
         if done % PROGRESS_STEPS == 0 {
             // Only runs that last longer than a second get a bar.
             if show_bar && bar.is_hidden() && start.elapsed() > Duration::from_secs(1) {
@@ -246,6 +322,7 @@ pub fn run(
             anyhow::Error::new(e).context("cannot write telemetry"),
         ));
     }
+    let sim = runner.sim();
     let summary = sim.summary(start.elapsed().saturating_sub(picture_time).as_secs_f64());
     let mut wrote: Vec<String> = vec!["telemetry.csv".into(), "summary.json".into()];
     if let Some(o) = out_dir {
