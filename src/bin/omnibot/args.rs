@@ -26,6 +26,17 @@ pub struct Run {
     /// Run even when it is over a billion steps or estimated to take over an hour.
     #[arg(long)]
     pub allow_long: bool,
+    /// Write a snapshot of the run as it is at this simulated time into --snapshot FILE (the run
+    /// goes on): everything that decides the rest of it.
+    #[arg(long, value_name = "SECONDS", requires = "snapshot", value_parser = non_negative_seconds)]
+    pub snapshot_at: Option<f64>,
+    /// The file --snapshot-at writes.
+    #[arg(long, value_name = "FILE", requires = "snapshot_at")]
+    pub snapshot: Option<PathBuf>,
+    /// Go on from this snapshot (of a run of the same scene on the same plant) instead of from
+    /// the start: the rest of the run, bit for bit as the run it was taken from.
+    #[arg(long, value_name = "FILE", conflicts_with = "duration")]
+    pub restore: Option<PathBuf>,
     #[command(flatten)]
     pub pictures: PictureArgs,
 }

@@ -169,15 +169,7 @@ fn main() -> ExitCode {
     }
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run(a) => run::run(
-            &a.scene,
-            a.out.as_deref(),
-            a.json,
-            a.duration,
-            a.plant,
-            a.allow_long,
-            &a.pictures,
-        ),
+        Command::Run(a) => run::run(&a),
         Command::Render(a) => render::render(
             &a.scene,
             &a.out,

@@ -2,7 +2,7 @@
 
 use crate::args::PictureArgs;
 use crate::pictures::{self, FrameSeries, render_failure};
-use crate::{Failure, PlantArg, bad_input, failed, new_sim, sim_failure};
+use crate::{Failure, bad_input, failed, new_sim, sim_failure};
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use omnibot::metrics::Summary;
@@ -123,24 +123,28 @@ pub trait Runner {
     ) -> Result<Option<Scene>, Failure>;
 }
 
-/// A scene's run.
-struct SceneRun(Sim);
+/// A scene's run, and the snapshot it is to write on the way.
+struct SceneRun {
+    sim: Sim,
+    /// (tick, file) of `--snapshot-at`, until written.
+    snapshot: Option<(u64, PathBuf)>,
+}
 
 impl Runner for SceneRun {
     fn sim(&self) -> &Sim {
-        &self.0
+        &self.sim
     }
 
     fn done(&self) -> bool {
-        self.0.is_done()
+        self.sim.is_done()
     }
 
     fn progress(&self) -> (u64, u64) {
-        self.0.progress()
+        self.sim.progress()
     }
 
     fn span_s(&self) -> f64 {
-        self.0.duration_s()
+        self.sim.duration_s()
     }
 
     fn advance(
@@ -148,23 +152,63 @@ impl Runner for SceneRun {
         steps: u64,
         record: &mut dyn FnMut(&Row),
     ) -> Result<Option<Scene>, Failure> {
-        self.0.advance_by(steps, record).map_err(sim_failure)?;
+        let now = self.sim.progress().0;
+        let steps = match &self.snapshot {
+            Some((at, _)) if *at >= now => steps.min(at - now),
+            _ => steps,
+        };
+        if let Some((at, path)) = &self.snapshot
+            && *at == now
+        {
+            let snap = self.sim.snapshot().map_err(failed)?;
+            snap.write(path).map_err(failed)?;
+            eprintln!(
+                "run: wrote {} (t = {} s, {} bytes)",
+                path.display(),
+                snap.time_s(),
+                snap.len()
+            );
+            self.snapshot = None;
+            if steps == 0 {
+                return Ok(None);
+            }
+        }
+        self.sim.advance_by(steps, record).map_err(sim_failure)?;
         Ok(None)
     }
 }
 
-pub fn run(
-    path: &Path,
-    out: Option<&Path>,
-    json: bool,
-    duration: Option<f64>,
-    plant: Option<PlantArg>,
-    allow_long: bool,
-    pics_args: &PictureArgs,
-) -> Result<(), Failure> {
-    let scene = Scene::load(path).map_err(bad_input)?;
-    let sim = new_sim(&scene, plant, duration, allow_long)?;
-    run_with(&mut SceneRun(sim), scene, out, json, pics_args)
+pub fn run(a: &crate::args::Run) -> Result<(), Failure> {
+    let scene = Scene::load(&a.scene).map_err(bad_input)?;
+    let mut sim = new_sim(&scene, a.plant, a.duration, a.allow_long)?;
+    if let Some(path) = &a.restore {
+        let snap = omnibot::sim::SimSnapshot::read(path).map_err(bad_input)?;
+        sim.restore(&snap)
+            .map_err(|e| bad_input(anyhow::anyhow!("{}: {e}", path.display())))?;
+    }
+    let snapshot = match (a.snapshot_at, &a.snapshot) {
+        (Some(t), Some(path)) => {
+            let step = (t / scene.dt_s).round() as u64;
+            let (now, total) = sim.progress();
+            if step >= total || step < now {
+                return Err(bad_input(anyhow::anyhow!(
+                    "--snapshot-at {t} s is outside the run ({} s to {} s)",
+                    now as f64 * scene.dt_s,
+                    sim.duration_s()
+                )));
+            }
+            crate::pictures::check_writable(path)?;
+            Some((step, path.clone()))
+        }
+        _ => None,
+    };
+    run_with(
+        &mut SceneRun { sim, snapshot },
+        scene,
+        a.out.as_deref(),
+        a.json,
+        &a.pictures,
+    )
 }
 
 /// Runs `runner` to its end: the figures on stdout, and with `out` the files and pictures.
