@@ -273,8 +273,11 @@ impl Recording {
             column,
             reason,
         };
+        // serde_json says where itself; the line is ours and the column goes in front.
         let json_at = |line: usize, e: serde_json::Error, what: &str| {
-            at(line, e.column().max(1), format!("{what}: {e}"))
+            let text = e.to_string();
+            let reason = text.rsplit_once(" at line ").map_or(text.as_str(), |(r, _)| r);
+            at(line, e.column().max(1), format!("{what}: {reason}"))
         };
         let mut lines = text.split_inclusive('\n');
         let Some(first) = lines.next() else {

@@ -8,4 +8,5 @@ mod cli_render;
 mod fleets;
 mod hostile;
 mod lanes;
+mod snapshots;
 mod sweep;

@@ -14,6 +14,7 @@ mod paper_scenes;
 mod payload_chatter;
 mod rapier_plant;
 mod realism;
+mod recording;
 mod snapshots;
 #[cfg(feature = "render")]
 mod render_framing;

@@ -41,10 +41,29 @@ fn drive_until(dir: &Path, text: &str, actions: &str, finish: &str) -> serde_jso
 }
 
 /// As `drive_until`, with more command-line arguments `args` for `omnibot drive`.
-fn drive_with(
+pub(crate) fn drive_with(
     dir: &Path,
     text: &str,
     args: &str,
+    actions: &str,
+    finish: &str,
+) -> serde_json::Value {
+    let scene = dir.join("scene.ron");
+    std::fs::write(&scene, text).unwrap();
+    let command = format!(
+        "drive \"{scene}\" {args} --top --size {w}x{h}",
+        scene = scene.display(),
+        w = SIZE.0,
+        h = SIZE.1
+    );
+    window_session(dir, &command, actions, finish)
+}
+
+/// Runs `omnibot {command}` (a command that opens the window) under Xvfb with `actions` and
+/// `finish` (shell, `$WID` is the window), and returns the state file's JSON.
+pub(crate) fn window_session(
+    dir: &Path,
+    command: &str,
     actions: &str,
     finish: &str,
 ) -> serde_json::Value {
@@ -57,12 +76,10 @@ fn drive_with(
             .success();
         assert!(found, "{tool} is missing: apt-get install -y xvfb xdotool");
     }
-    let scene = dir.join("scene.ron");
-    std::fs::write(&scene, text).unwrap();
     let state = dir.join("state.json");
     let script = format!(
         r#"
-"{bin}" drive "{scene}" {args} --top --size {w}x{h} --state-file "{state}" --screenshot-dir "{shots}" > "{dir}/out.txt" 2> "{dir}/err.txt" &
+"{bin}" {command} --state-file "{state}" --screenshot-dir "{shots}" > "{dir}/out.txt" 2> "{dir}/err.txt" &
 PID=$!
 for i in $(seq 1 150); do
   WID=$(xdotool search --name '^omnibot' 2>/dev/null | head -1)
@@ -77,14 +94,10 @@ xdotool windowfocus --sync "$WID"
 wait $PID
 "#,
         bin = env!("CARGO_BIN_EXE_omnibot"),
-        scene = scene.display(),
-        w = SIZE.0,
-        h = SIZE.1,
         state = state.display(),
         shots = dir.join("shots").display(),
         dir = dir.display(),
         finish = finish,
-        args = args,
     );
     // One X server at a time (two starting together can leave one client without its server),
     // and one more try when the window's process found no server at all.
@@ -201,12 +214,12 @@ fn display_number() -> u32 {
 }
 
 /// The window pixel showing world point (x, y) in the sandbox's first top view.
-fn pixel_of(x: f64, y: f64) -> (i64, i64) {
+pub(crate) fn pixel_of(x: f64, y: f64) -> (i64, i64) {
     pixel_in(SCENE, x, y)
 }
 
 /// The window pixel showing world point (x, y) in the first top view of the scene `text`.
-fn pixel_in(text: &str, x: f64, y: f64) -> (i64, i64) {
+pub(crate) fn pixel_in(text: &str, x: f64, y: f64) -> (i64, i64) {
     let scene = Scene::parse(text, "drive-test").unwrap();
     let snap = Sim::new(&scene, PlantChoice::Scene, Some(24.0 * 3600.0))
         .unwrap()
@@ -223,7 +236,7 @@ fn pixel_in(text: &str, x: f64, y: f64) -> (i64, i64) {
     )
 }
 
-fn pose(state: &serde_json::Value) -> [f64; 3] {
+pub(crate) fn pose(state: &serde_json::Value) -> [f64; 3] {
     let p = &state["robots"][0]["pose"];
     [0, 1, 2].map(|i| p[i].as_f64().unwrap())
 }

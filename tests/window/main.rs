@@ -4,3 +4,4 @@
 mod common;
 
 mod app_xvfb;
+mod recorded;
