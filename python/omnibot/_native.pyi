@@ -112,6 +112,14 @@ class Sim:
         An exception in it stops the run and is raised by ``step``/``run``."""
     def set_voltages(self, name: str, u: Sequence[float]) -> None:
         """Holds wheel voltages ``u`` on robot ``name`` (open loop), within its limit."""
+    def snapshot(self) -> bytes:
+        """Everything that decides the run from here; ``Sim.restore`` goes on from it bit for
+        bit. Raises ``SimError`` for a robot driven by a Python controller."""
+    @staticmethod
+    def restore(data: bytes, record: bool = True) -> Sim:
+        """The run a snapshot holds, from its tick (telemetry kept from there). Bytes of
+        another version, truncated or changed ones raise ``SimError`` with the reason."""
+    def __reduce__(self) -> tuple[Any, tuple[bytes, bool]]: ...
 
 class _EnvConfig:
     def __init__(

@@ -265,8 +265,9 @@ impl ApplicationHandler for App {
 
 /// Opens the window and runs until it is closed; writes the state file if asked.
 pub fn drive(opts: DriveOptions) -> Result<(), AppError> {
-    let session = Session::new(opts)?;
+    // The display first: without one nothing is opened or written.
     let event_loop = EventLoop::new().map_err(|e| AppError::Window(e.to_string()))?;
+    let session = Session::new(opts)?;
     event_loop.set_control_flow(ControlFlow::Poll);
     let mut app = App {
         session,

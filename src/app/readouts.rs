@@ -164,6 +164,13 @@ impl Session {
             "mean_frame_ms": self.clock.frame_ms.iter().sum::<f64>() / self.clock.frame_ms.len().max(1) as f64,
             "real_time_factor": (self.sim.time_s() - self.clock.sim_time_at_start) / wall.max(1e-9),
             "recent_real_time_factor": self.recent_real_time_factor(),
+            "history": {
+                "snapshots": self.history.kept().0,
+                "oldest_t_s": self.history.kept().1 as f64 * self.sim.dt_s(),
+                "bytes": self.history.kept_bytes(),
+                "last_branch_ms": self.records.last_branch_ms,
+            },
+            "recording": self.recording_to(),
             "robots": snap.robots.iter().enumerate().map(|(i, r)| serde_json::json!({
                 "name": r.name,
                 "pose": r.pose,

@@ -32,6 +32,8 @@ pub(super) struct Records {
     pub(super) playback: Option<Playback>,
     /// Recordings started from the window (F9, the panel), to name the next.
     started: usize,
+    /// How long the last branch took (ms): restoring and running on to the instant.
+    pub(super) last_branch_ms: Option<f64>,
 }
 
 /// The session run's length: a recording's, or the window's day.
@@ -83,6 +85,7 @@ impl Records {
                 next: 0,
             }),
             started: 0,
+            last_branch_ms: None,
         })
     }
 }
@@ -236,10 +239,17 @@ impl Session {
             return Ok(());
         };
         self.records.playback = None;
+        let start = Instant::now();
         self.act_on_run(SessionAction::Branch {
             to_step: step,
             entries,
         })?;
+        let ms = start.elapsed().as_secs_f64() * 1e3;
+        self.records.last_branch_ms = Some(ms);
+        eprintln!(
+            "drive: went on from t = {:.2} s ({ms:.1} ms to restore and run on to it)",
+            self.sim.time_s()
+        );
         self.after_branch();
         if self.clock.paused {
             self.clock.paused = false;

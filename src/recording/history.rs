@@ -114,6 +114,11 @@ impl History {
         Ok(())
     }
 
+    /// How many snapshots are kept, and the oldest tick they reach back to.
+    pub fn kept(&self) -> (usize, u64) {
+        (self.kept.len(), self.kept.front().map_or(0, |k| k.step))
+    }
+
     /// The bytes the kept snapshots take.
     pub fn kept_bytes(&self) -> usize {
         self.kept.iter().map(|k| k.snapshot.len()).sum()
