@@ -95,6 +95,9 @@ struct Inner {
     wall_s: f64,
 }
 
+/// What pickling calls to rebuild a Sim, and its arguments (the snapshot, `record`).
+type Reduced<'py> = (Bound<'py, PyAny>, (Bound<'py, PyBytes>, bool));
+
 /// A run of a scene. `plant` is None (the scene's), "analytic" or "rapier".
 #[pyclass(name = "Sim", module = "omnibot")]
 pub struct PySim {
@@ -533,8 +536,8 @@ impl PySim {
     #[staticmethod]
     #[pyo3(signature = (data, record = true))]
     fn restore(data: &[u8], record: bool) -> PyResult<Self> {
-        let snap = SimSnapshot::from_bytes(data.to_vec())
-            .map_err(|e| SimError::new_err(e.to_string()))?;
+        let snap =
+            SimSnapshot::from_bytes(data.to_vec()).map_err(|e| SimError::new_err(e.to_string()))?;
         let sim = Sim::from_snapshot(&snap).map_err(|e| SimError::new_err(e.to_string()))?;
         Ok(Self {
             inner: Mutex::new(Inner {
@@ -552,9 +555,7 @@ impl PySim {
     }
 
     /// Pickling: a Sim travels as its snapshot (to a worker process), the same run on arrival.
-    fn __reduce__<'py>(
-        slf: &Bound<'py, Self>,
-    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>, bool))> {
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Reduced<'py>> {
         let py = slf.py();
         let rebuild = slf.get_type().getattr("restore")?;
         let this = slf.borrow();

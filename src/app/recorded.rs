@@ -80,10 +80,10 @@ impl Records {
         Ok(Records {
             recorder,
             telemetry,
-            playback: opts.playback.clone().map(|recording| Playback {
-                recording,
-                next: 0,
-            }),
+            playback: opts
+                .playback
+                .clone()
+                .map(|recording| Playback { recording, next: 0 }),
             started: 0,
             last_branch_ms: None,
         })
@@ -103,8 +103,7 @@ impl Session {
         if self.records.playback.is_some() && action.acts() {
             return refused(
                 self,
-                "a recording is playing: look back and press B to take over from there"
-                    .to_string(),
+                "a recording is playing: look back and press B to take over from there".to_string(),
             );
         }
         match self.act_on_run(action) {
@@ -127,8 +126,13 @@ impl Session {
         if let Applied::Loaded(_) = &applied
             && let Some(t) = &mut self.records.telemetry
         {
-            t.out
-                .set_names(self.sim.robot_names().into_iter().map(String::from).collect());
+            t.out.set_names(
+                self.sim
+                    .robot_names()
+                    .into_iter()
+                    .map(String::from)
+                    .collect(),
+            );
         }
         Ok(applied)
     }
@@ -217,8 +221,8 @@ impl Session {
                 Applied::Acted => {}
             }
         }
-        let ended = p.next >= p.recording.entries.len()
-            && self.sim.progress().0 >= p.recording.end_step;
+        let ended =
+            p.next >= p.recording.entries.len() && self.sim.progress().0 >= p.recording.end_step;
         if let Some(scene) = loaded {
             self.after_load(scene);
         }

@@ -48,6 +48,8 @@ pub(crate) mod boxed {
     use super::*;
     use serde::{Deserializer, Serializer};
 
+    // serde's `with` hands over a reference to the field, the box itself.
+    #[allow(clippy::borrowed_box)]
     pub(crate) fn serialize<S: Serializer>(
         c: &Box<dyn Controller>,
         s: S,

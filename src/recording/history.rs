@@ -106,9 +106,7 @@ impl History {
             trails,
         });
         // One beyond the span, so that its oldest instant can still be reached.
-        while self.kept.len() > 2
-            && self.kept[1].step + self.span_steps <= step
-        {
+        while self.kept.len() > 2 && self.kept[1].step + self.span_steps <= step {
             self.kept.pop_front();
         }
         Ok(())
@@ -153,8 +151,7 @@ impl History {
         }
         run_to(&mut sim, step)?;
         self.line.truncate(entries);
-        self.kept
-            .retain(|k| k.step <= step && k.entries <= entries);
+        self.kept.retain(|k| k.step <= step && k.entries <= entries);
         Ok(sim)
     }
 }

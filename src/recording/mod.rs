@@ -32,6 +32,8 @@ pub const RECORDING_FORMAT: u32 = 1;
 const MAX_RECORDING_BYTES: u64 = 1 << 31;
 
 /// One thing a session did to its run.
+// A few a tick at most, written out as they come: their size does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum SessionAction {
@@ -258,8 +260,8 @@ impl Recording {
                 "not a recording: {size} bytes, over the {MAX_RECORDING_BYTES} a recording may have"
             )));
         }
-        let bytes =
-            std::fs::read(path).map_err(|e| file_error(format!("cannot read the recording: {e}")))?;
+        let bytes = std::fs::read(path)
+            .map_err(|e| file_error(format!("cannot read the recording: {e}")))?;
         let text = String::from_utf8(bytes)
             .map_err(|e| file_error(format!("not a recording: not UTF-8 text ({e})")))?;
         Self::parse(&text, &shown)
@@ -276,7 +278,9 @@ impl Recording {
         // serde_json says where itself; the line is ours and the column goes in front.
         let json_at = |line: usize, e: serde_json::Error, what: &str| {
             let text = e.to_string();
-            let reason = text.rsplit_once(" at line ").map_or(text.as_str(), |(r, _)| r);
+            let reason = text
+                .rsplit_once(" at line ")
+                .map_or(text.as_str(), |(r, _)| r);
             at(line, e.column().max(1), format!("{what}: {reason}"))
         };
         let mut lines = text.split_inclusive('\n');
@@ -348,7 +352,8 @@ impl Recording {
                 ));
             }
             if line.starts_with("{\"end\"") {
-                let e: End = serde_json::from_str(line).map_err(|e| json_at(n, e, "bad end line"))?;
+                let e: End =
+                    serde_json::from_str(line).map_err(|e| json_at(n, e, "bad end line"))?;
                 end = Some((n, e.end));
                 continue;
             }

@@ -66,8 +66,8 @@ pub fn apply_entry(
         SessionAction::Load { scene } => {
             let scene = Scene::from_json(scene, "the loaded scene")?;
             *sim = Sim::new_unbounded(&scene, plant, Some(duration_s))?;
-            *history = History::new(sim, HISTORY_EVERY_S, HISTORY_SPAN_S)
-                .map_err(BranchError::from)?;
+            *history =
+                History::new(sim, HISTORY_EVERY_S, HISTORY_SPAN_S).map_err(BranchError::from)?;
             Ok(Applied::Loaded(Box::new(scene)))
         }
         SessionAction::Branch { to_step, entries } => {
@@ -89,9 +89,7 @@ pub fn tick(
     history: &mut History,
     record: &mut dyn FnMut(&Row),
 ) -> Result<(), ApplyError> {
-    history
-        .keep_if_due(sim)
-        .map_err(BranchError::from)?;
+    history.keep_if_due(sim).map_err(BranchError::from)?;
     sim.advance(record)?;
     Ok(())
 }

@@ -277,8 +277,9 @@ impl Sim {
         };
         let mut bytes = MAGIC.to_vec();
         bytes.extend(
-            postcard::to_stdvec(&header)
-                .map_err(|e| SnapshotError::Corrupt(format!("the header cannot be written: {e}")))?,
+            postcard::to_stdvec(&header).map_err(|e| {
+                SnapshotError::Corrupt(format!("the header cannot be written: {e}"))
+            })?,
         );
         bytes.extend(body);
         Ok(SimSnapshot { header, bytes })

@@ -15,11 +15,11 @@ mod payload_chatter;
 mod rapier_plant;
 mod realism;
 mod recording;
-mod snapshots;
 #[cfg(feature = "render")]
 mod render_framing;
 #[cfg(feature = "render")]
 mod report_markdown;
 #[cfg(feature = "render")]
 mod screenshots;
+mod snapshots;
 mod teleop;

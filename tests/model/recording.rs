@@ -78,10 +78,7 @@ fn script() -> Vec<(u64, SessionAction)> {
             params: Default::default(),
         },
     ));
-    s.push((
-        1200,
-        SessionAction::RestoreReference { robot: "b".into() },
-    ));
+    s.push((1200, SessionAction::RestoreReference { robot: "b".into() }));
     s
 }
 
@@ -113,9 +110,14 @@ fn a_scripted_session_replays_from_its_recording_bit_for_bit() {
     let mut loaded = false;
     loop {
         while next < script.len() && script[next].0 == sim.progress().0 {
-            let (entry, applied) =
-                replay::apply(&mut sim, &mut history, script[next].1.clone(), plant, length_s)
-                    .unwrap();
+            let (entry, applied) = replay::apply(
+                &mut sim,
+                &mut history,
+                script[next].1.clone(),
+                plant,
+                length_s,
+            )
+            .unwrap();
             recorder.push(&entry).unwrap();
             if matches!(applied, replay::Applied::Loaded(_)) {
                 loaded = true;
@@ -189,11 +191,17 @@ fn recordings_cut_short_changed_foreign_or_not_recordings_are_refused_with_where
     );
     // Cut inside a line.
     let mid = &text[..text.len() - 20];
-    assert!(refusal(mid).contains("the line stops short (no line break): the recording is truncated"), "{}", refusal(mid));
+    assert!(
+        refusal(mid).contains("the line stops short (no line break): the recording is truncated"),
+        "{}",
+        refusal(mid)
+    );
     // A number changed: the checksum says so.
     let changed = text.replacen("\"step\":100", "\"step\":101", 1);
     assert!(
-        refusal(&changed).starts_with("r.jsonl: the recording is corrupt: its end line (line 5) counts 3 entries with CRC-32"),
+        refusal(&changed).starts_with(
+            "r.jsonl: the recording is corrupt: its end line (line 5) counts 3 entries with CRC-32"
+        ),
         "{}",
         refusal(&changed)
     );

@@ -157,7 +157,10 @@ fn truncated_corrupted_and_foreign_snapshots_are_refused_with_the_reason() {
     );
     let cut = refusal(bytes[..n - 10].to_vec());
     assert!(
-        cut.starts_with(&format!("the snapshot is truncated: {} bytes of {n}", n - 10)),
+        cut.starts_with(&format!(
+            "the snapshot is truncated: {} bytes of {n}",
+            n - 10
+        )),
         "{cut}"
     );
     assert!(refusal(bytes[..20].to_vec()).contains("truncated"));
@@ -210,7 +213,10 @@ fn a_snapshot_of_another_scene_or_plant_is_refused_and_the_run_left_as_it_was() 
     assert_eq!(sim.progress().0, 1);
     let mut on_rapier = Sim::new(&scene, PlantChoice::Rapier, None).unwrap();
     let e = on_rapier.restore(&snap).unwrap_err().to_string();
-    assert!(e.ends_with("this run is of scene \"busy\" on the rapier plant"), "{e}");
+    assert!(
+        e.ends_with("this run is of scene \"busy\" on the rapier plant"),
+        "{e}"
+    );
     // The same scene takes it, at its tick.
     let mut same = Sim::new(&scene, PlantChoice::Scene, None).unwrap();
     same.restore(&snap).unwrap();

@@ -151,7 +151,12 @@ pub fn bench_snapshots(json: bool, runs: usize) -> Result<(), Failure> {
         ("rapier/contact", &scene, PlantChoice::Rapier, 10.0),
         ("rapier/contact", &scene, PlantChoice::Rapier, 60.0),
         ("rapier/rollers", &rollers, PlantChoice::Scene, 10.0),
-        ("rapier/contact x8 colliding", &contact8, PlantChoice::Rapier, 10.0),
+        (
+            "rapier/contact x8 colliding",
+            &contact8,
+            PlantChoice::Rapier,
+            10.0,
+        ),
     ];
     let mut stdout = std::io::stdout().lock();
     for (label, scene, plant, at_s) in rows {

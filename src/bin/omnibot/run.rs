@@ -226,7 +226,7 @@ pub fn run_with(
         Some(dir) => Some(OutDir::create(dir, names.clone())?),
         None => None,
     };
-    let mut plots = out.map(|_| RunPlots::of_sim(&sim, &scene));
+    let mut plots = out.map(|_| RunPlots::of_sim(sim, &scene));
     // The renderer comes up before the run, so that a missing adapter fails at once.
     let mut pictures = match out {
         Some(dir) if !pics.no_render => {
@@ -263,7 +263,8 @@ pub fn run_with(
         _ => None,
     };
 
-    let bar = ProgressBar::with_draw_target(Some(runner.progress().1), ProgressDrawTarget::hidden());
+    let bar =
+        ProgressBar::with_draw_target(Some(runner.progress().1), ProgressDrawTarget::hidden());
     bar.set_style(
         ProgressStyle::with_template("{spinner} sim {msg} [{bar:30}] {percent}% eta {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar())

@@ -77,7 +77,9 @@ impl RapierPlant {
 
 /// The stand-in a barrel is written as: a ball of the wheel's radius.
 fn stand_in(shape: &SharedShape) -> SharedShape {
-    let r = shape.as_shape::<Barrel>().map_or(0.01, |b| b.envelope_radius);
+    let r = shape
+        .as_shape::<Barrel>()
+        .map_or(0.01, |b| b.envelope_radius);
     SharedShape::ball(r)
 }
 
