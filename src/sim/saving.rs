@@ -139,7 +139,7 @@ impl SimSnapshot {
         if (body.len() as u64) < header.body_bytes {
             return Err(SnapshotError::Truncated {
                 have: bytes.len() as u64,
-                need: (bytes.len() - body.len()) as u64 + header.body_bytes,
+                need: ((bytes.len() - body.len()) as u64).saturating_add(header.body_bytes),
             });
         }
         if (body.len() as u64) > header.body_bytes {
