@@ -4,4 +4,5 @@
 mod common;
 
 mod app_xvfb;
+mod harness;
 mod recorded;

@@ -3,8 +3,8 @@
 //! back and B to go on from there) replays headless to its telemetry byte for byte, and in the
 //! window to the instant it closed at.
 
-use crate::app_xvfb::{pixel_in, pose, window_session};
 use crate::common::temp_dir;
+use crate::harness::{pixel_in, pose, window_session};
 use std::process::Command;
 
 const SCENE: &str = r#"Scene(
