@@ -168,13 +168,20 @@ fn replay_refuses_files_that_are_not_whole_recordings_of_this_version() {
         &["replay", &changed],
         "the recording is corrupt: its end line (line 3)",
     );
-    let robot = write(
-        "robot.jsonl",
-        whole
-            .replace("\"robot\":null", "\"robot\":\"nobody\"")
-            .as_bytes(),
+    // A whole recording (its checksum right) whose entry the run refuses: the line says so.
+    let nobody = entry.replace("\"robot\":null", "\"robot\":\"nobody\"");
+    let crc = {
+        let mut h = crc32fast::Hasher::new();
+        h.update(header.as_bytes());
+        h.update(nobody.as_bytes());
+        format!("{:08x}", h.finalize())
+    };
+    let end = format!("{{\"end\":{{\"entries\":1,\"step\":50,\"crc32\":\"{crc}\"}}}}\n");
+    let robot = write("robot.jsonl", format!("{header}{nobody}{end}").as_bytes());
+    refused(
+        &["replay", &robot],
+        &format!("{robot}:2:1: cannot replay this entry: no robot named \"nobody\" in the scene"),
     );
-    refused(&["replay", &robot], "the recording is corrupt");
     let scene = write(
         "scene.jsonl",
         whole
