@@ -24,7 +24,7 @@ fn busy_scene(plant: &str) -> Scene {
          reference: Ellipse(radii_m: (0.2, 0.3), omega_rad_s: 0.3, heading: Fixed(1.5707963267948966))),
         (name: "b", start: (x: 0.62, y: 0.0, theta: 0.5),
          controller: Adaptive(estimator: Composite, m_hat0: 17.5, j_hat0: 5.0, k_hat0: 5.0),
-         reference: Goal(pose: (x: 0.9, y: 0.4, theta: 1.0))),
+         reference: Pose(x: 1.4, y: 0.6, theta: 1.0)),
     ],
     events: [
         (at_s: 0.2, robot: Some("a"), action: AddPayload(mass_kg: 8.0)),
@@ -109,6 +109,19 @@ const AT: [u64; 8] = [0, 1, 37, 199, 200, 351, 503, 1000];
 fn analytic_run_restored_at_any_tick_goes_on_bit_for_bit() {
     let scene = busy_scene(
         "Analytic(friction: Coulomb(wheel_n: 5.0, transverse_n: 5.0, smoothing_mps: 0.005))",
+    );
+    // Tick 37 is mid-saturation: robot b, far from its goal, asks more than its supply.
+    let mut sim = Sim::new(&scene, PlantChoice::Analytic, None).unwrap();
+    let mut saturated = Vec::new();
+    sim.advance_by(50, &mut |r| {
+        if r.robot == 1 {
+            saturated.push((r.t_s, r.output.over_limit))
+        }
+    })
+    .unwrap();
+    assert!(
+        saturated.iter().all(|&(t, over)| over || t < 0.01),
+        "{saturated:?}"
     );
     restores_exactly(&scene, PlantChoice::Analytic, &AT);
 }
