@@ -28,6 +28,11 @@ pub(super) struct Playback {
 /// The session's recording, telemetry and playback.
 pub(super) struct Records {
     pub(super) recorder: Option<Recorder>,
+    /// The scene the session started with, and every entry since (branches, loads and pauses
+    /// included): what a recording started mid-session (F9) writes first, so that it replays the
+    /// whole session, as `--telemetry` has it.
+    first_scene: Scene,
+    log: Vec<Entry>,
     pub(super) telemetry: Option<TelemetryFile>,
     pub(super) playback: Option<Playback>,
     /// Recordings started from the window (F9, the panel), to name the next.
@@ -78,13 +83,16 @@ impl Records {
             None => None,
         };
         Ok(Records {
+            // `--record`'s file is the first recording's.
+            started: usize::from(recorder.is_some()),
             recorder,
+            first_scene: scene.clone(),
+            log: Vec::new(),
             telemetry,
             playback: opts
                 .playback
                 .clone()
                 .map(|recording| Playback { recording, next: 0 }),
-            started: 0,
             last_branch_ms: None,
         })
     }
@@ -138,6 +146,7 @@ impl Session {
     }
 
     fn write_entry(&mut self, entry: &Entry) -> Result<(), AppError> {
+        self.records.log.push(entry.clone());
         if let Some(r) = &mut self.records.recorder {
             r.push(entry)?;
         }
@@ -194,6 +203,7 @@ impl Session {
         };
         let mut loaded = None;
         let mut branched = false;
+        let mut played = Vec::new();
         while let Some((line, entry)) = p.recording.entries.get(p.next) {
             if entry.step != self.sim.progress().0 {
                 break;
@@ -220,7 +230,10 @@ impl Session {
                 Applied::Branched => branched = true,
                 Applied::Acted => {}
             }
+            played.push(entry);
         }
+        // Part of this session too: a recording started after taking over holds them.
+        self.records.log.extend(played);
         let ended =
             p.next >= p.recording.entries.len() && self.sim.progress().0 >= p.recording.end_step;
         if let Some(scene) = loaded {
@@ -319,16 +332,17 @@ impl Session {
         self.records.started = self.records.started.max(1);
         let mut r = Recorder::create(
             &path,
-            &self.scene,
+            &self.records.first_scene,
             self.opts.plant,
             session_length_s(&self.opts),
         )?;
-        // What was done since the scene was loaded: the run so far.
-        for e in self.history.line() {
+        // The session so far, from its start.
+        for e in &self.records.log {
             r.push(e)?;
         }
+        r.flush()?;
         self.records.recorder = Some(r);
-        self.notice = Some((format!("recording to {}", path.display()), Instant::now()));
+        eprintln!("drive: recording to {}", path.display());
         Ok(())
     }
 
@@ -345,6 +359,14 @@ impl Session {
             }
             t.out.finish().map_err(|e| write_error(&partial, e))?;
             std::fs::rename(&partial, &t.path).map_err(|e| write_error(&t.path, e))?;
+        }
+        Ok(())
+    }
+
+    /// Writes what the recording holds so far to its `.partial` file (once a frame).
+    pub(super) fn flush_recording(&mut self) -> Result<(), AppError> {
+        if let Some(r) = &mut self.records.recorder {
+            r.flush()?;
         }
         Ok(())
     }

@@ -270,9 +270,11 @@ impl Session {
             .min(0.25);
         self.clock.last_frame = Some(now);
         if self.clock.paused {
-            return self.steer();
+            self.steer()?;
+        } else {
+            self.advance_by(real_dt * SPEEDS[self.clock.speed_index])?;
         }
-        self.advance_by(real_dt * SPEEDS[self.clock.speed_index])
+        self.flush_recording()
     }
 
     /// Advances the simulation by `span_s` of simulated time (what a frame of real time is worth

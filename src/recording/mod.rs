@@ -262,6 +262,11 @@ impl Recording {
         }
         let bytes = std::fs::read(path)
             .map_err(|e| file_error(format!("cannot read the recording: {e}")))?;
+        if bytes.starts_with(b"omnibot snapshot\n") {
+            return Err(file_error(format!(
+                "this is a snapshot, not a recording: `omnibot run SCENE --restore {shown}` goes on from it"
+            )));
+        }
         let text = String::from_utf8(bytes)
             .map_err(|e| file_error(format!("not a recording: not UTF-8 text ({e})")))?;
         Self::parse(&text, &shown)

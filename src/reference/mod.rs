@@ -95,7 +95,10 @@ pub enum Reference {
     Teleop(Box<Teleop>),
 }
 
-/// One constant-acceleration stretch of a hand-driven reference, in world coordinates.
+/// One stretch of a hand-driven reference, in world coordinates: each component accelerates at a
+/// constant rate until it reaches the velocity asked, then holds that velocity. A stretch left
+/// alone (no more keys, another robot selected, the run gone back to an instant mid-stretch) ends
+/// at the velocity asked — at rest after a brake — rather than accelerating on.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Teleop {
     /// When the stretch starts (s).
@@ -104,8 +107,12 @@ pub struct Teleop {
     pub z0: Vec3,
     /// The velocity at `t0_s` (m/s, m/s, rad/s).
     pub v0: Vec3,
-    /// The constant acceleration (m/s², m/s², rad/s²).
+    /// The acceleration while it lasts (m/s², m/s², rad/s²).
     pub a: Vec3,
+    /// How long each component accelerates after `t0_s` (s): until it has the velocity asked.
+    pub accel_s: Vec3,
+    /// The velocity each component holds after that: the one asked (m/s, m/s, rad/s).
+    pub v1: Vec3,
 }
 
 impl Teleop {
@@ -116,34 +123,53 @@ impl Teleop {
             z0: z,
             v0: Vec3::zeros(),
             a: Vec3::zeros(),
+            accel_s: Vec3::zeros(),
+            v1: Vec3::zeros(),
         }
     }
 
     /// (Z_r, Ż_r, Z̈_r) at `t_s`; before `t0_s`, the pose and velocity at `t0_s`.
     pub fn sample(&self, t_s: f64) -> RefSample {
         let dt = (t_s - self.t0_s).max(0.0);
-        RefSample {
-            z: self.z0 + self.v0 * dt + self.a * (0.5 * dt * dt),
-            dz: self.v0 + self.a * dt,
-            ddz: self.a,
+        let mut out = RefSample::default();
+        for k in 0..3 {
+            let (v0, a, t_a) = (self.v0[k], self.a[k], self.accel_s[k]);
+            if dt <= t_a {
+                out.z[k] = self.z0[k] + v0 * dt + a * (0.5 * dt * dt);
+                out.dz[k] = v0 + a * dt;
+                out.ddz[k] = a;
+            } else {
+                // Accelerated for t_a, then on at the velocity asked (exactly: a brake ends at
+                // rest, the pose still).
+                let v1 = self.v1[k];
+                out.z[k] = self.z0[k] + v0 * t_a + a * (0.5 * t_a * t_a) + v1 * (dt - t_a);
+                out.dz[k] = v1;
+            }
         }
+        out
     }
 
     /// The next stretch from `t_s`: accelerate towards the commanded world velocity `v_cmd`
-    /// (m/s, m/s, rad/s) at most at `accel` (m/s², m/s², rad/s²), reaching it within `horizon_s`.
+    /// (m/s, m/s, rad/s) at most at `accel` (m/s², m/s², rad/s²), aiming to reach it within
+    /// `horizon_s`, and hold it once reached.
     pub fn steer(&self, t_s: f64, v_cmd: Vec3, accel: Vec3, horizon_s: f64) -> Self {
         let now = self.sample(t_s);
-        let a = (v_cmd - now.dz) / horizon_s.max(1e-3);
+        let gap = v_cmd - now.dz;
+        let a = gap / horizon_s.max(1e-3);
         let a = Vec3::new(
             a.x.clamp(-accel.x, accel.x),
             a.y.clamp(-accel.y, accel.y),
             a.z.clamp(-accel.z, accel.z),
         );
+        let accel_s = gap.zip_map(&a, |g, a| if a == 0.0 { 0.0 } else { (g / a).max(0.0) });
+        let v1 = Vec3::from_fn(|k, _| if a[k] == 0.0 { now.dz[k] } else { v_cmd[k] });
         Self {
             t0_s: t_s,
             z0: now.z,
             v0: now.dz,
             a,
+            accel_s,
+            v1,
         }
     }
 }
@@ -255,6 +281,24 @@ fn curve_sample(d: [Vector2<f64>; 4], heading: Heading) -> RefSample {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_hand_driven_stretch_left_alone_holds_the_velocity_asked_and_a_brake_ends_at_rest() {
+        let accel = Vec3::new(0.5, 0.5, 1.5);
+        let go = Teleop::hold(0.0, Vec3::zeros()).steer(0.0, Vec3::new(0.3, 0.0, 0.8), accel, 0.3);
+        // 0.6 s to 0.3 m/s at 0.5 m/s², 0.53 s to 0.8 rad/s at 1.5 rad/s²; then on at those.
+        let later = go.sample(5.0);
+        assert!(
+            (later.dz - Vec3::new(0.3, 0.0, 0.8)).norm() < 1e-12,
+            "{later:?}"
+        );
+        assert_eq!(later.ddz, Vec3::zeros());
+        assert!((later.z.x - (0.3 * 5.0 - 0.5 * 0.3 * 0.6)).abs() < 1e-12);
+        let brake = go.steer(5.0, Vec3::zeros(), accel, 0.01);
+        let (a, b) = (brake.sample(20.0), brake.sample(60.0));
+        assert!(a.dz.norm() < 1e-12 && a.z == b.z, "{a:?} {b:?}");
+        assert_derivatives_consistent(&Reference::Teleop(Box::new(go)), 0.01, 1.0);
+    }
 
     /// Central differences of the pose and velocity must match the analytic derivatives.
     fn assert_derivatives_consistent(r: &Reference, t0: f64, t1: f64) {

@@ -5,8 +5,8 @@
 //! A run restored from it goes on bit for bit as the run it was taken from.
 //!
 //! On disk: a line `omnibot snapshot`, then a header (format, the omnibot version, scene, plant,
-//! tick, and the length and CRC-32 of the body) and the body (the scene's JSON and the run), both
-//! in postcard, serde's compact binary form, which keeps every float to the bit. A snapshot is read
+//! tick, the body's length) and the body (the scene's JSON and the run), both in postcard, serde's
+//! compact binary form, which keeps every float to the bit, and a CRC-32 of all of it. A snapshot is read
 //! back only by the version and format that wrote it; anything else, a truncated or corrupted file,
 //! or a snapshot of another scene restored onto a run is refused with the reason.
 
@@ -94,8 +94,10 @@ struct Header {
     step: u64,
     time_s: f64,
     body_bytes: u64,
-    body_crc32: u32,
 }
+
+/// The CRC-32 that ends a snapshot, of every byte before it (little-endian).
+const CRC_BYTES: usize = 4;
 
 /// A run at one tick, as bytes: from [`Sim::snapshot`], for [`Sim::from_snapshot`] and
 /// [`Sim::restore`]. Read from bytes only through [`SimSnapshot::from_bytes`], which checks it.
@@ -135,24 +137,27 @@ impl SimSnapshot {
         if format != SNAPSHOT_FORMAT || version != env!("CARGO_PKG_VERSION") {
             return Err(SnapshotError::OtherVersion { version, format });
         }
-        let (header, body) = postcard::take_from_bytes::<Header>(rest).map_err(header_error)?;
-        if (body.len() as u64) < header.body_bytes {
+        let (header, rest) = postcard::take_from_bytes::<Header>(rest).map_err(header_error)?;
+        // The body and the checksum after it.
+        let want = header.body_bytes.saturating_add(CRC_BYTES as u64);
+        if (rest.len() as u64) < want {
             return Err(SnapshotError::Truncated {
                 have: bytes.len() as u64,
-                need: ((bytes.len() - body.len()) as u64).saturating_add(header.body_bytes),
+                need: ((bytes.len() - rest.len()) as u64).saturating_add(want),
             });
         }
-        if (body.len() as u64) > header.body_bytes {
+        if (rest.len() as u64) > want {
             return Err(SnapshotError::Corrupt(format!(
                 "{} bytes follow its end",
-                body.len() as u64 - header.body_bytes
+                rest.len() as u64 - want
             )));
         }
-        let crc = crc32fast::hash(body);
-        if crc != header.body_crc32 {
+        let (signed, sum) = bytes.split_at(bytes.len() - CRC_BYTES);
+        let written = u32::from_le_bytes([sum[0], sum[1], sum[2], sum[3]]);
+        let crc = crc32fast::hash(signed);
+        if crc != written {
             return Err(SnapshotError::Corrupt(format!(
-                "its checksum is {crc:08x}, not the {:08x} written: bytes were changed",
-                header.body_crc32
+                "its checksum is {crc:08x}, not the {written:08x} written: bytes were changed"
             )));
         }
         Ok(SimSnapshot { header, bytes })
@@ -217,7 +222,8 @@ impl SimSnapshot {
 
     /// The body: the scene's JSON and the run.
     fn body(&self) -> Result<(String, Sim), SnapshotError> {
-        let body = &self.bytes[self.bytes.len() - self.header.body_bytes as usize..];
+        let end = self.bytes.len() - CRC_BYTES;
+        let body = &self.bytes[end - self.header.body_bytes as usize..end];
         let (body, rest): (Body, _) = postcard::take_from_bytes(body)
             .map_err(|e| SnapshotError::Corrupt(format!("its body does not decode: {e}")))?;
         if !rest.is_empty() {
@@ -273,7 +279,6 @@ impl Sim {
             step: self.clock.step,
             time_s: self.time_s(),
             body_bytes: body.len() as u64,
-            body_crc32: crc32fast::hash(&body),
         };
         let mut bytes = MAGIC.to_vec();
         bytes.extend(
@@ -282,6 +287,8 @@ impl Sim {
             })?,
         );
         bytes.extend(body);
+        let crc = crc32fast::hash(&bytes);
+        bytes.extend(crc.to_le_bytes());
         Ok(SimSnapshot { header, bytes })
     }
 

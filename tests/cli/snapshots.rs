@@ -118,7 +118,7 @@ fn a_run_restored_from_its_snapshot_writes_the_rest_of_its_telemetry_byte_for_by
             "--snapshot",
             &s(&dir.join("x.snap")),
         ],
-        "--snapshot-at 99 s is outside the run (0 s to 60 s)",
+        "--snapshot-at 99 s must be within the run: from 0 s to before its end at 60 s",
     );
 }
 

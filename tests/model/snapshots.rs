@@ -184,6 +184,11 @@ fn truncated_corrupted_and_foreign_snapshots_are_refused_with_the_reason() {
         e.starts_with("the snapshot is corrupt: its checksum is"),
         "{e}"
     );
+    // The header is under the checksum too: a changed scene name is not taken at its word.
+    let mut renamed = bytes.clone();
+    renamed[b"omnibot snapshot\n".len() + 9] ^= 1;
+    let e = refusal(renamed);
+    assert!(e.starts_with("the snapshot is corrupt"), "{e}");
     let mut longer = bytes.clone();
     longer.extend_from_slice(b"tail");
     assert_eq!(

@@ -101,7 +101,11 @@ fn a_recorded_window_session_replays_to_the_same_telemetry_and_branches_as_it_di
     std::fs::create_dir_all(&play).unwrap();
     let command = format!("replay \"{}\" --window --size 800x450", rec.display());
     let t_end = state["t_s"].as_f64().unwrap();
-    let wait = format!("sleep {:.0}", t_end + 4.0);
+    // At 8× (the physics is the same at any speed): under load the window keeps up with less.
+    let wait = format!(
+        "xdotool key --delay 80 plus plus plus\nsleep {:.0}",
+        t_end / 2.0 + 5.0
+    );
     let played = window_session(&play, &command, &wait, "xdotool key Escape");
     assert_eq!(played["t_s"], state["t_s"], "{played}");
     assert_eq!(pose(&played), pose(&state));

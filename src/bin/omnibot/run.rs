@@ -192,7 +192,7 @@ pub fn run(a: &crate::args::Run) -> Result<(), Failure> {
             let (now, total) = sim.progress();
             if step >= total || step < now {
                 return Err(bad_input(anyhow::anyhow!(
-                    "--snapshot-at {t} s is outside the run ({} s to {} s)",
+                    "--snapshot-at {t} s must be within the run: from {} s to before its end at {} s",
                     now as f64 * scene.dt_s,
                     sim.duration_s()
                 )));
