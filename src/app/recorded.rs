@@ -304,7 +304,23 @@ impl Session {
         self.input.waypoints.clear();
         self.input.spring = None;
         self.input.keys.clear();
-        self.hand_driven = false;
+        // Driven by hand at that instant: the keys are up now, so its reference brakes.
+        let robot = self.robot.clone();
+        self.hand_driven = self
+            .history
+            .line()
+            .iter()
+            .rev()
+            .find_map(|e| match &e.action {
+                SessionAction::Steer { robot: r, .. } if *r == robot => Some(true),
+                SessionAction::RestoreReference { robot: r } if *r == robot => Some(false),
+                SessionAction::Schedule {
+                    robot: Some(r),
+                    action: ActionSpec::NewGoal { .. } | ActionSpec::NewPath { .. },
+                } if *r == robot => Some(false),
+                _ => None,
+            })
+            .unwrap_or(false);
         self.last_goal = None;
         self.clock.accumulator_s = 0.0;
         self.panel.keep_up_to(self.sim.time_s());
@@ -330,19 +346,34 @@ impl Session {
             }
         };
         self.records.started = self.records.started.max(1);
-        let mut r = Recorder::create(
-            &path,
-            &self.records.first_scene,
-            self.opts.plant,
-            session_length_s(&self.opts),
-        )?;
-        // The session so far, from its start.
-        for e in &self.records.log {
-            r.push(e)?;
+        let start = |records: &Records| -> Result<Recorder, AppError> {
+            if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(|e| write_error(dir, e))?;
+            }
+            let mut r = Recorder::create(
+                &path,
+                &records.first_scene,
+                self.opts.plant,
+                session_length_s(&self.opts),
+            )?;
+            // The session so far, from its start.
+            for e in &records.log {
+                r.push(e)?;
+            }
+            r.flush()?;
+            Ok(r)
+        };
+        match start(&self.records) {
+            Ok(r) => {
+                self.records.recorder = Some(r);
+                eprintln!("drive: recording to {}", path.display());
+            }
+            // The session goes on unrecorded; the panel says why.
+            Err(e) => {
+                eprintln!("drive: cannot record: {e}");
+                self.notice = Some((format!("cannot record: {e}"), Instant::now()));
+            }
         }
-        r.flush()?;
-        self.records.recorder = Some(r);
-        eprintln!("drive: recording to {}", path.display());
         Ok(())
     }
 

@@ -224,6 +224,18 @@ impl Session {
     /// Makes `name` the robot clicks, keys and the panel act on.
     pub(super) fn select(&mut self, name: String) {
         if name != self.robot {
+            // A robot driven by hand stops where it was left (its reference brakes to rest).
+            if self.hand_driven {
+                let brake = SessionAction::Steer {
+                    robot: self.robot.clone(),
+                    v_cmd: [0.0; 3],
+                    accel: DRIVE_ACCEL,
+                    horizon_s: STEER_PERIOD_S,
+                };
+                if let Err(e) = self.act_on(brake) {
+                    self.notice = Some((e.to_string(), Instant::now()));
+                }
+            }
             self.robot = name;
             // Its own history, kept all along, shows at once.
             let selected = self.selected();

@@ -44,7 +44,8 @@ fn a_recorded_window_session_replays_to_the_same_telemetry_and_branches_as_it_di
          xdotool key b\nsleep 0.8\n\
          xdotool key Tab\nsleep 0.5\n\
          xdotool mousemove --window \"$WID\" {ax} {ay}\nxdotool keydown ctrl mousedown 1\nsleep 0.2\n\
-         xdotool mousemove --window \"$WID\" {sx} {sy}\nsleep 0.8\nxdotool mouseup 1 keyup ctrl\nsleep 0.5"
+         xdotool mousemove --window \"$WID\" {sx} {sy}\nsleep 0.8\nxdotool mouseup 1 keyup ctrl\nsleep 0.5\n\
+         xdotool key F9\nsleep 0.3\nxdotool key F9\nsleep 0.5"
     );
     let command = format!(
         "drive \"{}\" --top --size 800x450 --record \"{}\" --telemetry \"{}\"",
@@ -84,7 +85,7 @@ fn a_recorded_window_session_replays_to_the_same_telemetry_and_branches_as_it_di
         "went back {:.3} s",
         jump[0] - jump[1]
     );
-    // Headless: the same telemetry, byte for byte.
+    // Headless: the same telemetry, byte for byte, as far as the recording goes.
     let out = dir.join("replayed");
     let r = Command::new(env!("CARGO_BIN_EXE_omnibot"))
         .args(["replay", rec.to_str().unwrap(), "--no-render", "--out"])
@@ -92,14 +93,29 @@ fn a_recorded_window_session_replays_to_the_same_telemetry_and_branches_as_it_di
         .output()
         .unwrap();
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    // `--record`'s recording ends where F9 stopped it (0.8 s before the close).
     let replayed = std::fs::read_to_string(out.join("telemetry.csv")).unwrap();
-    assert_eq!(replayed.lines().count(), live_text.lines().count());
-    assert!(replayed == live_text, "replayed telemetry differs");
+    assert!(replayed.lines().count() + 400 > live_text.lines().count());
+    assert!(
+        live_text.starts_with(&replayed),
+        "replayed telemetry differs"
+    );
+    // F9 stopped `--record`'s recording there; F9 again started a second one, which holds the
+    // whole session from its start (the branch too) and replays to all of its telemetry.
+    let second = dir.join("shots").join("omnibot-session-2.jsonl");
+    let out2 = dir.join("replayed-2");
+    let r = Command::new(env!("CARGO_BIN_EXE_omnibot"))
+        .args(["replay", second.to_str().unwrap(), "--no-render", "--out"])
+        .arg(&out2)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(std::fs::read_to_string(out2.join("telemetry.csv")).unwrap() == live_text);
     // In the window: played to the tick the session closed at, it stops there, the robots where
     // they were.
     let play = dir.join("play");
     std::fs::create_dir_all(&play).unwrap();
-    let command = format!("replay \"{}\" --window --size 800x450", rec.display());
+    let command = format!("replay \"{}\" --window --size 800x450", second.display());
     let t_end = state["t_s"].as_f64().unwrap();
     // At 8× (the physics is the same at any speed): under load the window keeps up with less.
     let wait = format!(
