@@ -10,7 +10,7 @@ physics, driven from Python:
 * ``gymnasium.make("omnibot/Kiwi-v0")`` and ``gymnasium.make_vec(..., vectorization_mode=
   "vector_entry_point")``: a learning environment whose vector form steps in Rust on all cores;
 * ``sweep(scene, params, executor=None)``: parameter sweeps, on any ``concurrent.futures``
-  executor (Dask, Ray, a process pool) or on all local cores.
+  executor (Dask, Ray through ``RayExecutor``, a process pool) or on all local cores.
 """
 
 import os as _os
@@ -32,6 +32,7 @@ from ._native import (  # noqa: F401, E402
     SimError,
     __version__,
 )
+from ._ray import RayExecutor  # noqa: F401, E402
 from ._sweep import SweepError, sweep  # noqa: F401
 from .env import EnvOptions, KiwiEnv, KiwiVectorEnv, register_envs  # noqa: F401
 
@@ -43,6 +44,7 @@ __all__ = [
     "KiwiVectorEnv",
     "OBS_DIM",
     "PD",
+    "RayExecutor",
     "Scene",
     "SceneError",
     "Sim",

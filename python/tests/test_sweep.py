@@ -79,3 +79,48 @@ def test_bad_sweeps_are_clear_errors():
     with pytest.raises(omnibot.SweepError, match="run 0 \\(mass=-5.0"):
         omnibot.sweep(base(), {"mass": [-5.0]})
     assert omnibot.sweep(base(), {"mass": [-5.0, 40.0]}, errors="none")[0] is None
+
+
+@pytest.fixture(scope="session")
+def ray_cluster():
+    """One local Ray cluster on 127.0.0.1 for the test session."""
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, _node_ip_address="127.0.0.1",
+             log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+def test_on_a_ray_cluster(ray_cluster):
+    import os
+
+    local = omnibot.sweep(base(), PARAMS, runs_per_point=2, seed=4)
+    executor = omnibot.RayExecutor()
+    remote = omnibot.sweep(base(), PARAMS, executor=executor, runs_per_point=2, seed=4)
+    assert remote == local
+    assert len(local) == 12
+    # The runs ran in Ray's worker processes, not here.
+    pid = ray_cluster.remote(lambda: os.getpid())
+    assert ray_cluster.get(pid.remote()) != os.getpid()
+
+
+def test_what_a_sweep_sends_to_its_workers_is_plain_data():
+    sent = []
+
+    class Recording(ThreadPoolExecutor):
+        def submit(self, fn, /, *args, **kwargs):
+            sent.append((fn, args, kwargs))
+            return super().submit(fn, *args, **kwargs)
+
+    with Recording(2) as pool:
+        omnibot.sweep(base(), PARAMS, executor=pool)
+
+    def plain(v):
+        if isinstance(v, (list, tuple)):
+            return all(plain(x) for x in v)
+        return v is None or isinstance(v, (str, int, float, bool))
+
+    assert len(sent) == 6
+    for fn, args, kwargs in sent:
+        assert fn.__module__ == "omnibot._sweep" and fn.__name__ == "run_task"
+        assert plain(args) and not kwargs, args
