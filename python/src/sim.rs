@@ -105,6 +105,23 @@ pub struct PySim {
 }
 
 impl PySim {
+    /// A Sim around `sim`, keeping telemetry when `record`.
+    fn of(sim: Sim, record: bool) -> Self {
+        Self {
+            inner: Mutex::new(Inner {
+                sim,
+                record,
+                rows: Vec::new(),
+                errors: Default::default(),
+                python_controllers: false,
+                held: HashMap::new(),
+                stopped: None,
+                renderer: None,
+                wall_s: 0.0,
+            }),
+        }
+    }
+
     fn lock(&self) -> PyResult<std::sync::MutexGuard<'_, Inner>> {
         self.inner.try_lock().map_err(|_| {
             PyRuntimeError::new_err("this Sim is busy in another thread (or its lock was poisoned)")
@@ -248,19 +265,7 @@ impl PySim {
                 "the run would keep {rows:.3e} telemetry rows in memory (at most {MAX_ROWS:.0e}, about 1.2 GB): lower record_rate_hz or duration_s, or make the Sim with record=False"
             )));
         }
-        Ok(Self {
-            inner: Mutex::new(Inner {
-                sim,
-                record,
-                rows: Vec::new(),
-                errors: Default::default(),
-                python_controllers: false,
-                held: HashMap::new(),
-                stopped: None,
-                renderer: None,
-                wall_s: 0.0,
-            }),
-        })
+        Ok(Self::of(sim, record))
     }
 
     /// Simulated time now (s).
@@ -539,19 +544,7 @@ impl PySim {
         let snap =
             SimSnapshot::from_bytes(data.to_vec()).map_err(|e| SimError::new_err(e.to_string()))?;
         let sim = Sim::from_snapshot(&snap).map_err(|e| SimError::new_err(e.to_string()))?;
-        Ok(Self {
-            inner: Mutex::new(Inner {
-                sim,
-                record,
-                rows: Vec::new(),
-                errors: Default::default(),
-                python_controllers: false,
-                held: HashMap::new(),
-                stopped: None,
-                renderer: None,
-                wall_s: 0.0,
-            }),
-        })
+        Ok(Self::of(sim, record))
     }
 
     /// Pickling: a Sim travels as its snapshot (to a worker process), the same run on arrival.

@@ -201,41 +201,21 @@ impl Session {
         let Some(p) = &mut self.records.playback else {
             return Ok(false);
         };
+        let done = p
+            .recording
+            .apply_due(&mut p.next, &mut self.sim, &mut self.history)?;
+        let ended = p.recording.ends_at(p.next, &self.sim);
         let mut loaded = None;
         let mut branched = false;
-        let mut played = Vec::new();
-        while let Some((line, entry)) = p.recording.entries.get(p.next) {
-            if entry.step != self.sim.progress().0 {
-                break;
-            }
-            let (line, entry) = (*line, entry.clone());
-            p.next += 1;
-            let applied = replay::apply_entry(
-                &mut self.sim,
-                &mut self.history,
-                &entry,
-                self.opts.plant,
-                p.recording.header.duration_s,
-            )
-            .map_err(|e| {
-                AppError::Recording(crate::recording::RecordingError::Line {
-                    path: p.recording.path.clone(),
-                    line,
-                    column: 1,
-                    reason: format!("cannot replay this entry: {e}"),
-                })
-            })?;
+        for (entry, applied) in done {
             match applied {
                 Applied::Loaded(scene) => loaded = Some(*scene),
                 Applied::Branched => branched = true,
                 Applied::Acted => {}
             }
-            played.push(entry);
+            // Part of this session too: a recording started after taking over holds them.
+            self.records.log.push(entry);
         }
-        // Part of this session too: a recording started after taking over holds them.
-        self.records.log.extend(played);
-        let ended =
-            p.next >= p.recording.entries.len() && self.sim.progress().0 >= p.recording.end_step;
         if let Some(scene) = loaded {
             self.after_load(scene);
         }

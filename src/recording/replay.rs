@@ -94,6 +94,41 @@ pub fn tick(
     Ok(())
 }
 
+impl Recording {
+    /// Applies the entries due at the run's tick, from entry `*next` on (advancing it), as the
+    /// session applied them: headless replays and the window's playback alike. Returns each entry
+    /// applied with what it did.
+    pub fn apply_due(
+        &self,
+        next: &mut usize,
+        sim: &mut Sim,
+        history: &mut History,
+    ) -> Result<Vec<(Entry, Applied)>, RecordingError> {
+        let mut done = Vec::new();
+        while let Some((line, entry)) = self.entries.get(*next) {
+            if entry.step != sim.progress().0 {
+                break;
+            }
+            let applied = apply_entry(sim, history, entry, self.plant, self.header.duration_s)
+                .map_err(|e| RecordingError::Line {
+                    path: self.path.clone(),
+                    line: *line,
+                    column: 1,
+                    reason: format!("cannot replay this entry: {e}"),
+                })?;
+            done.push((entry.clone(), applied));
+            *next += 1;
+        }
+        Ok(done)
+    }
+
+    /// Whether the session ended here: every entry from `next` on applied, and the run at the
+    /// tick the session closed at.
+    pub fn ends_at(&self, next: usize, sim: &Sim) -> bool {
+        next >= self.entries.len() && sim.progress().0 >= self.end_step
+    }
+}
+
 /// A recording played back headless: the session's run, tick by tick, with its entries applied
 /// where they were.
 pub struct Replay {
@@ -143,37 +178,17 @@ impl Replay {
 
     /// Whether every entry is applied and the run is at the tick the session closed at.
     pub fn is_done(&self) -> bool {
-        self.next >= self.recording.entries.len()
-            && (self.sim.progress().0 >= self.recording.end_step || self.sim.is_done())
+        self.recording.ends_at(self.next, &self.sim)
+            || (self.next >= self.recording.entries.len() && self.sim.is_done())
     }
 
     /// Applies the entries due now, then, unless the session ended here, one tick. Returns what
     /// the entries did.
     pub fn tick(&mut self, record: &mut dyn FnMut(&Row)) -> Result<Vec<Applied>, RecordingError> {
-        let mut done = Vec::new();
-        while let Some((line, entry)) = self.recording.entries.get(self.next) {
-            if entry.step != self.sim.progress().0 {
-                break;
-            }
-            let applied = apply_entry(
-                &mut self.sim,
-                &mut self.history,
-                entry,
-                self.recording.plant,
-                self.recording.header.duration_s,
-            )
-            .map_err(|e| RecordingError::Line {
-                path: self.recording.path.clone(),
-                line: *line,
-                column: 1,
-                reason: format!("cannot replay this entry: {e}"),
-            })?;
-            done.push(applied);
-            self.next += 1;
-        }
-        let ends_here = self.next >= self.recording.entries.len()
-            && self.sim.progress().0 >= self.recording.end_step;
-        if !ends_here && !self.sim.is_done() {
+        let done = self
+            .recording
+            .apply_due(&mut self.next, &mut self.sim, &mut self.history)?;
+        if !self.recording.ends_at(self.next, &self.sim) && !self.sim.is_done() {
             let at = self.recording.entries.get(self.next).map_or(
                 self.recording.entries.last().map_or(1, |(n, _)| *n),
                 |(n, _)| *n,
@@ -185,7 +200,7 @@ impl Replay {
                 reason: format!("the run failed before this entry: {e}"),
             })?;
         }
-        Ok(done)
+        Ok(done.into_iter().map(|(_, applied)| applied).collect())
     }
 
     /// Plays the whole recording, handing every row to `record`.
