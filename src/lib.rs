@@ -10,7 +10,8 @@
 //! - [`scene`]: RON scene files and their validation;
 //! - [`sim`]: the fixed-step loop tying them together, its robots in lanes on every core;
 //! - [`agree`]: the plants side by side, open loop (`omnibot agree`);
-//! - [`metrics`], [`telemetry`]: what a run reports;
+//! - [`metrics`], [`telemetry`]: what a run reports; `mcap_log` (feature `mcap`): a run as an MCAP
+//!   log of Foxglove's messages, for Foxglove and the Rerun viewer;
 //! - `app` (feature `app`): `omnibot drive`, the interactive window;
 //! - [`env`](mod@env): learning environments (episodes, observations, rewards; vectorised on every core);
 //! - [`bench`](mod@bench): the speed benchmark behind `omnibot bench`;
@@ -29,6 +30,8 @@ pub mod control;
 pub mod env;
 pub mod fastmath;
 pub mod files;
+#[cfg(feature = "mcap")]
+pub mod mcap_log;
 pub mod metrics;
 pub mod plant;
 pub mod plots;

@@ -5,6 +5,20 @@
 use crate::control::Estimates;
 use crate::plant::{Obstacle, PayloadBox, RollerLayout, Zone};
 
+/// One colour per robot, in scene order (Tableau 10), sRGB: the renderer's and the logs'.
+pub const ROBOT_RGB: [[u8; 3]; 10] = [
+    [31, 119, 180],
+    [214, 39, 40],
+    [44, 160, 44],
+    [255, 127, 14],
+    [148, 103, 189],
+    [140, 86, 75],
+    [227, 119, 194],
+    [127, 127, 127],
+    [188, 189, 34],
+    [23, 190, 207],
+];
+
 /// The whole scene at one instant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Snapshot {

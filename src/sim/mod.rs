@@ -207,6 +207,12 @@ impl Sim {
         (self.clock.step, self.clock.total_steps)
     }
 
+    /// Ticks before the next one that records telemetry (0: the next tick records). Observers
+    /// that want the scene at each telemetry instant step this many ticks, look, then one.
+    pub fn steps_until_record(&self) -> u64 {
+        self.clock.until_record
+    }
+
     /// Whether every step of the run is done.
     pub fn is_done(&self) -> bool {
         self.clock.step >= self.clock.total_steps

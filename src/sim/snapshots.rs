@@ -52,16 +52,22 @@ impl Sim {
     /// A plain-data picture of the scene now, for renderers (the state that decides the run is
     /// [`Sim::snapshot`]).
     pub fn view(&self) -> Snapshot {
-        self.snapshot_of(true)
+        self.snapshot_of(true, true)
     }
 
     /// A view without trails and reference paths: what an instant is, cheap enough to keep
     /// many of (the sandbox's timeline).
     pub fn view_light(&self) -> Snapshot {
-        self.snapshot_of(false)
+        self.snapshot_of(false, false)
     }
 
-    fn snapshot_of(&self, paths: bool) -> Snapshot {
+    /// A view with the reference paths but without trails: cheap at every telemetry tick however
+    /// long the run (observers that keep their own trails from the rows).
+    pub fn view_without_trails(&self) -> Snapshot {
+        self.snapshot_of(false, true)
+    }
+
+    fn snapshot_of(&self, trails: bool, paths: bool) -> Snapshot {
         let duration_s = self.clock.total_steps as f64 * self.clock.dt_s;
         // The reference 90 s either side of now (the whole run for runs up to 90 s), so
         // that long interactive sessions keep a fine path near the robot.
@@ -85,7 +91,7 @@ impl Sim {
                     (&robot.drive, &robot.tracking, &robot.sensed, &robot.log);
                 let params = &robot.params;
                 let (state, measured) = (sensed.state, sensed.measured);
-                let differs = paths && log.measured_trail != log.trail;
+                let differs = trails && log.measured_trail != log.trail;
                 RobotSnapshot {
                     name: robot.name.clone(),
                     pose: state.pose.into(),
@@ -98,7 +104,11 @@ impl Sim {
                     roller_layout: shows.roller_layout,
                     reference_pose: sensed.reference.z.into(),
                     goal: tracking.goal.map(Into::into),
-                    trail: if paths { log.trail.clone() } else { Vec::new() },
+                    trail: if trails {
+                        log.trail.clone()
+                    } else {
+                        Vec::new()
+                    },
                     measured_trail: if differs {
                         log.measured_trail.clone()
                     } else {
@@ -225,6 +235,11 @@ impl Sim {
             control_rate_hz: self.clock.control_rate_hz,
             robots,
         }
+    }
+
+    /// The scene's name.
+    pub fn scene_name(&self) -> &str {
+        &self.scene_name
     }
 
     /// The plant's name ("analytic", "rapier").

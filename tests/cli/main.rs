@@ -8,5 +8,7 @@ mod cli_render;
 mod fleets;
 mod hostile;
 mod lanes;
+#[cfg(feature = "mcap")]
+mod mcap;
 mod snapshots;
 mod sweep;

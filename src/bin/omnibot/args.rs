@@ -37,6 +37,10 @@ pub struct Run {
     /// the start: the rest of the run, bit for bit as the run it was taken from.
     #[arg(long, value_name = "FILE", conflicts_with = "duration")]
     pub restore: Option<PathBuf>,
+    /// Also write the run as an MCAP log of Foxglove's messages (transforms, the scene, paths,
+    /// each robot's telemetry at the record rate), for Foxglove and the Rerun viewer.
+    #[arg(long, value_name = "FILE")]
+    pub mcap: Option<PathBuf>,
     #[command(flatten)]
     pub pictures: PictureArgs,
 }
@@ -189,6 +193,9 @@ pub struct Replay {
     /// Print the figures as JSON.
     #[arg(long, conflicts_with = "window")]
     pub json: bool,
+    /// Also write the session as an MCAP log, as `run --mcap` does.
+    #[arg(long, value_name = "FILE", conflicts_with = "window")]
+    pub mcap: Option<PathBuf>,
     #[command(flatten)]
     pub pictures: PictureArgs,
     /// Play it in the window instead (its size --size, its adapter --adapter), with the

@@ -14,6 +14,7 @@ mod args;
 mod bench;
 mod check;
 mod drive;
+mod mcap_out;
 mod paper;
 mod pictures;
 mod render;
@@ -158,6 +159,25 @@ fn new_sim(
     .map_err(sim_failure)
 }
 
+/// Set by Ctrl-C (or SIGTERM) during `run` and `replay`, which then end as after a failure,
+/// their files finished.
+static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Whether the run was asked to stop.
+fn interrupted() -> bool {
+    INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+/// Ctrl-C no longer kills the process at once: the loop sees it and finishes its files. A
+/// second Ctrl-C kills it.
+fn stop_on_interrupt() {
+    let _ = ctrlc::set_handler(|| {
+        if INTERRUPTED.swap(true, std::sync::atomic::Ordering::Relaxed) {
+            std::process::exit(130);
+        }
+    });
+}
+
 fn main() -> ExitCode {
     if std::env::var_os("XDG_RUNTIME_DIR").is_none()
         && std::env::var_os("NODEVICE_SELECT").is_none()
@@ -169,7 +189,10 @@ fn main() -> ExitCode {
     }
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run(a) => run::run(&a),
+        Command::Run(a) => {
+            stop_on_interrupt();
+            run::run(&a)
+        }
         Command::Render(a) => render::render(
             &a.scene,
             &a.out,
@@ -183,7 +206,12 @@ fn main() -> ExitCode {
         Command::Check(a) => check::check(&a.scene, a.allow_long),
         Command::Agree(a) => agree::agree(&a.scene, a.duration, a.json),
         Command::Drive(a) => drive::drive(a),
-        Command::Replay(a) => replay::replay(a),
+        Command::Replay(a) => {
+            if !a.window {
+                stop_on_interrupt();
+            }
+            replay::replay(a)
+        }
         Command::Sweep(a) => sweep::sweep(
             &a.scene,
             &a.params,

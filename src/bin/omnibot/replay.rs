@@ -95,6 +95,7 @@ pub fn replay(args: Args) -> Result<(), Failure> {
         &mut played,
         scene,
         args.out.as_deref(),
+        args.mcap.as_deref(),
         args.json,
         &args.pictures,
     )

@@ -1,6 +1,7 @@
 //! `omnibot run`: simulate a scene, print each robot's figures, and write its files and pictures.
 
 use crate::args::PictureArgs;
+use crate::mcap_out::McapOut;
 use crate::pictures::{self, FrameSeries, render_failure};
 use crate::{Failure, bad_input, failed, new_sim, sim_failure};
 use anyhow::Context;
@@ -206,21 +207,28 @@ pub fn run(a: &crate::args::Run) -> Result<(), Failure> {
         &mut SceneRun { sim, snapshot },
         scene,
         a.out.as_deref(),
+        a.mcap.as_deref(),
         a.json,
         &a.pictures,
     )
 }
 
-/// Runs `runner` to its end: the figures on stdout, and with `out` the files and pictures.
+/// Runs `runner` to its end: the figures on stdout, with `out` the files and pictures, with
+/// `mcap` the MCAP log. Ctrl-C ends it as a failure does: what was simulated is kept.
 pub fn run_with(
     runner: &mut dyn Runner,
     mut scene: Scene,
     out: Option<&Path>,
+    mcap: Option<&Path>,
     json: bool,
     pics_args: &PictureArgs,
 ) -> Result<(), Failure> {
     let pics = pics_args;
     let sim = runner.sim();
+    let mut log = match mcap {
+        Some(p) => Some(McapOut::create(p, sim)?),
+        None => None,
+    };
     let names: Vec<String> = sim.robot_names().into_iter().map(String::from).collect();
     let mut out_dir = match out {
         Some(dir) => Some(OutDir::create(dir, names.clone())?),
@@ -292,17 +300,6 @@ pub fn run_with(
         if runner.done() {
             break;
         }
-        let mut record = |row: &omnibot::sim::Row| {
-            if let Some(p) = plots.as_mut() {
-                p.record(row);
-            }
-            if let Some(o) = out_dir.as_mut()
-                && write_error.is_none()
-                && let Err(e) = o.telemetry.write(row)
-            {
-                write_error = Some(e);
-            }
-        };
         // Runs that take frames go tick by tick; the rest to the next progress update at once
         // (robots that never meet run on every core then).
         let (done, _) = runner.progress();
@@ -317,9 +314,45 @@ pub fn run_with(
         } else {
             PROGRESS_STEPS - done % PROGRESS_STEPS
         };
-        let advanced = runner.advance(steps, &mut record);
+        let steps = match log.as_mut() {
+            Some(l) => l.before(runner.sim(), steps),
+            None => steps,
+        };
+        let mut record = |row: &omnibot::sim::Row| {
+            if let Some(p) = plots.as_mut() {
+                p.record(row);
+            }
+            if let Some(o) = out_dir.as_mut()
+                && write_error.is_none()
+                && let Err(e) = o.telemetry.write(row)
+            {
+                write_error = Some(e);
+            }
+            if let Some(l) = log.as_mut() {
+                l.rows.push(*row);
+            }
+        };
+        let mut advanced = runner.advance(steps, &mut record);
+        if let Some(l) = log.as_mut() {
+            l.after(runner.sim());
+        }
+        if advanced.is_ok() && crate::interrupted() {
+            advanced = Err(Failure {
+                code: 130,
+                error: anyhow::anyhow!("interrupted at t = {} s", runner.sim().time_s()),
+            });
+        }
         if let Err(mut failure) = advanced {
             bar.finish_and_clear();
+            if let Some(l) = log.take() {
+                // What was simulated, as a whole file.
+                failure.error = match l.finish() {
+                    Ok(wrote) => {
+                        anyhow::anyhow!("{:#} (the MCAP log up to here is {wrote})", failure.error)
+                    }
+                    Err(w) => anyhow::anyhow!("{:#} ({:#})", failure.error, w.error),
+                };
+            }
             if let Some(o) = out_dir {
                 // Keep what was recorded: it shows how the run went wrong.
                 let kept = o.dir.join("telemetry.csv.partial");
@@ -369,6 +402,10 @@ pub fn run_with(
     }
     let sim = runner.sim();
     let summary = sim.summary(start.elapsed().saturating_sub(picture_time).as_secs_f64());
+    let mcap_wrote = match log {
+        Some(l) => Some(l.finish()?),
+        None => None,
+    };
     let mut wrote: Vec<String> = vec!["telemetry.csv".into(), "summary.json".into()];
     if let Some(o) = out_dir {
         let dir = o.dir.clone();
@@ -405,11 +442,15 @@ pub fn run_with(
         outln!("{text}");
     } else {
         print_table(&summary);
-        if let Some(dir) = out {
-            let list: Vec<String> = wrote
+        let mut list: Vec<String> = match out {
+            Some(dir) => wrote
                 .iter()
                 .map(|w| format!("{}/{w}", dir.display()))
-                .collect();
+                .collect(),
+            None => Vec::new(),
+        };
+        list.extend(mcap_wrote);
+        if !list.is_empty() {
             outln!("wrote {}", list.join(", "));
         }
     }

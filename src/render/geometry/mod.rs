@@ -65,19 +65,17 @@ const fn rgb(r: u8, g: u8, b: u8) -> Color {
     [r as f32 / 255.0, g as f32 / 255.0, b as f32 / 255.0, 1.0]
 }
 
-/// One colour per robot, in scene order (Tableau 10).
-pub const ROBOT_COLORS: [Color; 10] = [
-    rgb(31, 119, 180),
-    rgb(214, 39, 40),
-    rgb(44, 160, 44),
-    rgb(255, 127, 14),
-    rgb(148, 103, 189),
-    rgb(140, 86, 75),
-    rgb(227, 119, 194),
-    rgb(127, 127, 127),
-    rgb(188, 189, 34),
-    rgb(23, 190, 207),
-];
+/// One colour per robot, in scene order ([`crate::snapshot::ROBOT_RGB`]).
+pub const ROBOT_COLORS: [Color; 10] = {
+    let mut out = [[0.0; 4]; 10];
+    let mut i = 0;
+    while i < 10 {
+        let [r, g, b] = crate::snapshot::ROBOT_RGB[i];
+        out[i] = rgb(r, g, b);
+        i += 1;
+    }
+    out
+};
 
 /// The clear colour, which is also the ground's.
 pub const BACKGROUND: Color = rgb(232, 232, 226);
