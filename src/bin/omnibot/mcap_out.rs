@@ -1,7 +1,7 @@
 //! `--mcap FILE` of `run` and `replay`: the run's MCAP log, fed at every telemetry tick with the
 //! scene as it was at that instant and the rows recorded then.
 
-use crate::{Failure, failed};
+use crate::Failure;
 use omnibot::sim::{Row, Sim};
 use std::path::Path;
 
@@ -21,7 +21,7 @@ impl McapOut {
             sim.plant_name(),
             sim.scene_json(),
         )
-        .map_err(failed)?;
+        .map_err(crate::failed)?;
         Ok(Self {
             log,
             rows: Vec::new(),
@@ -52,7 +52,7 @@ impl McapOut {
     /// Finishes the file: "wrote FILE (…)".
     pub fn finish(self) -> Result<String, Failure> {
         let path = self.log.path().to_path_buf();
-        let stats = self.log.finish().map_err(failed)?;
+        let stats = self.log.finish().map_err(crate::failed)?;
         Ok(format!(
             "{} ({} messages over {:.1} s, {:.1} kB)",
             path.display(),
