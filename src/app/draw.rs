@@ -19,6 +19,10 @@ pub(super) struct Gfx {
     pub(super) panel_cache: PanelCache,
     /// Frames in a row whose lost surface could not be made anew.
     pub(super) surface_failures: u32,
+    /// Whether the surface's frames can be copied from (the video needs it).
+    pub(super) can_capture: bool,
+    /// The window's video, while one is recorded (V).
+    pub(super) video: Option<super::video::Video>,
 }
 
 /// Frames a lost surface may fail to come back before the session ends with the error.
@@ -73,6 +77,12 @@ impl App {
         if can_copy {
             config.usage |= wgpu::TextureUsages::COPY_DST;
         }
+        // The video copies frames from the surface.
+        let can_capture = caps.usages.contains(wgpu::TextureUsages::COPY_SRC)
+            && super::video::supported(config.format);
+        if can_capture {
+            config.usage |= wgpu::TextureUsages::COPY_SRC;
+        }
         let renderer = Renderer::for_window(&adapter, config.format)?;
         surface.configure(renderer.device(), &config);
         eprintln!(
@@ -111,6 +121,8 @@ impl App {
             marks,
             panel_cache,
             surface_failures: 0,
+            can_capture,
+            video: None,
         });
         Ok(())
     }
@@ -239,6 +251,7 @@ impl App {
         );
         self.session.panel.recording = self.session.recording_to();
         self.session.panel.playing = self.session.playing();
+        self.session.panel.video = self.session.video_status.clone();
         let panel = &mut self.session.panel;
         let mut out = g.panel.ctx.run_ui(raw, |ui| {
             let names: Vec<&str> = SCENES.iter().map(|(n, _)| *n).collect();
@@ -277,7 +290,13 @@ impl App {
             &frame.texture,
             &view,
         );
+        if let Some(v) = g.video.as_mut() {
+            v.frame(device, &mut encoder, &frame.texture);
+        }
         queue.submit(extra.into_iter().chain([encoder.finish()]));
+        if let Some(v) = g.video.as_mut() {
+            v.submitted();
+        }
         // Shift+F12: the whole window, panel included, drawn once more into a texture that can
         // be read back (a window's surface cannot).
         if self.session.window_shots > 0 {
@@ -312,6 +331,13 @@ impl App {
         }
         g.marks.finish(marks_painted);
         g.panel.finish(panel_painted);
+        if requests.toggle_video {
+            self.session.video_toggles += 1;
+        }
+        self.video_frame((w, h));
+        let Some(g) = &mut self.gfx else {
+            return Ok(());
+        };
         g.renderer.queue().present(frame);
         if requests.apply_controller {
             self.session.apply_controller()?;
@@ -359,5 +385,54 @@ impl App {
             g.window.set_title(&self.session.title());
         }
         Ok(())
+    }
+
+    /// The video's part of a frame (its copy is among the frame's commands): starts or stops it
+    /// as asked, stops it when the window changed size, tells of it and of those written.
+    fn video_frame(&mut self, size: (u32, u32)) {
+        let Some(g) = &mut self.gfx else {
+            return;
+        };
+        let session = &mut self.session;
+        let resized = g.video.as_ref().is_some_and(|v| v.size() != size);
+        let toggles = std::mem::take(&mut session.video_toggles);
+        if resized || toggles % 2 == 1 {
+            match g.video.take() {
+                Some(v) => {
+                    session.finishing.push(v.stop(g.renderer.device()));
+                    if resized {
+                        session.notice = Some((
+                            "the window changed size: the video stops here".into(),
+                            Instant::now(),
+                        ));
+                    }
+                }
+                None if toggles % 2 == 1 && !g.can_capture => {
+                    session.notice = Some((
+                        format!(
+                            "cannot record video: this window's frames ({:?}) cannot be copied",
+                            g.config.format
+                        ),
+                        Instant::now(),
+                    ));
+                }
+                None if toggles % 2 == 1 => {
+                    let started = session.shot_path_as("video", "gif").and_then(|p| {
+                        super::video::Video::start(&p, size, g.config.format, session.recent_fps())
+                            .map_err(AppError::from)
+                    });
+                    match started {
+                        Ok(v) => g.video = Some(v),
+                        Err(e) => {
+                            session.notice =
+                                Some((format!("cannot record video: {e}"), Instant::now()));
+                        }
+                    }
+                }
+                None => {}
+            }
+        }
+        session.video_status = g.video.as_ref().map(|v| v.status());
+        session.finish_videos(false);
     }
 }

@@ -62,6 +62,7 @@ impl Session {
             }
             KeyCode::F12 if self.input.modifiers.shift_key() => self.window_shots += 1,
             KeyCode::F12 => self.screenshot_pending(),
+            KeyCode::KeyV => self.video_toggles += 1,
             _ => {
                 let digits = [
                     KeyCode::Digit1,

@@ -20,6 +20,7 @@ mod recorded;
 mod session;
 mod settings;
 mod timeline;
+mod video;
 
 use crate::render::{AdapterChoice, RenderError, Renderer, wgpu, write_png};
 use crate::robot::Vec3;
@@ -220,6 +221,7 @@ omnibot drive — keys and mouse
   R                     reset the scene          1–9  load a shipped scene
   + / -                 speed 0.25×–8× (the physics is the same at every speed)
   F12                   save a screenshot PNG (shift+F12: the whole window, panel too)
+  V                     start / stop a video of the window (a GIF beside the screenshots)
   G                     hide / show the panel
   H                     this help          Esc  quit";
 
@@ -279,8 +281,14 @@ pub fn drive(opts: DriveOptions) -> Result<(), AppError> {
         .map_err(|e| AppError::Window(e.to_string()))?;
     // Let the GPU finish before the state is read and the window goes.
     std::thread::sleep(Duration::from_millis(10));
-    // The recording and telemetry are finished whatever ended the session.
+    // The recording, telemetry and video are finished whatever ended the session.
     let closed = app.session.close_records();
+    if let Some(g) = app.gfx.as_mut()
+        && let Some(v) = g.video.take()
+    {
+        app.session.finishing.push(v.stop(g.renderer.device()));
+    }
+    app.session.finish_videos(true);
     if let Some(e) = app.session.error.take() {
         return Err(e);
     }

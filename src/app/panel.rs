@@ -71,6 +71,8 @@ pub struct Requests {
     pub branch: bool,
     /// "Record" / "stop recording" (F9).
     pub toggle_recording: bool,
+    /// The video button: start or stop the window's video.
+    pub toggle_video: bool,
 }
 
 /// One plot: its lines' names and points.
@@ -104,6 +106,8 @@ pub struct Panel {
     pub recording: Option<String>,
     /// Whether a recording plays (the user takes over with B).
     pub playing: bool,
+    /// The window's video being recorded, as told ("recording video to …").
+    pub video: Option<String>,
 }
 
 impl Panel {
@@ -304,6 +308,19 @@ impl Panel {
                     });
                     if let Some(path) = &self.recording {
                         ui.label(format!("recording to {path}"));
+                    }
+                    ui.horizontal(|ui| {
+                        let label = if self.video.is_some() {
+                            "stop video (V)"
+                        } else {
+                            "video of the window (V)"
+                        };
+                        if ui.button(label).clicked() {
+                            req.toggle_video = true;
+                        }
+                    });
+                    if let Some(v) = &self.video {
+                        ui.label(v);
                     }
                     if self.playing {
                         ui.label("playing a recording: look back and B to take over");

@@ -171,6 +171,8 @@ impl Session {
                 "last_branch_ms": self.records.last_branch_ms,
             },
             "recording": self.recording_to(),
+            "video": self.video_status,
+            "videos": self.videos,
             "robots": snap.robots.iter().enumerate().map(|(i, r)| serde_json::json!({
                 "name": r.name,
                 "pose": r.pose,
@@ -191,6 +193,11 @@ impl Session {
     /// whole window), in the screenshot folder, which is made if needed; a name taken already
     /// gets `-2`, `-3`, ….
     pub(super) fn shot_path(&self, kind: &str) -> Result<PathBuf, AppError> {
+        self.shot_path_as(kind, "png")
+    }
+
+    /// [`Session::shot_path`] of a file with extension `ext` (a video: `omnibot-video-…s.gif`).
+    pub(super) fn shot_path_as(&self, kind: &str, ext: &str) -> Result<PathBuf, AppError> {
         let dir = &self.opts.screenshot_dir;
         std::fs::create_dir_all(dir).map_err(|e| AppError::Write {
             path: dir.clone(),
@@ -203,10 +210,10 @@ impl Session {
         };
         // Paused, two shots of one instant: the second is `…-2.png`, never over the first.
         let stem = format!("omnibot-{kind}{:06.1}s", self.sim.time_s());
-        let mut path = dir.join(format!("{stem}.png"));
+        let mut path = dir.join(format!("{stem}.{ext}"));
         let mut n = 2;
         while path.exists() {
-            path = dir.join(format!("{stem}-{n}.png"));
+            path = dir.join(format!("{stem}-{n}.{ext}"));
             n += 1;
         }
         Ok(path)
@@ -214,5 +221,40 @@ impl Session {
 
     pub(super) fn screenshot_pending(&mut self) {
         self.shots += 1;
+    }
+
+    /// The window's frames per second over the last few seconds (None until there are two
+    /// frames half a second apart).
+    pub(super) fn recent_fps(&self) -> Option<f64> {
+        let (t0, _) = *self.clock.recent.front()?;
+        let (t1, _) = *self.clock.recent.back()?;
+        let wall = t1.duration_since(t0).as_secs_f64();
+        (wall > 0.5).then(|| (self.clock.recent.len() - 1) as f64 / wall)
+    }
+
+    /// Tells of the videos whose files are written; with `wait`, waits for all of them (the
+    /// session ends).
+    pub(super) fn finish_videos(&mut self, wait: bool) {
+        let (done, going): (Vec<_>, Vec<_>) = std::mem::take(&mut self.finishing)
+            .into_iter()
+            .partition(|f| wait || f.is_done());
+        self.finishing = going;
+        for f in done {
+            let told = match f.wait() {
+                Ok(v) => {
+                    let told = format!(
+                        "saved video {} ({} frames, {:.1} s)",
+                        v.path.display(),
+                        v.frames,
+                        v.seconds
+                    );
+                    self.videos.push(v);
+                    told
+                }
+                Err(e) => format!("the video could not be written: {e}"),
+            };
+            println!("{told}");
+            self.notice = Some((told, Instant::now()));
+        }
     }
 }

@@ -37,6 +37,13 @@ pub(super) struct Session {
     pub(super) notice: Option<(String, Instant)>,
     /// Whole-window screenshots asked for (shift+F12).
     pub(super) window_shots: usize,
+    /// Starts and stops of the window's video asked for (V, the panel's button).
+    pub(super) video_toggles: usize,
+    /// The video being recorded, as the panel tells it.
+    pub(super) video_status: Option<String>,
+    /// Videos whose last frames are being encoded, and those written.
+    pub(super) finishing: Vec<super::video::Finishing>,
+    pub(super) videos: Vec<super::video::Saved>,
     /// The last minute, to pause and look back at.
     pub(super) timeline: super::timeline::Timeline,
     /// Whether the camera follows the selected robot (C).
@@ -86,6 +93,10 @@ impl Session {
             following: false,
             timeline: Default::default(),
             window_shots: 0,
+            video_toggles: 0,
+            video_status: None,
+            finishing: Vec::new(),
+            videos: Vec::new(),
             watched: opts.scene_path.clone().map(|path| Watched {
                 modified: std::fs::metadata(&path).and_then(|m| m.modified()).ok(),
                 path,
