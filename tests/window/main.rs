@@ -6,3 +6,4 @@ mod common;
 mod app_xvfb;
 mod harness;
 mod recorded;
+mod video;
