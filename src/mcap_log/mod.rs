@@ -162,7 +162,7 @@ pub struct McapLog {
 /// Height of the paths (m): on the ground (a zero costs nothing in protobuf).
 const PATH_Z_M: f64 = 0.0;
 /// The most poses a trail message holds: each one is the whole trail so far.
-pub const TRAIL_POSES: usize = 1000;
+pub const TRAIL_POSES: usize = 500;
 /// Trails are written at most this often (Hz); the transforms carry every tick's motion.
 pub const TRAIL_RATE_HZ: f64 = 10.0;
 /// An unchanged reference path is written again after this long (s), so that a viewer that
@@ -260,7 +260,8 @@ impl McapLog {
     /// `view` shows it, taken as close to it as the caller can (each chassis stands where its row
     /// puts it; wheels, payloads and goals are the view's). The view's trails are not read: the
     /// log keeps its own from the rows, and a view without them is cheap at every tick however
-    /// long the run ([`crate::sim::Sim::view_without_trails`]). Messages are stamped with the run's
+    /// long the run ([`crate::sim::Sim::view_without_trails`]); a view without reference paths
+    /// ([`crate::sim::Sim::view_light`]) leaves them as last written. Messages are stamped with the run's
     /// time; a run that began again (its time went back) is stamped on from where the log was,
     /// its trails begun anew.
     pub fn record(&mut self, run_t_s: f64, view: &Snapshot, rows: &[Row]) {
@@ -307,6 +308,10 @@ impl McapLog {
             self.messages += 1;
         }
         for rv in &view.robots {
+            // An empty path: a light view, the reference not sampled this tick.
+            if rv.reference_path.is_empty() {
+                continue;
+            }
             let r = self.robot(&rv.name);
             let due = match &r.reference {
                 Some((path, at_s)) => {
@@ -314,7 +319,7 @@ impl McapLog {
                 }
                 None => true,
             };
-            if due && !rv.reference_path.is_empty() {
+            if due {
                 let msg = messages::path(t_s, &rv.reference_path, PATH_Z_M);
                 r.reference_channel.log_with_time(&msg, t_ns);
                 r.reference = Some((rv.reference_path.clone(), t_s));

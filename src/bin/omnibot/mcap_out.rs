@@ -10,7 +10,14 @@ pub struct McapOut {
     log: omnibot::mcap_log::McapLog,
     /// Rows handed over since the last [`McapOut::after`].
     pub rows: Vec<Row>,
+    /// When the reference paths were last sampled (run time, s).
+    paths_at_s: Option<f64>,
 }
+
+/// How often the reference paths are sampled for the log (s): a changed reference (a new goal)
+/// shows within this, and the 400-point samples are not drawn at every telemetry tick.
+#[cfg(feature = "mcap")]
+const PATHS_EVERY_S: f64 = 0.1;
 
 #[cfg(feature = "mcap")]
 impl McapOut {
@@ -25,6 +32,7 @@ impl McapOut {
         Ok(Self {
             log,
             rows: Vec::new(),
+            paths_at_s: None,
         })
     }
 
@@ -43,7 +51,16 @@ impl McapOut {
             return;
         }
         let rows = std::mem::take(&mut self.rows);
-        let view = sim.view_without_trails();
+        let t = sim.time_s();
+        let sample = self
+            .paths_at_s
+            .is_none_or(|at| t < at || t - at >= PATHS_EVERY_S - 1e-9 || sim.is_done());
+        let view = if sample {
+            self.paths_at_s = Some(t);
+            sim.view_without_trails()
+        } else {
+            sim.view_light()
+        };
         for group in rows.chunk_by(|a, b| a.t_s == b.t_s) {
             self.log.record(group[0].t_s, &view, group);
         }
