@@ -399,13 +399,12 @@ impl App {
         if resized || toggles % 2 == 1 {
             match g.video.take() {
                 Some(v) => {
-                    session.finishing.push(v.stop(g.renderer.device()));
-                    if resized {
-                        session.notice = Some((
-                            "the window changed size: the video stops here".into(),
-                            Instant::now(),
-                        ));
-                    }
+                    let why = if resized {
+                        "the window changed size"
+                    } else {
+                        "stopped"
+                    };
+                    session.finishing.push(v.stop(g.renderer.device(), why));
                 }
                 None if toggles % 2 == 1 && !g.can_capture => {
                     session.notice = Some((

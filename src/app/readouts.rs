@@ -242,8 +242,12 @@ impl Session {
         for f in done {
             let told = match f.wait() {
                 Ok(v) => {
+                    let why = match v.ended_by {
+                        "stopped" => String::new(),
+                        why => format!("; {why}"),
+                    };
                     let told = format!(
-                        "saved video {} ({} frames, {:.1} s)",
+                        "saved video {} ({} frames, {:.1} s{why})",
                         v.path.display(),
                         v.frames,
                         v.seconds

@@ -23,7 +23,9 @@ pub(super) const VIDEO_FPS: f64 = 20.0;
 /// video takes fewer frames a second instead.
 pub(super) const KEEP_WINDOW_FPS: f64 = 0.88;
 /// How often the video's frame rate is reconsidered (s).
-const PACE_EVERY_S: f64 = 0.5;
+const PACE_EVERY_S: f64 = 0.25;
+/// The frame rate a video starts at, before it knows what the machine can spare.
+const START_FPS: f64 = 10.0;
 /// Copies waiting to be mapped before a frame is skipped.
 const IN_FLIGHT: usize = 3;
 /// Frames waiting for the encoder before a frame is skipped.
@@ -58,6 +60,8 @@ pub(super) struct Saved {
     pub(super) skipped: u32,
     /// Mean time a window frame spent on the video (copies, maps, hand-overs; ms).
     pub(super) cost_ms_per_window_frame: f64,
+    /// What ended it: "stopped" (V, the button), "the window changed size", "the session ended".
+    pub(super) ended_by: &'static str,
 }
 
 /// A video being recorded.
@@ -179,7 +183,7 @@ impl Video {
             skipped: 0,
             window_frames: 0,
             cost_s: 0.0,
-            interval_s: 1.0 / VIDEO_FPS,
+            interval_s: 1.0 / START_FPS,
             paced_frames: 0,
             paced_at: started,
             window_fps_before,
@@ -295,10 +299,11 @@ impl Video {
         let Some(before) = self.window_fps_before else {
             return;
         };
+        // Quick to back off, slow to come back.
         if fps < KEEP_WINDOW_FPS * before {
-            self.interval_s = (self.interval_s * 1.4).min(1.0);
+            self.interval_s = (self.interval_s * 1.5).min(1.0);
         } else if fps > (KEEP_WINDOW_FPS + 0.06) * before {
-            self.interval_s = (self.interval_s / 1.15).max(1.0 / VIDEO_FPS);
+            self.interval_s = (self.interval_s / 1.1).max(1.0 / VIDEO_FPS);
         }
     }
 
@@ -352,9 +357,9 @@ impl Video {
         }
     }
 
-    /// Stops recording: the copies still out are waited for, and the encoder finishes the file
+    /// Stops recording (`ended_by` says why): the copies still out are waited for, and the encoder finishes the file
     /// on its own thread.
-    pub(super) fn stop(mut self, device: &wgpu::Device) -> Finishing {
+    pub(super) fn stop(mut self, device: &wgpu::Device, ended_by: &'static str) -> Finishing {
         self.submitted();
         self.collect(device, true);
         let end = Instant::now();
@@ -370,6 +375,7 @@ impl Video {
                 window_fps_before: self.window_fps_before,
                 skipped: self.skipped,
                 cost_ms_per_window_frame: 1e3 * self.cost_s / self.window_frames.max(1) as f64,
+                ended_by,
             },
             encoder: self.encoder,
         }

@@ -7,7 +7,8 @@
 //! `/robots/NAME/reference_path` (`foxglove.PosesInFrame`; `/robots/NAME/measured_trail` too where
 //! encoders make the measured pose differ) and `/robots/NAME/telemetry` (the row of
 //! telemetry.csv as a typed message, [`Telemetry`]), each stamped with simulated time from the
-//! epoch. The scene's JSON is attached as `scene.json`.
+//! epoch. The scene's JSON is attached as `scene.json` (scenes a replayed session loads later as
+//! `scene-2.json`, … at the time they begin).
 //!
 //! This room reads [`Snapshot`]s and [`Row`]s, never the simulation itself; it owns the file.
 //! The file is written as `FILE.partial` and renamed when finished, so a run cut short by an
@@ -132,8 +133,8 @@ struct RobotLog {
     measured: Trail,
     /// Whether the measured pose ever differed from the truth (encoders).
     measured_differs: bool,
-    /// The reference path last written, and when (log time, s).
-    reference: Option<(Vec<[f64; 2]>, f64)>,
+    /// The goal of the reference path last written, and when (log time, s).
+    reference: Option<(Option<[f64; 3]>, f64)>,
 }
 
 /// An MCAP log being written: [`McapLog::record`] at each telemetry tick, then
@@ -157,6 +158,8 @@ pub struct McapLog {
     period_s: f64,
     /// When the trails were last written (log time, s).
     trails_at_s: Option<f64>,
+    /// Scenes loaded after the first (a replayed session's resets and loads).
+    loads: u32,
 }
 
 /// Height of the paths (m): on the ground (a zero costs nothing in protobuf).
@@ -165,8 +168,8 @@ const PATH_Z_M: f64 = 0.0;
 pub const TRAIL_POSES: usize = 500;
 /// Trails are written at most this often (Hz); the transforms carry every tick's motion.
 pub const TRAIL_RATE_HZ: f64 = 10.0;
-/// An unchanged reference path is written again after this long (s), so that a viewer that
-/// seeks finds it near.
+/// A reference path is written again after this long (s), so that a viewer that seeks finds it
+/// near, and a long run's path (sampled ±90 s about now) follows the clock.
 const REFERENCE_REFRESH_S: f64 = 1.0;
 
 impl McapLog {
@@ -182,6 +185,7 @@ impl McapLog {
             path: path.to_path_buf(),
             reason,
         };
+        let path = &crate::files::write_target(path).map_err(|e| fail(e.to_string()))?;
         let tmp = crate::files::partial_path(path);
         let file = std::fs::File::create(&tmp).map_err(|e| fail(e.to_string()))?;
         let error = Arc::new(Mutex::new(None));
@@ -231,7 +235,47 @@ impl McapLog {
             offset_s: 0.0,
             period_s: 0.0,
             trails_at_s: None,
+            loads: 0,
         })
+    }
+
+    /// Another scene was loaded (a replayed session's reset or load): it is attached as
+    /// `scene-N.json` at the log's time now, with a metadata record `omnibot-scene-N` (its name,
+    /// plant, and the log time it begins at), N from 2.
+    pub fn scene_loaded(
+        &mut self,
+        scene_name: &str,
+        plant: &str,
+        scene_json: &str,
+    ) -> Result<(), McapError> {
+        self.loads += 1;
+        let n = self.loads + 1;
+        let fail = |reason: String| McapError::Write {
+            path: self.path.clone(),
+            reason,
+        };
+        let writer = self
+            .writer
+            .as_ref()
+            .ok_or_else(|| fail("finished".into()))?;
+        let at_ns = messages::nanos(self.last_t_s + self.period_s.max(1e-3));
+        let meta = BTreeMap::from([
+            ("scene".to_string(), scene_name.to_string()),
+            ("plant".to_string(), plant.to_string()),
+            ("log_time_ns".to_string(), at_ns.to_string()),
+        ]);
+        writer
+            .write_metadata(&format!("omnibot-scene-{n}"), meta)
+            .map_err(|e| fail(e.to_string()))?;
+        writer
+            .attach(&foxglove::McapAttachment {
+                log_time: at_ns,
+                create_time: 0,
+                name: format!("scene-{n}.json"),
+                media_type: "application/json".into(),
+                data: std::borrow::Cow::Borrowed(scene_json.as_bytes()),
+            })
+            .map_err(|e| fail(e.to_string()))
     }
 
     /// The file the log becomes.
@@ -313,16 +357,17 @@ impl McapLog {
                 continue;
             }
             let r = self.robot(&rv.name);
+            // Written again when the robot has another goal (a new pose goal or path, or its
+            // own reference back), else once a second: the path of a long run is sampled in a
+            // window that moves with the clock, and would otherwise differ at every tick.
             let due = match &r.reference {
-                Some((path, at_s)) => {
-                    *path != rv.reference_path || t_s - at_s >= REFERENCE_REFRESH_S - 1e-9
-                }
+                Some((goal, at_s)) => *goal != rv.goal || t_s - at_s >= REFERENCE_REFRESH_S - 1e-9,
                 None => true,
             };
             if due {
                 let msg = messages::path(t_s, &rv.reference_path, PATH_Z_M);
                 r.reference_channel.log_with_time(&msg, t_ns);
-                r.reference = Some((rv.reference_path.clone(), t_s));
+                r.reference = Some((rv.goal, t_s));
                 self.messages += 1;
             }
         }

@@ -462,6 +462,10 @@ impl Recorder {
         plant: PlantChoice,
         duration_s: f64,
     ) -> Result<Recorder, RecordingError> {
+        let path = &crate::files::write_target(path).map_err(|e| RecordingError::File {
+            path: path.display().to_string(),
+            reason: format!("cannot write the recording: {e}"),
+        })?;
         let partial = crate::files::partial_path(path);
         let file = std::fs::File::create(&partial).map_err(|e| RecordingError::File {
             path: partial.display().to_string(),

@@ -348,6 +348,10 @@ fn quantise(width: u16, height: u16, rgba: &[u8]) -> gif::Frame<'static> {
 impl GifWriter {
     /// A GIF at `path` showing each frame for `delay_ms`; it loops forever.
     pub fn create(path: &Path, delay_ms: u32) -> Result<Self, RenderError> {
+        let path = &crate::files::write_target(path).map_err(|e| RenderError::Write {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
         let file = std::fs::File::create(partial_path(path)).map_err(|e| RenderError::Write {
             path: path.to_path_buf(),
             reason: e.to_string(),

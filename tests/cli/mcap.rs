@@ -7,7 +7,9 @@ use crate::common::{omnibot, scene_path, temp_dir};
 use foxglove::messages::{FrameTransforms, PosesInFrame, SceneUpdate};
 use prost::Message as _;
 use std::collections::{BTreeMap, HashMap};
+use std::os::unix::fs::FileTypeExt;
 use std::path::Path;
+use std::process::Command;
 
 /// A message as read: its topic, schema name and log time (ns).
 struct Read {
@@ -455,7 +457,10 @@ fn a_run_that_diverges_leaves_a_whole_mcap_of_what_it_simulated() {
     assert_eq!(o.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(
-        stderr.contains(&format!("the MCAP log up to here is {} (", log.display())),
+        stderr.contains(&format!(
+            "; the MCAP log of what was simulated is {} (",
+            log.display()
+        )),
         "{stderr}"
     );
     let messages = check_against_csv(&log, &dir.join("out/telemetry.csv.partial"));
@@ -497,7 +502,7 @@ fn ctrl_c_ends_a_run_with_a_whole_mcap_and_the_telemetry_so_far() {
     assert_eq!(out.status.code(), Some(130), "{stderr}");
     assert!(stderr.contains("error: interrupted at t = "), "{stderr}");
     assert!(
-        stderr.contains("telemetry up to the failure is kept"),
+        stderr.contains("; telemetry up to here is kept in "),
         "{stderr}"
     );
     assert!(!omnibot::files::partial_path(&log).exists());
@@ -546,7 +551,17 @@ fn a_replayed_session_logs_on_in_time_across_a_scene_loaded_afresh() {
         &s(&log),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let (messages, _, _) = read_mcap(&log);
+    let (messages, summary, _) = read_mcap(&log);
+    let attached: Vec<&str> = summary
+        .attachment_indexes
+        .iter()
+        .map(|a| a.name.as_str())
+        .collect();
+    assert_eq!(
+        attached,
+        ["scene.json", "scene-2.json"],
+        "the scene loaded at 0.7 s too"
+    );
     let tf: Vec<u64> = messages
         .iter()
         .filter(|m| m.topic == "/tf")
@@ -569,4 +584,85 @@ fn a_replayed_session_logs_on_in_time_across_a_scene_loaded_afresh() {
         rows.len(),
         "one instant per row of each robot"
     );
+}
+
+#[test]
+fn an_mcap_log_writes_through_a_link_and_leaves_devices_pipes_and_folders_alone() {
+    let dir = temp_dir("mcap-targets");
+    let scene = s(&scene_path("paper-ellipse.ron"));
+    let run = |log: &Path| omnibot(&["run", &scene, "--duration", "1", "--mcap", &s(log)]);
+    // A link to a file yet to be made: the file is made, the link stays a link.
+    let link = dir.join("link.mcap");
+    std::os::unix::fs::symlink(dir.join("real.mcap"), &link).unwrap();
+    let o = run(&link);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    read_mcap(&dir.join("real.mcap"));
+    let fifo = dir.join("pipe");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    for target in [
+        fifo.clone(),
+        dir.clone(),
+        std::path::PathBuf::from("/dev/null"),
+    ] {
+        let o = run(&target);
+        assert_eq!(o.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains(&format!(
+                "{}: cannot write the MCAP log: not a regular file (a device, a pipe or a folder)",
+                target.display()
+            )),
+            "{err}"
+        );
+    }
+    assert!(
+        std::fs::symlink_metadata(&fifo)
+            .unwrap()
+            .file_type()
+            .is_fifo()
+    );
+    assert!(
+        std::fs::metadata("/dev/null")
+            .unwrap()
+            .file_type()
+            .is_char_device()
+    );
+}
+
+#[test]
+fn a_long_runs_reference_path_is_written_once_a_second_not_at_every_tick() {
+    // Past 90 s the drawn reference is a window about now: it differs at every tick.
+    let dir = temp_dir("mcap-long");
+    let log = dir.join("long.mcap");
+    let o = omnibot(&[
+        "run",
+        &s(&scene_path("paper-ellipse.ron")),
+        "--duration",
+        "100",
+        "--mcap",
+        &s(&log),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (messages, _, _) = read_mcap(&log);
+    let reference = messages
+        .iter()
+        .filter(|m| m.topic == "/robots/robot/reference_path")
+        .count();
+    assert!(
+        (100..=102).contains(&reference),
+        "{reference} reference paths in 100 s"
+    );
+    assert_eq!(messages.iter().filter(|m| m.topic == "/tf").count(), 10_001);
 }

@@ -66,6 +66,13 @@ impl McapOut {
         }
     }
 
+    /// The run began again on another scene (a replayed session's load).
+    pub fn loaded(&mut self, sim: &Sim) -> Result<(), Failure> {
+        self.log
+            .scene_loaded(sim.scene_name(), sim.plant_name(), sim.scene_json())
+            .map_err(crate::failed)
+    }
+
     /// Finishes the file: "wrote FILE (…)".
     pub fn finish(self) -> Result<String, Failure> {
         let path = self.log.path().to_path_buf();
@@ -98,6 +105,9 @@ impl McapOut {
         steps
     }
     pub fn after(&mut self, _sim: &Sim) {}
+    pub fn loaded(&mut self, _sim: &Sim) -> Result<(), Failure> {
+        Ok(())
+    }
     pub fn finish(self) -> Result<String, Failure> {
         Ok(String::new())
     }

@@ -93,6 +93,9 @@ pub fn renderer(adapter: Option<&str>, opts: &RenderOptions) -> Result<Renderer,
 
 /// Fails early, before a long simulation, when `path` cannot be written.
 pub fn check_writable(path: &Path) -> Result<(), Failure> {
+    let path = &omnibot::files::write_target(path)
+        .with_context(|| format!("{}: cannot write", path.display()))
+        .map_err(crate::bad_input)?;
     let probe = omnibot::render::partial_path(path);
     std::fs::File::create(&probe)
         .with_context(|| format!("{}: cannot write", path.display()))

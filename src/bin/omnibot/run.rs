@@ -336,44 +336,42 @@ pub fn run_with(
         if let Some(l) = log.as_mut() {
             l.after(runner.sim());
         }
-        if advanced.is_ok() && crate::interrupted() {
+        let interrupted = advanced.is_ok() && crate::interrupted();
+        if interrupted {
             advanced = Err(Failure {
                 code: 130,
-                error: anyhow::anyhow!("interrupted at t = {} s", runner.sim().time_s()),
+                error: anyhow::anyhow!("interrupted at t = {:.3} s", runner.sim().time_s()),
             });
         }
         if let Err(mut failure) = advanced {
             bar.finish_and_clear();
+            // What was simulated is kept, whole: it shows how the run went (wrong).
+            let mut kept = Vec::new();
             if let Some(l) = log.take() {
-                // What was simulated, as a whole file.
-                failure.error = match l.finish() {
-                    Ok(wrote) => {
-                        anyhow::anyhow!("{:#} (the MCAP log up to here is {wrote})", failure.error)
-                    }
-                    Err(w) => anyhow::anyhow!("{:#} ({:#})", failure.error, w.error),
-                };
+                kept.push(match l.finish() {
+                    Ok(wrote) => format!("the MCAP log of what was simulated is {wrote}"),
+                    Err(w) => format!("{:#}", w.error),
+                });
             }
             if let Some(o) = out_dir {
-                // Keep what was recorded: it shows how the run went wrong.
-                let kept = o.dir.join("telemetry.csv.partial");
-                failure.error = match o.telemetry.finish() {
-                    Ok(_) => anyhow::anyhow!(
-                        "{:#} (telemetry up to the failure is kept in {})",
-                        failure.error,
-                        kept.display()
-                    ),
-                    Err(w) => anyhow::anyhow!(
-                        "{:#} (writing {} failed too: {w})",
-                        failure.error,
-                        kept.display()
-                    ),
-                };
+                let partial = o.dir.join("telemetry.csv.partial");
+                let until = if interrupted { "here" } else { "the failure" };
+                kept.push(match o.telemetry.finish() {
+                    Ok(_) => format!("telemetry up to {until} is kept in {}", partial.display()),
+                    Err(w) => format!("writing {} failed too: {w}", partial.display()),
+                });
+            }
+            if !kept.is_empty() {
+                failure.error = anyhow::anyhow!("{:#}; {}", failure.error, kept.join("; "));
             }
             return Err(failure);
         }
         if let Ok(Some(loaded)) = advanced {
             // Another scene: its robots from here on.
             let sim = runner.sim();
+            if let Some(l) = log.as_mut() {
+                l.loaded(sim)?;
+            }
             if plots.is_some() {
                 plots = Some(RunPlots::of_sim(sim, &loaded));
             }
