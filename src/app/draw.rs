@@ -295,7 +295,7 @@ impl App {
         }
         queue.submit(extra.into_iter().chain([encoder.finish()]));
         if let Some(v) = g.video.as_mut() {
-            v.submitted();
+            v.submitted(queue);
         }
         // Shift+F12: the whole window, panel included, drawn once more into a texture that can
         // be read back (a window's surface cannot).
@@ -404,7 +404,9 @@ impl App {
                     } else {
                         "stopped"
                     };
-                    session.finishing.push(v.stop(g.renderer.device(), why));
+                    session
+                        .finishing
+                        .push(v.stop(g.renderer.device(), g.renderer.queue(), why));
                 }
                 None if toggles % 2 == 1 && !g.can_capture => {
                     session.notice = Some((

@@ -286,9 +286,11 @@ pub fn drive(opts: DriveOptions) -> Result<(), AppError> {
     if let Some(g) = app.gfx.as_mut()
         && let Some(v) = g.video.take()
     {
-        app.session
-            .finishing
-            .push(v.stop(g.renderer.device(), "the session ended"));
+        app.session.finishing.push(v.stop(
+            g.renderer.device(),
+            g.renderer.queue(),
+            "the session ended",
+        ));
     }
     app.session.video_status = None;
     app.session.finish_videos(true);

@@ -21,9 +21,9 @@ pub(super) const VIDEO_FPS: f64 = 20.0;
 /// The share of its frame rate before the video the window keeps while recording: where copies
 /// and encoding cost more than the machine can spare (a software adapter on two cores), the
 /// video takes fewer frames a second instead.
-pub(super) const KEEP_WINDOW_FPS: f64 = 0.88;
+pub(super) const KEEP_WINDOW_FPS: f64 = 0.85;
 /// How often the video's frame rate is reconsidered (s).
-const PACE_EVERY_S: f64 = 0.25;
+const PACE_EVERY_S: f64 = 0.5;
 /// The frame rate a video starts at, before it knows what the machine can spare.
 const START_FPS: f64 = 10.0;
 /// Copies waiting to be mapped before a frame is skipped.
@@ -39,6 +39,9 @@ struct Copy {
     buffer: wgpu::Buffer,
     at: Instant,
     mapped: Arc<AtomicU8>,
+    /// Whether the frame's commands have run (the map is asked for only then).
+    done: Arc<std::sync::atomic::AtomicBool>,
+    map_asked: bool,
 }
 
 enum Msg {
@@ -282,6 +285,8 @@ impl Video {
             buffer,
             at: now,
             mapped: Arc::new(AtomicU8::new(0)),
+            done: Arc::new(std::sync::atomic::AtomicBool::new(false)),
+            map_asked: false,
         });
         self.last_capture = Some(now);
     }
@@ -299,24 +304,35 @@ impl Video {
         let Some(before) = self.window_fps_before else {
             return;
         };
-        // Quick to back off, slow to come back.
         if fps < KEEP_WINDOW_FPS * before {
-            self.interval_s = (self.interval_s * 1.5).min(1.0);
-        } else if fps > (KEEP_WINDOW_FPS + 0.06) * before {
-            self.interval_s = (self.interval_s / 1.1).max(1.0 / VIDEO_FPS);
+            self.interval_s = (self.interval_s * 1.3).min(1.0);
+        } else if fps >= (KEEP_WINDOW_FPS + 0.05) * before {
+            self.interval_s = (self.interval_s / 1.15).max(1.0 / VIDEO_FPS);
         }
     }
 
     /// The frame's commands were submitted: the copy among them is mapped when it is done.
-    pub(super) fn submitted(&mut self) {
+    pub(super) fn submitted(&mut self, queue: &wgpu::Queue) {
         let Some(c) = self.unmapped.take() else {
             return;
         };
-        let m = c.mapped.clone();
-        c.buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
-            m.store(if r.is_ok() { 1 } else { 2 }, Ordering::Release);
-        });
+        // The map is asked for once the frame's commands have run: asked at once, it made the
+        // window's next presents wait (lavapipe: ~40 ms a frame).
+        let done = c.done.clone();
+        queue.on_submitted_work_done(move || done.store(true, Ordering::Release));
         self.in_flight.push_back(c);
+    }
+
+    fn ask_maps(&mut self) {
+        for c in self.in_flight.iter_mut() {
+            if !c.map_asked && c.done.load(Ordering::Acquire) {
+                c.map_asked = true;
+                let m = c.mapped.clone();
+                c.buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+                    m.store(if r.is_ok() { 1 } else { 2 }, Ordering::Release);
+                });
+            }
+        }
     }
 
     /// Hands mapped copies to the encoder, oldest first; with `wait`, all of them.
@@ -326,6 +342,20 @@ impl Video {
         } else {
             wgpu::PollType::Poll
         };
+        let _ = device.poll(wgpu::PollType::Poll);
+        self.ask_maps();
+        if wait {
+            // Every copy's map asked for, then waited for.
+            for c in self.in_flight.iter_mut() {
+                if !c.map_asked {
+                    c.map_asked = true;
+                    let m = c.mapped.clone();
+                    c.buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
+                        m.store(if r.is_ok() { 1 } else { 2 }, Ordering::Release);
+                    });
+                }
+            }
+        }
         let _ = device.poll(poll);
         while let Some(c) = self.in_flight.front() {
             match c.mapped.load(Ordering::Acquire) {
@@ -359,8 +389,13 @@ impl Video {
 
     /// Stops recording (`ended_by` says why): the copies still out are waited for, and the encoder finishes the file
     /// on its own thread.
-    pub(super) fn stop(mut self, device: &wgpu::Device, ended_by: &'static str) -> Finishing {
-        self.submitted();
+    pub(super) fn stop(
+        mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        ended_by: &'static str,
+    ) -> Finishing {
+        self.submitted(queue);
         self.collect(device, true);
         let end = Instant::now();
         let seconds = end.duration_since(self.started).as_secs_f64();
