@@ -393,6 +393,11 @@ pub fn run_with(
         }
     }
     bar.finish_and_clear();
+    // The log is finished first: whole even when the telemetry could not be written.
+    let mcap_wrote = match log {
+        Some(l) => Some(l.finish()?),
+        None => None,
+    };
     if let Some(e) = write_error {
         return Err(failed(
             anyhow::Error::new(e).context("cannot write telemetry"),
@@ -400,10 +405,6 @@ pub fn run_with(
     }
     let sim = runner.sim();
     let summary = sim.summary(start.elapsed().saturating_sub(picture_time).as_secs_f64());
-    let mcap_wrote = match log {
-        Some(l) => Some(l.finish()?),
-        None => None,
-    };
     let mut wrote: Vec<String> = vec!["telemetry.csv".into(), "summary.json".into()];
     if let Some(o) = out_dir {
         let dir = o.dir.clone();
