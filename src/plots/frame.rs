@@ -6,22 +6,21 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 
-/// One colour per robot, as the renderer draws them (Tableau 10).
-pub(super) const COLORS: [RGBColor; 10] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(255, 127, 14),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
-    RGBColor(188, 189, 34),
-    RGBColor(23, 190, 207),
-];
+/// One colour per robot, as the renderer draws them ([`crate::snapshot::ROBOT_RGB`]).
+pub(super) const COLORS: [RGBColor; 10] = {
+    let mut out = [RGBColor(0, 0, 0); 10];
+    let mut i = 0;
+    while i < 10 {
+        let [r, g, b] = crate::snapshot::ROBOT_RGB[i];
+        out[i] = RGBColor(r, g, b);
+        i += 1;
+    }
+    out
+};
 
 pub(super) const FONT: &str = "sans-serif";
 
+#[cfg(not(target_arch = "wasm32"))]
 fn register_font() -> Result<(), PlotError> {
     static DONE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
     let ok = *DONE.get_or_init(|| {
@@ -37,6 +36,15 @@ fn register_font() -> Result<(), PlotError> {
     } else {
         Err(PlotError::Draw("the embedded font does not load".into()))
     }
+}
+
+/// plotters loads no font on wasm32 (it draws text through a browser canvas there): PNG plots
+/// are refused with the reason; the web page plots in its panel.
+#[cfg(target_arch = "wasm32")]
+fn register_font() -> Result<(), PlotError> {
+    Err(PlotError::Draw(
+        "PNG plots need a font, which plotters cannot load on wasm32".into(),
+    ))
 }
 
 pub(super) fn draw_err(e: impl std::fmt::Display) -> PlotError {
