@@ -50,6 +50,82 @@ pub fn write_whole(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     std::fs::rename(&tmp, &path)
 }
 
+/// A buffered file that keeps its first error: writers that write on drop (the GIF encoder's
+/// trailer) or log and drop write errors (the `foxglove` MCAP writer) would otherwise lose them.
+/// Read it back with [`CheckedFile::error`]; [`CheckedFile::into_file`] flushes and gives the file.
+pub struct CheckedFile {
+    out: Option<std::io::BufWriter<std::fs::File>>,
+    error: std::sync::Arc<std::sync::Mutex<Option<String>>>,
+}
+
+impl CheckedFile {
+    /// Writes to `file` through a buffer.
+    pub fn new(file: std::fs::File) -> Self {
+        Self {
+            out: Some(std::io::BufWriter::new(file)),
+            error: Default::default(),
+        }
+    }
+
+    /// The first error met so far, if any (shared: it can be read after the writer is gone).
+    pub fn error(&self) -> std::sync::Arc<std::sync::Mutex<Option<String>>> {
+        self.error.clone()
+    }
+
+    fn keep<T>(&self, r: std::io::Result<T>) -> std::io::Result<T> {
+        if let Err(e) = &r
+            && let Ok(mut slot) = self.error.lock()
+        {
+            slot.get_or_insert_with(|| e.to_string());
+        }
+        r
+    }
+
+    fn out(&mut self) -> std::io::Result<&mut std::io::BufWriter<std::fs::File>> {
+        self.out
+            .as_mut()
+            .ok_or_else(|| std::io::Error::other("the file was already taken"))
+    }
+
+    /// Flushes and returns the file.
+    pub fn into_file(mut self) -> std::io::Result<std::fs::File> {
+        let out = self.out()?;
+        let r = std::io::Write::flush(out);
+        self.keep(r)?;
+        match self.out.take() {
+            Some(out) => out.into_inner().map_err(|e| e.into_error()),
+            None => Err(std::io::Error::other("the file was already taken")),
+        }
+    }
+}
+
+impl std::io::Write for CheckedFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let r = self.out().and_then(|o| o.write(buf));
+        self.keep(r)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        let r = self.out().and_then(|o| o.flush());
+        self.keep(r)
+    }
+}
+
+impl std::io::Seek for CheckedFile {
+    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+        let r = self.out().and_then(|o| o.seek(pos));
+        self.keep(r)
+    }
+}
+
+impl Drop for CheckedFile {
+    fn drop(&mut self) {
+        if let Some(out) = self.out.as_mut() {
+            let r = std::io::Write::flush(out);
+            let _ = self.keep(r);
+        }
+    }
+}
+
 /// `img` encoded as PNG.
 pub fn png_bytes<P, C>(img: &image::ImageBuffer<P, C>) -> image::ImageResult<Vec<u8>>
 where

@@ -323,9 +323,10 @@ impl Video {
         self.in_flight.push_back(c);
     }
 
-    fn ask_maps(&mut self) {
+    /// Asks for the maps of the copies whose frames have run (with `all`, of every copy).
+    fn ask_maps(&mut self, all: bool) {
         for c in self.in_flight.iter_mut() {
-            if !c.map_asked && c.done.load(Ordering::Acquire) {
+            if !c.map_asked && (all || c.done.load(Ordering::Acquire)) {
                 c.map_asked = true;
                 let m = c.mapped.clone();
                 c.buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
@@ -343,19 +344,8 @@ impl Video {
             wgpu::PollType::Poll
         };
         let _ = device.poll(wgpu::PollType::Poll);
-        self.ask_maps();
-        if wait {
-            // Every copy's map asked for, then waited for.
-            for c in self.in_flight.iter_mut() {
-                if !c.map_asked {
-                    c.map_asked = true;
-                    let m = c.mapped.clone();
-                    c.buffer.slice(..).map_async(wgpu::MapMode::Read, move |r| {
-                        m.store(if r.is_ok() { 1 } else { 2 }, Ordering::Release);
-                    });
-                }
-            }
-        }
+        // Waiting: every copy's map asked for, then waited for.
+        self.ask_maps(wait);
         let _ = device.poll(poll);
         while let Some(c) = self.in_flight.front() {
             match c.mapped.load(Ordering::Acquire) {

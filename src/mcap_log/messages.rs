@@ -203,18 +203,19 @@ fn hub_rotation(phi_rad: f64, spin_rad: f64) -> UnitQuaternion<f64> {
 }
 
 /// world → each chassis, chassis → each wheel (its spin in the rotation), world → each payload;
-/// stamped `t_s`.
-pub fn transforms(snap: &Snapshot, t_s: f64) -> FrameTransforms {
+/// stamped `t_s`. A chassis stands at `poses[i]` where given, else where the snapshot has it.
+pub fn transforms(snap: &Snapshot, poses: &[Option<[f64; 3]>], t_s: f64) -> FrameTransforms {
     let t = Some(stamp(t_s));
     let mut transforms = Vec::new();
-    for r in &snap.robots {
+    for (i, r) in snap.robots.iter().enumerate() {
         let chassis = chassis_frame(&r.name);
+        let pose = poses.get(i).copied().flatten().unwrap_or(r.pose);
         transforms.push(FrameTransform {
             timestamp: t,
             parent_frame_id: WORLD_FRAME.into(),
             child_frame_id: chassis.clone(),
-            translation: Some(v3(r.pose[0], r.pose[1], chassis_z(r))),
-            rotation: Some(quaternion(yaw(r.pose[2]))),
+            translation: Some(v3(pose[0], pose[1], chassis_z(r))),
+            rotation: Some(quaternion(yaw(pose[2]))),
         });
         for (i, (&phi, &spin)) in crate::robot::WHEEL_ANGLES_RAD
             .iter()

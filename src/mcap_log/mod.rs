@@ -17,13 +17,13 @@
 
 pub mod messages;
 
+use crate::files::CheckedFile;
 use crate::sim::Row;
 use crate::snapshot::Snapshot;
 use foxglove::messages::{FrameTransforms, PosesInFrame, SceneUpdate};
 use foxglove::{Channel, Context, McapCompression, McapWriteOptions, McapWriterHandle};
 pub use messages::Telemetry;
 use std::collections::BTreeMap;
-use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -49,43 +49,6 @@ pub struct McapStats {
     pub bytes: u64,
     /// Simulated seconds from the first message to the last.
     pub span_s: f64,
-}
-
-/// The file under the writer, keeping the first error it meets: the `foxglove` writer logs and
-/// drops write errors, so they are reported at [`McapLog::finish`] instead of being lost.
-struct Checked {
-    out: BufWriter<std::fs::File>,
-    error: Arc<Mutex<Option<String>>>,
-}
-
-impl Checked {
-    fn keep<T>(&self, r: std::io::Result<T>) -> std::io::Result<T> {
-        if let Err(e) = &r
-            && let Ok(mut slot) = self.error.lock()
-            && slot.is_none()
-        {
-            *slot = Some(e.to_string());
-        }
-        r
-    }
-}
-
-impl Write for Checked {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        let r = self.out.write(buf);
-        self.keep(r)
-    }
-    fn flush(&mut self) -> std::io::Result<()> {
-        let r = self.out.flush();
-        self.keep(r)
-    }
-}
-
-impl Seek for Checked {
-    fn seek(&mut self, pos: SeekFrom) -> std::io::Result<u64> {
-        let r = self.out.seek(pos);
-        self.keep(r)
-    }
 }
 
 /// A trail the log keeps itself from the telemetry rows (the run's own trails would have to be
@@ -142,7 +105,7 @@ struct RobotLog {
 pub struct McapLog {
     /// Its own context, so that logs written at once (tests, threads) never mix.
     ctx: Arc<Context>,
-    writer: Option<McapWriterHandle<Checked>>,
+    writer: Option<McapWriterHandle<CheckedFile>>,
     error: Arc<Mutex<Option<String>>>,
     path: PathBuf,
     tf: Channel<FrameTransforms>,
@@ -188,11 +151,10 @@ impl McapLog {
         let path = &crate::files::write_target(path).map_err(|e| fail(e.to_string()))?;
         let tmp = crate::files::partial_path(path);
         let file = std::fs::File::create(&tmp).map_err(|e| fail(e.to_string()))?;
-        let error = Arc::new(Mutex::new(None));
-        let out = Checked {
-            out: BufWriter::new(file),
-            error: error.clone(),
-        };
+        // The `foxglove` writer logs and drops write errors: they are kept and reported at
+        // `finish` instead.
+        let out = CheckedFile::new(file);
+        let error = out.error();
         let ctx = Context::new();
         let options = McapWriteOptions::default()
             .compression(Some(McapCompression::Zstd))
@@ -309,13 +271,13 @@ impl McapLog {
     /// time; a run that began again (its time went back) is stamped on from where the log was,
     /// its trails begun anew.
     pub fn record(&mut self, run_t_s: f64, view: &Snapshot, rows: &[Row]) {
-        let mut view = view.clone();
+        // Each chassis where its row puts it (the view may be a tick later).
+        let mut poses: Vec<Option<[f64; 3]>> = vec![None; view.robots.len()];
         for row in rows {
-            if let Some(r) = view.robots.get_mut(row.robot) {
-                r.pose = row.state.pose.into();
+            if let Some(p) = poses.get_mut(row.robot) {
+                *p = Some(row.state.pose.into());
             }
         }
-        let view = &view;
         let mut t_s = run_t_s + self.offset_s;
         match self.first_t_s {
             None => self.first_t_s = Some(t_s),
@@ -334,7 +296,7 @@ impl McapLog {
         self.last_t_s = t_s;
         let t_ns = messages::nanos(t_s);
         self.tf
-            .log_with_time(&messages::transforms(view, t_s), t_ns);
+            .log_with_time(&messages::transforms(view, &poses, t_s), t_ns);
         self.scene.log_with_time(&messages::scene(view, t_s), t_ns);
         self.messages += 2;
         for row in rows {
@@ -410,15 +372,12 @@ impl McapLog {
             .writer
             .take()
             .ok_or_else(|| fail("already finished".into()))?;
-        let mut out = writer.close().map_err(|e| fail(e.to_string()))?;
-        out.flush().map_err(|e| fail(e.to_string()))?;
+        let out = writer.close().map_err(|e| fail(e.to_string()))?;
+        let file = out.into_file();
         if let Some(e) = self.error.lock().ok().and_then(|mut e| e.take()) {
             return Err(fail(e));
         }
-        let file = out
-            .out
-            .into_inner()
-            .map_err(|e| fail(e.error().to_string()))?;
+        let file = file.map_err(|e| fail(e.to_string()))?;
         file.sync_all().map_err(|e| fail(e.to_string()))?;
         let bytes = file.metadata().map_err(|e| fail(e.to_string()))?.len();
         drop(file);

@@ -259,41 +259,7 @@ pub fn write_png(img: &RgbaImage, path: &Path) -> Result<(), RenderError> {
 
 pub use crate::files::partial_path;
 
-/// A file writer that keeps its first error, because the GIF encoder writes its trailer on drop
-/// where errors would otherwise vanish.
-struct CheckedFile {
-    out: std::io::BufWriter<std::fs::File>,
-    error: std::sync::Arc<std::sync::Mutex<Option<String>>>,
-}
-
-impl CheckedFile {
-    fn keep<T>(&self, r: std::io::Result<T>) -> std::io::Result<T> {
-        if let Err(e) = &r
-            && let Ok(mut slot) = self.error.lock()
-        {
-            slot.get_or_insert_with(|| e.to_string());
-        }
-        r
-    }
-}
-
-impl std::io::Write for CheckedFile {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        let r = self.out.write(buf);
-        self.keep(r)
-    }
-    fn flush(&mut self) -> std::io::Result<()> {
-        let r = self.out.flush();
-        self.keep(r)
-    }
-}
-
-impl Drop for CheckedFile {
-    fn drop(&mut self) {
-        let r = std::io::Write::flush(&mut self.out);
-        let _ = self.keep(r);
-    }
-}
+use crate::files::CheckedFile;
 
 /// An animated GIF written frame by frame (through `path.partial`, renamed by `finish`).
 ///
@@ -356,13 +322,11 @@ impl GifWriter {
             path: path.to_path_buf(),
             reason: e.to_string(),
         })?;
-        let error = std::sync::Arc::new(std::sync::Mutex::new(None));
+        let file = CheckedFile::new(file);
+        let error = file.error();
         Ok(Self {
             encoder: None,
-            file: Some(CheckedFile {
-                out: std::io::BufWriter::new(file),
-                error: error.clone(),
-            }),
+            file: Some(file),
             pending: Default::default(),
             error,
             path: path.to_path_buf(),
