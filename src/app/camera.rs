@@ -104,6 +104,19 @@ impl OrbitCamera {
         self.top_half_height = (self.top_half_height * k).clamp(0.05, 300.0);
     }
 
+    /// The pixel of a `w`×`h` window where the ground point `p` (z = 0) is drawn; `None` when it
+    /// is behind the camera or outside the window.
+    pub fn screen_of(&self, p: [f64; 2], w: u32, h: u32) -> Option<[f64; 2]> {
+        let clip = self.view_proj() * Vec3::new(p[0] as f32, p[1] as f32, 0.0).extend(1.0);
+        if clip.w <= 0.0 {
+            return None;
+        }
+        let (x, y) = (clip.x / clip.w, clip.y / clip.w);
+        let px = f64::from((x + 1.0) * 0.5 * w as f32);
+        let py = f64::from((1.0 - y) * 0.5 * h as f32);
+        (x.abs() <= 1.0 && y.abs() <= 1.0).then_some([px, py])
+    }
+
     /// The ground point (z = 0) under pixel (x, y) of a `w`×`h` window.
     pub fn pick_ground(&self, x: f64, y: f64, w: u32, h: u32) -> Option<[f64; 2]> {
         let ndc_x = 2.0 * x as f32 / w.max(1) as f32 - 1.0;
@@ -134,6 +147,36 @@ mod tests {
         let offline =
             Camera::frame(CameraView::Top, &snap, &Bounds::of(&snap), 16.0 / 9.0).view_proj;
         assert!(app.abs_diff_eq(offline, 1e-6), "{app} vs {offline}");
+    }
+
+    #[test]
+    fn a_ground_point_drawn_at_a_pixel_is_picked_back_there() {
+        // The web page maps floor points to canvas pixels with `screen_of`; a click there must
+        // pick the same point, in both views.
+        let mut cam = OrbitCamera {
+            target: Vec3::new(0.2, -0.1, 0.0),
+            distance: 3.0,
+            azimuth: -2.0,
+            elevation: 0.6,
+            top_half_height: 1.2,
+            aspect: 1.5,
+            top: false,
+        };
+        for top in [false, true] {
+            cam.top = top;
+            for p in [[0.3, -0.2], [-0.5, 0.4], [0.0, 0.0]] {
+                let [x, y] = cam.screen_of(p, 600, 400).unwrap();
+                let q = cam.pick_ground(x, y, 600, 400).unwrap();
+                assert!((q[0] - p[0]).abs() < 1e-4 && (q[1] - p[1]).abs() < 1e-4, "{p:?} → {q:?}");
+            }
+        }
+        // Behind the orbit camera: nowhere on the screen.
+        cam.top = false;
+        let behind = [
+            f64::from(cam.target.x + 50.0 * cam.azimuth.cos()),
+            f64::from(cam.target.y + 50.0 * cam.azimuth.sin()),
+        ];
+        assert_eq!(cam.screen_of(behind, 600, 400), None);
     }
 
     #[test]

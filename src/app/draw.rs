@@ -25,19 +25,45 @@ pub(super) struct Gfx {
     pub(super) video: Option<super::video::Video>,
 }
 
+/// A window and the GPU that draws it, before the renderer is made on them.
+pub(super) struct GpuParts {
+    pub(super) window: Arc<Window>,
+    pub(super) instance: wgpu::Instance,
+    pub(super) surface: wgpu::Surface<'static>,
+    pub(super) adapter: wgpu::Adapter,
+    pub(super) device: wgpu::Device,
+    pub(super) queue: wgpu::Queue,
+}
+
 /// Frames a lost surface may fail to come back before the session ends with the error.
 const SURFACE_RETRIES: u32 = 30;
 
 impl App {
-    pub(super) fn init_gfx(&mut self, el: &ActiveEventLoop) -> Result<(), AppError> {
+    /// The native window's attributes: its title and the size asked for.
+    #[cfg(not(target_arch = "wasm32"))]
+    fn window_attributes(&self) -> winit::window::WindowAttributes {
         let (w, h) = self.session.opts.size;
-        let attrs = Window::default_attributes()
+        Window::default_attributes()
             .with_title("omnibot")
-            .with_inner_size(winit::dpi::PhysicalSize::new(w, h));
-        let window = Arc::new(
+            .with_inner_size(winit::dpi::PhysicalSize::new(w, h))
+    }
+
+    /// The window (on the web: on the page's canvas), before its GPU is found.
+    pub(super) fn create_window(
+        &self,
+        el: &ActiveEventLoop,
+        attrs: winit::window::WindowAttributes,
+    ) -> Result<Arc<Window>, AppError> {
+        Ok(Arc::new(
             el.create_window(attrs)
                 .map_err(|e| AppError::Window(e.to_string()))?,
-        );
+        ))
+    }
+
+    /// Opens the window and finds the adapter and device that draw it (Vulkan first, then GL).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub(super) fn init_gfx(&mut self, el: &ActiveEventLoop) -> Result<(), AppError> {
+        let window = self.create_window(el, self.window_attributes())?;
         let mut found = Vec::new();
         let mut chosen = None;
         for backends in [wgpu::Backends::VULKAN, wgpu::Backends::GL] {
@@ -62,6 +88,27 @@ impl App {
         let Some((instance, surface, adapter)) = chosen else {
             return Err(crate::render::gpu::no_adapter(&self.session.opts.adapter, &found).into());
         };
+        let (device, queue) = pollster::block_on(crate::render::request_device(&adapter))?;
+        self.finish_gfx(GpuParts {
+            window,
+            instance,
+            surface,
+            adapter,
+            device,
+            queue,
+        })
+    }
+
+    /// Configures the surface and makes the renderer, egui and the panel on the GPU found.
+    pub(super) fn finish_gfx(&mut self, parts: GpuParts) -> Result<(), AppError> {
+        let GpuParts {
+            window,
+            instance,
+            surface,
+            adapter,
+            device,
+            queue,
+        } = parts;
         let size = window.inner_size();
         let mut config = surface
             .get_default_config(&adapter, size.width.max(1), size.height.max(1))
@@ -83,7 +130,7 @@ impl App {
         if can_capture {
             config.usage |= wgpu::TextureUsages::COPY_SRC;
         }
-        let renderer = Renderer::for_window(&adapter, config.format)?;
+        let renderer = Renderer::for_window_with_device(&adapter, device, queue, config.format)?;
         surface.configure(renderer.device(), &config);
         eprintln!(
             "drive: adapter {}, surface {:?}, {}× MSAA",
@@ -346,6 +393,9 @@ impl App {
             self.session.branch()?;
         }
         if requests.toggle_recording {
+            #[cfg(target_arch = "wasm32")]
+            self.session.refuse_recording();
+            #[cfg(not(target_arch = "wasm32"))]
             self.session.toggle_recording()?;
         }
         if let Some(back) = requests.look_back_s {

@@ -2,7 +2,7 @@
 //! owed to the next frames, and the frame times and (wall, simulated) pairs its readouts come from.
 //! Plain state the session advances; it steps nothing itself.
 
-use std::time::Instant;
+use web_time::Instant;
 
 #[derive(Debug)]
 pub(super) struct FrameClock {

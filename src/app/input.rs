@@ -6,7 +6,8 @@ use super::*;
 impl Session {
     pub(super) fn key(&mut self, code: KeyCode, el: &ActiveEventLoop) -> Result<(), AppError> {
         match code {
-            KeyCode::Escape => el.exit(),
+            // A page is closed by the browser, not by a key.
+            KeyCode::Escape if cfg!(not(target_arch = "wasm32")) => el.exit(),
             KeyCode::Space => {
                 self.clock.paused = !self.clock.paused;
                 self.note_pause(self.clock.paused);
@@ -15,6 +16,7 @@ impl Session {
                 }
             }
             KeyCode::KeyB => self.branch()?,
+            KeyCode::F9 if cfg!(target_arch = "wasm32") => self.refuse_recording(),
             KeyCode::F9 => self.toggle_recording()?,
             KeyCode::Period => self.single_step()?,
             KeyCode::Comma => {

@@ -21,6 +21,8 @@ mod session;
 mod settings;
 mod timeline;
 mod video;
+#[cfg(target_arch = "wasm32")]
+pub mod web;
 
 use crate::render::{AdapterChoice, RenderError, Renderer, wgpu, write_png};
 use crate::robot::Vec3;
@@ -34,7 +36,8 @@ use panel::{Law, Panel, Settings};
 use session::Session;
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+use web_time::Instant;
 use winit::application::ApplicationHandler;
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
@@ -228,6 +231,8 @@ omnibot drive — keys and mouse
 struct App {
     session: Session,
     gfx: Option<Gfx>,
+    /// The display the native window's GPU instance presents to (a page has its canvas).
+    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     display: winit::event_loop::OwnedDisplayHandle,
 }
 fn first_robot(sim: &Sim) -> String {
@@ -236,7 +241,10 @@ fn first_robot(sim: &Sim) -> String {
         .map_or("robot".into(), |s| s.to_string())
 }
 impl ApplicationHandler for App {
+    /// Natively the window and its GPU are made at once; a page makes them in `web`.
+    #[cfg_attr(target_arch = "wasm32", allow(unused_variables))]
     fn resumed(&mut self, el: &ActiveEventLoop) {
+        #[cfg(not(target_arch = "wasm32"))]
         if self.gfx.is_none()
             && let Err(e) = self.init_gfx(el)
         {
@@ -266,6 +274,7 @@ impl ApplicationHandler for App {
 }
 
 /// Opens the window and runs until it is closed; writes the state file if asked.
+#[cfg(not(target_arch = "wasm32"))]
 pub fn drive(opts: DriveOptions) -> Result<(), AppError> {
     // The display first: without one nothing is opened or written.
     let event_loop = EventLoop::new().map_err(|e| AppError::Window(e.to_string()))?;

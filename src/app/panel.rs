@@ -10,7 +10,8 @@ use crate::sim::Row;
 use egui::SliderClamping;
 use egui_plot::{AxisHints, GridInput, GridMark, Line, Plot, PlotPoints};
 use std::collections::VecDeque;
-use std::time::{Duration, Instant};
+use std::time::Duration;
+use web_time::Instant;
 
 /// The panel's width (points).
 pub const WIDTH_POINTS: f32 = 300.0;

@@ -262,3 +262,27 @@ impl Session {
         }
     }
 }
+
+/// What the panel says when a key or button asks for a file.
+const NO_FILES: &str = "the web page writes no files: screenshots, videos and recordings need \
+                        `omnibot drive` (the browser's own screenshot works)";
+
+impl Session {
+    /// Files cannot be written from a page: what asked for one since the last frame (F12,
+    /// shift+F12, V, the panel's video button) is dropped, and the panel says why.
+    #[cfg_attr(not(target_arch = "wasm32"), allow(dead_code))]
+    pub(super) fn refuse_files(&mut self) {
+        if self.shots + self.window_shots + self.video_toggles > 0 {
+            self.shots = 0;
+            self.window_shots = 0;
+            self.video_toggles = 0;
+            self.notice = Some((NO_FILES.to_string(), Instant::now()));
+        }
+    }
+
+    /// F9 and the panel's record button in a page.
+    #[cfg_attr(not(target_arch = "wasm32"), allow(dead_code))]
+    pub(super) fn refuse_recording(&mut self) {
+        self.notice = Some((NO_FILES.to_string(), Instant::now()));
+    }
+}

@@ -12,6 +12,8 @@ use crate::telemetry::CsvWriter;
 use std::io::BufWriter;
 
 /// Telemetry of the session, written beside its final name until the window closes.
+// A page writes no files: its session never has one to finish.
+#[cfg_attr(target_arch = "wasm32", allow(dead_code))]
 pub(super) struct TelemetryFile {
     path: PathBuf,
     out: CsvWriter<BufWriter<std::fs::File>>,
@@ -358,6 +360,7 @@ impl Session {
     }
 
     /// Finishes the recording and the telemetry file when the window closes.
+    #[cfg_attr(target_arch = "wasm32", allow(dead_code))]
     pub(super) fn close_records(&mut self) -> Result<(), AppError> {
         if let Some(r) = self.records.recorder.take() {
             let path = r.finish(self.sim.progress().0)?;

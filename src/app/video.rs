@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU8, AtomicUsize, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender, TrySendError};
-use std::time::Instant;
+use web_time::Instant;
 
 /// The most frames a second the video takes (a GIF counts in hundredths: 5 each).
 pub(super) const VIDEO_FPS: f64 = 20.0;
@@ -31,6 +31,7 @@ const IN_FLIGHT: usize = 3;
 /// Frames waiting for the encoder before a frame is skipped.
 const QUEUED: usize = 2;
 /// The encoder thread's niceness (Linux: per thread): it gets what the window leaves.
+#[cfg(target_os = "linux")]
 const ENCODER_NICE: libc::c_int = 19;
 
 /// A copy of the surface on its way back: the buffer, when the frame was on screen, and whether
@@ -166,6 +167,7 @@ impl Video {
             .spawn(move || {
                 // Below the window's threads: when the machine is busy the video takes fewer
                 // frames, the window keeps its pace. SAFETY: plain libc calls on this thread's id.
+                #[cfg(target_os = "linux")]
                 unsafe {
                     let tid = libc::syscall(libc::SYS_gettid) as libc::id_t;
                     libc::setpriority(libc::PRIO_PROCESS, tid, ENCODER_NICE);

@@ -55,6 +55,29 @@ pub struct Gpu {
     target: Option<Target>,
 }
 
+/// The limits asked for: WebGL2's, so that what draws here draws in a browser too, at the
+/// adapter's resolution.
+fn device_limits(adapter: &wgpu::Adapter) -> wgpu::Limits {
+    wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits())
+}
+
+/// The device and queue the renderer draws with, on `adapter`.
+pub async fn request_device(
+    adapter: &wgpu::Adapter,
+) -> Result<(wgpu::Device, wgpu::Queue), RenderError> {
+    adapter
+        .request_device(&wgpu::DeviceDescriptor {
+            label: Some("omnibot"),
+            required_features: wgpu::Features::empty(),
+            required_limits: device_limits(adapter),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        })
+        .await
+        .map_err(|e| RenderError::Device(format!("{}: {e}", summary(&adapter.get_info()))))
+}
+
 impl Gpu {
     /// An offscreen renderer on the adapter `choice` picks.
     pub fn new(choice: &AdapterChoice) -> Result<Self, RenderError> {
@@ -88,17 +111,21 @@ impl Gpu {
         color_format: wgpu::TextureFormat,
         msaa: bool,
     ) -> Result<Self, RenderError> {
+        let (device, queue) = pollster::block_on(request_device(adapter))?;
+        Self::with_device(adapter, device, queue, color_format, msaa)
+    }
+
+    /// [`Gpu::from_adapter`] with the device already made (a web page's, which comes from a
+    /// future the browser runs).
+    pub fn with_device(
+        adapter: &wgpu::Adapter,
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+        color_format: wgpu::TextureFormat,
+        msaa: bool,
+    ) -> Result<Self, RenderError> {
         let info = summary(&adapter.get_info());
-        let limits = wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits());
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("omnibot"),
-            required_features: wgpu::Features::empty(),
-            required_limits: limits.clone(),
-            experimental_features: wgpu::ExperimentalFeatures::disabled(),
-            memory_hints: wgpu::MemoryHints::Performance,
-            trace: wgpu::Trace::Off,
-        }))
-        .map_err(|e| RenderError::Device(format!("{info}: {e}")))?;
+        let limits = device.limits();
         // Errors become results of the call that caused them (see `take_error`), never a panic.
         let errors: ErrorSlot = Default::default();
         let slot = errors.clone();

@@ -21,7 +21,7 @@ pub use camera::{Bounds, Camera, CameraView};
 pub use geometry::SceneGeometry;
 /// The math types of `Camera` (glam 0.33).
 pub use glam;
-pub use gpu::{AdapterChoice, AdapterSummary};
+pub use gpu::{AdapterChoice, AdapterSummary, request_device};
 /// The graphics API, for callers that own a window surface.
 pub use wgpu;
 
@@ -160,11 +160,25 @@ impl Renderer {
         adapter: &wgpu::Adapter,
         format: wgpu::TextureFormat,
     ) -> Result<Self, RenderError> {
+        let (device, queue) = pollster::block_on(gpu::request_device(adapter))?;
+        Self::for_window_with_device(adapter, device, queue, format)
+    }
+
+    /// [`Renderer::for_window`] with the device made already ([`request_device`]: a web page
+    /// cannot block on it).
+    pub fn for_window_with_device(
+        adapter: &wgpu::Adapter,
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+        format: wgpu::TextureFormat,
+    ) -> Result<Self, RenderError> {
         Ok(Self {
             // A software rasteriser spends most of a window's frame on 4× MSAA; pictures written
             // to files keep it.
-            gpu: gpu::Gpu::from_adapter(
+            gpu: gpu::Gpu::with_device(
                 adapter,
+                device,
+                queue,
                 format,
                 adapter.get_info().device_type != wgpu::DeviceType::Cpu,
             )?,
