@@ -14,12 +14,12 @@ function showSceneError(message) {
 async function main() {
   await init();
   const params = new URLSearchParams(location.search);
-  const canvas = $('omnibot');
+  const canvas = $('omnibot-canvas');
   const dpr = window.devicePixelRatio || 1;
   canvas.width = Math.max(1, Math.round(canvas.clientWidth * dpr));
   canvas.height = Math.max(1, Math.round(canvas.clientHeight * dpr));
   const wanted = params.get('scene');
-  const bot = start('omnibot', wanted);
+  const bot = start('omnibot-canvas', wanted);
   $('loading').hidden = true;
 
   const load = (fn) => {

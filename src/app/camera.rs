@@ -106,6 +106,7 @@ impl OrbitCamera {
 
     /// The pixel of a `w`×`h` window where the ground point `p` (z = 0) is drawn; `None` when it
     /// is behind the camera or outside the window.
+    #[cfg_attr(not(target_arch = "wasm32"), allow(dead_code))]
     pub fn screen_of(&self, p: [f64; 2], w: u32, h: u32) -> Option<[f64; 2]> {
         let clip = self.view_proj() * Vec3::new(p[0] as f32, p[1] as f32, 0.0).extend(1.0);
         if clip.w <= 0.0 {

@@ -298,18 +298,20 @@ impl Panel {
                         if ui.add_enabled(back_s > 0.0, go_on).clicked() {
                             req.branch = true;
                         }
+                        // A web page writes no files: no record or video buttons there.
                         let label = if self.recording.is_some() {
                             "stop recording (F9)"
                         } else {
                             "record (F9)"
                         };
-                        if ui.button(label).clicked() {
+                        if cfg!(not(target_arch = "wasm32")) && ui.button(label).clicked() {
                             req.toggle_recording = true;
                         }
                     });
                     if let Some(path) = &self.recording {
                         ui.label(format!("recording to {path}"));
                     }
+                    #[cfg(not(target_arch = "wasm32"))]
                     ui.horizontal(|ui| {
                         let label = if self.video.is_some() {
                             "stop video (V)"

@@ -61,12 +61,13 @@ impl Session {
             .and_then(|i| self.sim.robot_view(i))
             .map_or(String::new(), |v| estimates_line(&self.robot, &v));
         format!(
-            "{} — t = {:.1} s{}{est}\nspeed {}×, {:.0} fps ({:.1} ms), real-time factor {} (last {PACE_WINDOW_S:.0} s){lag}\n{} frame — H: help",
+            "{} — t = {:.1} s{}{est}\nspeed {}×, {:.0} fps ({:.1} ms of work a frame), real-time factor {} (last {PACE_WINDOW_S:.0} s){lag}\n{} frame — H: help",
             self.scene.display_name(),
             self.sim.time_s(),
             if self.clock.paused { " (paused)" } else { "" },
             SPEEDS[self.clock.speed_index],
-            1000.0 / ms.max(1e-3),
+            // Frames shown per second (vsync, the browser's pace), not what the work would allow.
+            self.recent_fps().unwrap_or(1000.0 / ms.max(1e-3)),
             ms,
             rtf.map_or("—".into(), |f| format!("{f:.2}")),
             if self.robot_frame { "robot" } else { "world" },

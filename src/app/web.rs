@@ -113,6 +113,10 @@ impl WebHandle {
             state["scene_px"] = serde_json::json!(app.gfx.as_ref().map(|g| app
                 .session
                 .scene_width(g.config.width, g.window.scale_factor())));
+            state["adapter"] = serde_json::json!(
+                app.gfx.as_ref().map(|g| g.renderer.adapter().to_string())
+            );
+            state["msaa"] = serde_json::json!(app.gfx.as_ref().map(|g| g.renderer.sample_count()));
             state["error"] = serde_json::json!(app.session.error.as_ref().map(|e| e.to_string()));
             Ok(state.to_string())
         })

@@ -236,6 +236,17 @@ pub struct Check {
     pub allow_long: bool,
 }
 
+/// The arguments of `omnibot serve`.
+#[derive(clap::Args)]
+pub struct Serve {
+    /// The web page's folder, as `bash web/build.sh` writes it.
+    #[arg(default_value = "target/web-page")]
+    pub dir: PathBuf,
+    /// Port on 127.0.0.1 (0: any free one, printed).
+    #[arg(long, default_value_t = 8000)]
+    pub port: u16,
+}
+
 /// The arguments of `omnibot bench`.
 #[derive(clap::Args)]
 pub struct Bench {

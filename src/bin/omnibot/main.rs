@@ -20,6 +20,7 @@ mod pictures;
 mod render;
 mod replay;
 mod run;
+mod serve;
 mod sweep;
 
 fn write_out(args: std::fmt::Arguments) {
@@ -82,6 +83,8 @@ enum Command {
     Agree(args::Agree),
     /// Parse and validate a scene without running it.
     Check(args::Check),
+    /// Serve the web page (built by `bash web/build.sh`) on 127.0.0.1: the sandbox in a browser.
+    Serve(args::Serve),
     /// Measure simulation speed on the paper's ellipse (60 s); use a release build.
     #[command(allow_negative_numbers = true)]
     Bench(args::Bench),
@@ -204,6 +207,7 @@ fn main() -> ExitCode {
             a.allow_long,
         ),
         Command::Check(a) => check::check(&a.scene, a.allow_long),
+        Command::Serve(a) => serve::serve(&a.dir, a.port),
         Command::Agree(a) => agree::agree(&a.scene, a.duration, a.json),
         Command::Drive(a) => drive::drive(a),
         Command::Replay(a) => {

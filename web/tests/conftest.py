@@ -1,0 +1,157 @@
+"""Fixtures of the web page's browser tests: the page served by `omnibot serve`, and headless
+Chromium (Debian's `chromium` and `chromium-driver`, software WebGL through SwiftShader) on it.
+
+Without a built page, a browser or the CLI the tests skip, unless OMNIBOT_WEB_REQUIRED=1 (CI),
+where they fail instead."""
+
+import os
+import pathlib
+import re
+import shutil
+import subprocess
+import time
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+PAGE = pathlib.Path(os.environ.get("OMNIBOT_WEB_PAGE", ROOT / "target" / "web-page"))
+REQUIRED = os.environ.get("OMNIBOT_WEB_REQUIRED") == "1"
+
+
+def missing(why: str):
+    if REQUIRED:
+        pytest.fail(why)
+    pytest.skip(why)
+
+
+def cli_binary() -> str | None:
+    env = os.environ.get("OMNIBOT_BIN")
+    if env:
+        return env
+    for profile in ("debug", "release"):
+        p = ROOT / "target" / profile / "omnibot"
+        if p.exists():
+            return str(p)
+    return shutil.which("omnibot")
+
+
+@pytest.fixture(scope="session")
+def server():
+    """`omnibot serve PAGE --port 0`: the page's base URL."""
+    cli = cli_binary()
+    if cli is None:
+        missing("the omnibot CLI is not built (cargo build) and OMNIBOT_BIN is not set")
+    if not (PAGE / "index.html").exists():
+        missing(f"{PAGE} has no web page: build it with `bash web/build.sh`")
+    proc = subprocess.Popen(
+        [cli, "serve", str(PAGE), "--port", "0"], stdout=subprocess.PIPE, text=True
+    )
+    line = proc.stdout.readline()
+    m = re.search(r"at (http://127\.0\.0\.1:\d+/)", line)
+    if not m:
+        proc.kill()
+        pytest.fail(f"omnibot serve printed {line!r}")
+    yield m.group(1)
+    proc.terminate()
+    proc.wait(timeout=10)
+
+
+def chromium_options(width=1280, height=800):
+    from selenium import webdriver
+
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = shutil.which("chromium") or "/usr/bin/chromium"
+    for a in [
+        "--headless=new",
+        "--no-sandbox",
+        "--disable-dev-shm-usage",
+        "--no-first-run",
+        "--disable-quic",
+        # This machine's network is closed: Chromium's own connections would only be refused.
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        f"--window-size={width},{height}",
+        # No GPU: WebGL2 on SwiftShader, Chromium's software rasteriser.
+        "--use-angle=swiftshader",
+        "--enable-unsafe-swiftshader",
+        "--ignore-gpu-blocklist",
+    ]:
+        opts.add_argument(a)
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    return opts
+
+
+@pytest.fixture
+def browser(tmp_path):
+    if shutil.which("chromedriver") is None or shutil.which("chromium") is None:
+        missing("chromium and chromedriver are not installed (apt-get install chromium chromium-driver)")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    opts = chromium_options()
+    opts.add_argument(f"--user-data-dir={tmp_path / 'profile'}")
+    driver = webdriver.Chrome(service=Service(shutil.which("chromedriver")), options=opts)
+    driver.set_script_timeout(30)
+    yield driver
+    driver.quit()
+
+
+class Page:
+    """The sandbox's page in the browser: its state (`window.omnibot.state()`) and its canvas."""
+
+    def __init__(self, driver, base: str):
+        self.driver = driver
+        self.base = base
+
+    def open(self, query: str = "") -> "Page":
+        self.driver.get(self.base + query)
+        self.wait(lambda s: s["ready"] and s["fps"] is not None, 60, "the first frames")
+        return self
+
+    def state(self) -> dict | None:
+        return self.driver.execute_script("return window.omnibot ? window.omnibot.state() : null")
+
+    def call(self, script: str, *args):
+        return self.driver.execute_script(script, *args)
+
+    def wait(self, pred, timeout_s: float, what: str) -> dict:
+        end = time.monotonic() + timeout_s
+        last = None
+        while time.monotonic() < end:
+            failed = self.driver.execute_script(
+                "return document.body.dataset.omnibot === 'failed'"
+                " ? document.getElementById('omnibot-error').textContent : null"
+            )
+            if failed:
+                pytest.fail(failed)
+            last = self.state()
+            if last and last.get("error"):
+                pytest.fail(f"the sandbox stopped: {last['error']}")
+            if last and pred(last):
+                return last
+            time.sleep(0.2)
+        logs = "\n".join(e["message"] for e in self.driver.get_log("browser")[-20:])
+        brief = {k: last.get(k) for k in ("t_s", "scene", "fps", "notice", "last_goal")} if last else None
+        pytest.fail(f"waited {timeout_s} s for {what}; state {brief}\nbrowser log:\n{logs}")
+
+    def canvas(self):
+        from selenium.webdriver.common.by import By
+
+        return self.driver.find_element(By.ID, "omnibot-canvas")
+
+    def screen_of(self, x: float, y: float) -> list[float]:
+        p = self.call("return window.omnibot.screenOf(arguments[0], arguments[1])", x, y)
+        assert p is not None, f"({x}, {y}) is not in view"
+        return p
+
+    def offset_of(self, x: float, y: float) -> tuple[int, int]:
+        """Selenium's pointer offset (from the canvas's centre) of the floor point (x, y)."""
+        px, py = self.screen_of(x, y)
+        rect = self.canvas().rect
+        return round(px - rect["width"] / 2), round(py - rect["height"] / 2)
+
+
+@pytest.fixture
+def page(browser, server) -> Page:
+    return Page(browser, server)
