@@ -6,6 +6,7 @@ import init, { start, scenes } from './omnibot_web.js';
 const $ = (id) => document.getElementById(id);
 
 function showSceneError(message) {
+  // Shown until the next scene loads, or a click on it.
   const box = $('scene-error');
   box.textContent = message;
   box.hidden = !message;
@@ -44,6 +45,7 @@ async function main() {
   };
   window.omnibot = api;
 
+  $('scene-error').addEventListener('click', () => showSceneError(''));
   const select = $('scene');
   const first = document.createElement('option');
   first.value = '';

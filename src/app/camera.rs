@@ -168,7 +168,10 @@ mod tests {
             for p in [[0.3, -0.2], [-0.5, 0.4], [0.0, 0.0]] {
                 let [x, y] = cam.screen_of(p, 600, 400).unwrap();
                 let q = cam.pick_ground(x, y, 600, 400).unwrap();
-                assert!((q[0] - p[0]).abs() < 1e-4 && (q[1] - p[1]).abs() < 1e-4, "{p:?} → {q:?}");
+                assert!(
+                    (q[0] - p[0]).abs() < 1e-4 && (q[1] - p[1]).abs() < 1e-4,
+                    "{p:?} → {q:?}"
+                );
             }
         }
         // Behind the orbit camera: nowhere on the screen.

@@ -49,7 +49,14 @@ pub fn shipped_scenes() -> Vec<String> {
 /// Starts the sandbox in the canvas `canvas`, on `scene` (a shipped scene's name; `None`: the
 /// playground), and returns the page's handle on it. The first frame comes once the browser
 /// has given a WebGL2 device.
-pub fn start(canvas: web_sys::HtmlCanvasElement, scene: Option<&str>) -> Result<WebHandle, WebError> {
+pub fn start(
+    canvas: web_sys::HtmlCanvasElement,
+    scene: Option<&str>,
+) -> Result<WebHandle, WebError> {
+    // A panic (a bug) says what and where in the page, not only "unreachable" in the console.
+    std::panic::set_hook(Box::new(|info| {
+        show_text(&format!("omnibot panicked: {info}"))
+    }));
     let scene = match scene {
         Some(name) => Some(Scene::parse(shipped(name)?, name)?),
         None => None,
@@ -107,15 +114,14 @@ impl WebHandle {
             let mut state = app.session.state_json();
             state["fps"] = serde_json::json!(app.session.recent_fps());
             state["ready"] = serde_json::json!(app.gfx.is_some());
-            state["canvas_px"] = serde_json::json!(
-                app.gfx.as_ref().map(|g| [g.config.width, g.config.height])
-            );
-            state["scene_px"] = serde_json::json!(app.gfx.as_ref().map(|g| app
-                .session
-                .scene_width(g.config.width, g.window.scale_factor())));
-            state["adapter"] = serde_json::json!(
-                app.gfx.as_ref().map(|g| g.renderer.adapter().to_string())
-            );
+            state["canvas_px"] =
+                serde_json::json!(app.gfx.as_ref().map(|g| [g.config.width, g.config.height]));
+            state["scene_px"] = serde_json::json!(app.gfx.as_ref().map(|g| {
+                app.session
+                    .scene_width(g.config.width, g.window.scale_factor())
+            }));
+            state["adapter"] =
+                serde_json::json!(app.gfx.as_ref().map(|g| g.renderer.adapter().to_string()));
             state["msaa"] = serde_json::json!(app.gfx.as_ref().map(|g| g.renderer.sample_count()));
             state["error"] = serde_json::json!(app.session.error.as_ref().map(|e| e.to_string()));
             Ok(state.to_string())
@@ -295,13 +301,16 @@ async fn find_gpu(
 /// Shows why the sandbox stopped in the page's `#omnibot-error` element (if it has one) and in
 /// the browser's console.
 fn show_error(e: &AppError) {
-    let text = format!("omnibot stopped: {e}");
-    web_sys::console::error_1(&text.clone().into());
+    show_text(&format!("omnibot stopped: {e}"));
+}
+
+fn show_text(text: &str) {
+    web_sys::console::error_1(&text.into());
     if let Some(el) = web_sys::window()
         .and_then(|w| w.document())
         .and_then(|d| d.get_element_by_id("omnibot-error"))
     {
-        el.set_text_content(Some(&text));
+        el.set_text_content(Some(text));
         if let Ok(el) = el.dyn_into::<web_sys::HtmlElement>() {
             el.set_hidden(false);
         }

@@ -19,10 +19,7 @@ pub fn serve(dir: &Path, port: u16) -> Result<(), Failure> {
         .server_addr()
         .to_ip()
         .ok_or_else(|| failed(anyhow!("the server has no IP address")))?;
-    outln!(
-        "serving {} at http://{addr}/ (Ctrl-C stops)",
-        dir.display()
-    );
+    outln!("serving {} at http://{addr}/ (Ctrl-C stops)", dir.display());
     for request in server.incoming_requests() {
         let response = respond(dir, request.method(), request.url());
         // A browser that went away mid-reply is no error of the server's.
@@ -42,10 +39,8 @@ fn respond(dir: &Path, method: &tiny_http::Method, url: &str) -> Response {
     };
     match std::fs::read(&path) {
         Ok(bytes) => {
-            let mut r = tiny_http::Response::from_data(bytes).with_header(header(
-                "Content-Type",
-                content_type(&path),
-            ));
+            let mut r = tiny_http::Response::from_data(bytes)
+                .with_header(header("Content-Type", content_type(&path)));
             r.add_header(header("Cache-Control", "no-cache"));
             r
         }
@@ -102,12 +97,18 @@ mod tests {
         std::fs::write(dir.join("index.html"), "<html>").unwrap();
         std::fs::write(dir.join("a.wasm"), b"\0asm").unwrap();
         assert_eq!(file_of(&dir, "/"), Some(dir.join("index.html")));
-        assert_eq!(file_of(&dir, "/?scene=fleet.ron"), Some(dir.join("index.html")));
+        assert_eq!(
+            file_of(&dir, "/?scene=fleet.ron"),
+            Some(dir.join("index.html"))
+        );
         assert_eq!(file_of(&dir, "/a.wasm"), Some(dir.join("a.wasm")));
         assert_eq!(file_of(&dir, "/../etc/passwd"), None);
         assert_eq!(file_of(&dir, "//etc/passwd"), None);
         assert_eq!(file_of(&dir, "/missing.js"), None);
-        assert_eq!(content_type(Path::new("x/omnibot_web_bg.wasm")), "application/wasm");
+        assert_eq!(
+            content_type(Path::new("x/omnibot_web_bg.wasm")),
+            "application/wasm"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
