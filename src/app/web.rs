@@ -108,7 +108,8 @@ impl WebHandle {
 
     /// The sandbox's state as the state file of `omnibot drive` has it, with the page's own:
     /// `fps` (frames per second over the last seconds), `ready` (the GPU is drawing),
-    /// `canvas_px` and `error` (why the sandbox stopped, if it did).
+    /// `canvas_px`, `scene_px`, `adapter`, `msaa`, `threads` and `error` (why the sandbox stopped,
+    /// if it did).
     pub fn state_json(&self) -> Result<String, WebError> {
         self.with(|app| {
             let mut state = app.session.state_json();
@@ -123,6 +124,8 @@ impl WebHandle {
             state["adapter"] =
                 serde_json::json!(app.gfx.as_ref().map(|g| g.renderer.adapter().to_string()));
             state["msaa"] = serde_json::json!(app.gfx.as_ref().map(|g| g.renderer.sample_count()));
+            // One thread where the browser gives one: rayon runs everything on the caller.
+            state["threads"] = serde_json::json!(rayon::current_num_threads());
             state["error"] = serde_json::json!(app.session.error.as_ref().map(|e| e.to_string()));
             Ok(state.to_string())
         })

@@ -10,5 +10,6 @@ mod hostile;
 mod lanes;
 #[cfg(feature = "mcap")]
 mod mcap;
+mod serve;
 mod snapshots;
 mod sweep;

@@ -26,6 +26,8 @@ def test_the_page_draws_the_scene_and_its_panel(page: Page):
     page.open()
     s = page.wait(lambda s: s["t_s"] > 0.5, 30, "half a second of simulated time")
     assert s["scene"] == "playground"
+    # One thread: the physics' lanes run on the page's own.
+    assert s["threads"] == 1
     png = page.canvas().screenshot_as_png
     img = Image.open(io.BytesIO(png)).convert("RGB")
     w, h = img.size
