@@ -21,7 +21,7 @@ def robot(state: dict, i: int = 0) -> dict:
 
 
 def test_the_page_draws_the_scene_and_its_panel(page: Page):
-    from PIL import Image
+    from PIL import Image, ImageStat
 
     page.open()
     s = page.wait(lambda s: s["t_s"] > 0.5, 30, "half a second of simulated time")
@@ -46,7 +46,7 @@ def test_the_page_draws_the_scene_and_its_panel(page: Page):
     assert any(b > r + 60 and b > 120 for r, g, b in near), near
     # The panel (right) is egui's, drawn in the canvas: darker than the floor.
     panel = img.crop((w - 200, 50, w - 10, 150))
-    assert sum(panel.convert("L").getdata()) / (190 * 100) < 110
+    assert ImageStat.Stat(panel.convert("L")).mean[0] < 110
 
 
 def test_the_robot_follows_its_scenes_reference(page: Page):
@@ -78,7 +78,8 @@ def test_a_click_on_the_floor_sends_the_robot_there(page: Page):
     s = page.wait(lambda s: s["last_goal"] is not None, 10, "the goal")
     goal = s["last_goal"]
     assert dist(goal, target) < 0.03, f"clicked {target}, goal {goal}"
-    assert robot(s)["goal"] is not None and dist(robot(s)["goal"], goal) < 1e-9
+    # The robot's own goal is the clicked point (the run takes it at its next tick).
+    page.wait(lambda s: s["robots"][0]["goal"] is not None and dist(robot(s)["goal"], goal) < 1e-9, 10, "the robot's goal")
     s = page.wait(lambda s: dist(robot(s)["pose"], goal) < 0.05, 60, "the robot at its goal")
     assert dist(robot(s)["pose"], goal) < 0.05
 
