@@ -6,12 +6,12 @@ where they fail instead."""
 
 import os
 import pathlib
-import re
 import shutil
-import subprocess
 import time
 
 import pytest
+
+from browser import chromium_options, serve_page
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 PAGE = pathlib.Path(os.environ.get("OMNIBOT_WEB_PAGE", ROOT / "target" / "web-page"))
@@ -43,43 +43,8 @@ def server():
         missing("the omnibot CLI is not built (cargo build) and OMNIBOT_BIN is not set")
     if not (PAGE / "index.html").exists():
         missing(f"{PAGE} has no web page: build it with `bash web/build.sh`")
-    proc = subprocess.Popen(
-        [cli, "serve", str(PAGE), "--port", "0"], stdout=subprocess.PIPE, text=True
-    )
-    line = proc.stdout.readline()
-    m = re.search(r"at (http://127\.0\.0\.1:\d+/)", line)
-    if not m:
-        proc.kill()
-        pytest.fail(f"omnibot serve printed {line!r}")
-    yield m.group(1)
-    proc.terminate()
-    proc.wait(timeout=10)
-
-
-def chromium_options(width=1280, height=800):
-    from selenium import webdriver
-
-    opts = webdriver.ChromeOptions()
-    opts.binary_location = shutil.which("chromium") or "/usr/bin/chromium"
-    for a in [
-        "--headless=new",
-        "--no-sandbox",
-        "--disable-dev-shm-usage",
-        "--no-first-run",
-        "--disable-quic",
-        # This machine's network is closed: Chromium's own connections would only be refused.
-        "--disable-background-networking",
-        "--disable-component-update",
-        "--disable-sync",
-        f"--window-size={width},{height}",
-        # No GPU: WebGL2 on SwiftShader, Chromium's software rasteriser.
-        "--use-angle=swiftshader",
-        "--enable-unsafe-swiftshader",
-        "--ignore-gpu-blocklist",
-    ]:
-        opts.add_argument(a)
-    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
-    return opts
+    with serve_page(cli, PAGE) as url:
+        yield url
 
 
 @pytest.fixture
