@@ -1,9 +1,8 @@
 // The page's side of the sandbox: starts the wasm module on the canvas, fills the scene list,
 // loads scene files dropped, opened or pasted, and exposes `window.omnibot` (state for tests,
 // scenes, floor points ↔ canvas pixels). Everything else happens in Rust (omnibot::app::web).
-import init, { start, scenes } from './omnibot_web.js';
-
 const $ = (id) => document.getElementById(id);
+const messageOf = (e) => (e && e.message ? e.message : String(e));
 
 function showSceneError(message) {
   // Shown until the next scene loads, or a click on it.
@@ -13,14 +12,34 @@ function showSceneError(message) {
 }
 
 async function main() {
-  await init();
+  // Imported here, not at the top: a module that is missing (a folder not built by
+  // web/build.sh, a file:// page) is then an error the page shows, not a page stuck loading.
+  let wasm;
+  try {
+    wasm = await import('./omnibot_web.js');
+    await wasm.default();
+  } catch (e) {
+    const where = location.protocol === 'file:'
+      ? 'open the page through a server (omnibot serve), not as a file'
+      : 'is this folder the output of `bash web/build.sh`?';
+    throw new Error(`the page's module (omnibot_web.js, omnibot_web_bg.wasm) did not load: ${messageOf(e)}; ${where}`);
+  }
+  const { start, scenes } = wasm;
   const params = new URLSearchParams(location.search);
   const canvas = $('omnibot-canvas');
   const dpr = window.devicePixelRatio || 1;
   canvas.width = Math.max(1, Math.round(canvas.clientWidth * dpr));
   canvas.height = Math.max(1, Math.round(canvas.clientHeight * dpr));
-  const wanted = params.get('scene');
-  const bot = start('omnibot-canvas', wanted);
+  const wanted = params.get('scene') || null;
+  let bot;
+  try {
+    bot = start('omnibot-canvas', wanted);
+  } catch (e) {
+    // A scene the address names that is not shipped: the playground, and why.
+    if (!wanted) throw e;
+    bot = start('omnibot-canvas', null);
+    showSceneError(messageOf(e));
+  }
   $('loading').hidden = true;
 
   const load = (fn) => {
@@ -29,7 +48,7 @@ async function main() {
       showSceneError('');
       return null;
     } catch (e) {
-      const message = e && e.message ? e.message : String(e);
+      const message = messageOf(e);
       showSceneError(message);
       return message;
     }
@@ -46,21 +65,26 @@ async function main() {
   window.omnibot = api;
 
   $('scene-error').addEventListener('click', () => showSceneError(''));
+  // The list shows the scene running, however it was loaded (the panel, keys 1–9, a file).
   const select = $('scene');
-  const first = document.createElement('option');
-  first.value = '';
-  first.textContent = 'playground (default)';
-  select.append(first);
+  const other = document.createElement('option');
+  other.value = '';
+  other.textContent = '(a scene of your own)';
+  other.disabled = true;
+  select.append(other);
   for (const name of scenes()) {
     const o = document.createElement('option');
     o.value = name;
     o.textContent = name;
     select.append(o);
   }
-  if (wanted) select.value = scenes().find((n) => n === wanted || n === `${wanted}.ron`) ?? '';
+  const showRunning = (s) => {
+    const name = scenes().find((n) => n === `${s.scene}.ron`) ?? '';
+    if (select.value !== name && document.activeElement !== select) select.value = name;
+  };
+  showRunning(api.state());
   select.addEventListener('change', () => {
     if (select.value) api.loadScene(select.value);
-    else api.loadScene('playground.ron');
     canvas.focus();
   });
 
@@ -97,15 +121,17 @@ async function main() {
 
   setInterval(() => {
     const s = api.state();
+    showRunning(s);
     $('fps').textContent = s.fps ? `${s.fps.toFixed(0)} fps · t = ${s.t_s.toFixed(1)} s` : '';
-  }, 1000);
+  }, 500);
   canvas.focus();
-  document.body.dataset.omnibot = 'started';
+  // The sandbox may have failed already (no WebGL2), and said so.
+  if (document.body.dataset.omnibot !== 'failed') document.body.dataset.omnibot = 'started';
 }
 
 main().catch((e) => {
   const box = $('omnibot-error');
-  box.textContent = `omnibot could not start: ${e && e.message ? e.message : e}`;
+  box.textContent = `omnibot could not start: ${messageOf(e)}`;
   box.hidden = false;
   $('loading').hidden = true;
   document.body.dataset.omnibot = 'failed';

@@ -52,6 +52,9 @@ pub enum AppError {
         "cannot open a window: {0} (a display is needed: on a headless machine run under xvfb-run)"
     )]
     Window(String),
+    /// The web page's canvas could not be drawn in (no WebGL2).
+    #[error("cannot draw in this page: {0}")]
+    Web(String),
     /// The renderer failed (no adapter, a device error).
     #[error(transparent)]
     Render(#[from] RenderError),
@@ -227,6 +230,31 @@ omnibot drive — keys and mouse
   V                     start / stop a video of the window (a GIF beside the screenshots)
   G                     hide / show the panel
   H                     this help          Esc  quit";
+
+/// The help as the panel shows it: in a web page without what only the native window has (Esc,
+/// files).
+fn help_text() -> std::borrow::Cow<'static, str> {
+    if cfg!(not(target_arch = "wasm32")) {
+        return HELP.into();
+    }
+    HELP.lines()
+        .map(|l| match l {
+            l if l.starts_with("omnibot drive") => {
+                "omnibot in a web page — keys and mouse".to_string()
+            }
+            l if l.contains("Esc  quit") => l.replace("Esc  quit", "").trim_end().to_string(),
+            l if ["F9 ", "F12 ", "V  "]
+                .iter()
+                .any(|k| l.trim_start().starts_with(k)) =>
+            {
+                format!("{l} (omnibot drive only)")
+            }
+            l => l.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+        .into()
+}
 
 struct App {
     session: Session,

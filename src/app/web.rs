@@ -61,7 +61,7 @@ pub fn start(
         Some(name) => Some(Scene::parse(shipped(name)?, name)?),
         None => None,
     };
-    let event_loop = EventLoop::new().map_err(|e| AppError::Window(e.to_string()))?;
+    let event_loop = EventLoop::new().map_err(|e| AppError::Web(e.to_string()))?;
     // Frames are asked for one by one (`requestAnimationFrame`); polling would spin the page.
     event_loop.set_control_flow(ControlFlow::Wait);
     let size = (canvas.width().max(1), canvas.height().max(1));
@@ -205,7 +205,7 @@ impl ApplicationHandler for WebApp {
             Ok(w) => w,
             Err(e) => {
                 drop(app);
-                self.fail(e, el);
+                self.fail(AppError::Web(e.to_string()), el);
                 return;
             }
         };
@@ -217,7 +217,7 @@ impl ApplicationHandler for WebApp {
         let surface = match instance.create_surface(window.clone()) {
             Ok(s) => s,
             Err(e) => {
-                self.fail(AppError::Window(format!("no WebGL2 canvas: {e}")), el);
+                self.fail(AppError::Web(format!("no WebGL2 canvas: {e}")), el);
                 return;
             }
         };
@@ -286,7 +286,7 @@ async fn find_gpu(
         })
         .await
         .map_err(|e| {
-            AppError::Window(format!(
+            AppError::Web(format!(
                 "this browser gives no WebGL2 adapter for the canvas ({e})"
             ))
         })?;
@@ -302,17 +302,18 @@ async fn find_gpu(
 }
 
 /// Shows why the sandbox stopped in the page's `#omnibot-error` element (if it has one) and in
-/// the browser's console.
+/// the browser's console, and marks the page failed (`<body data-omnibot="failed">`).
 fn show_error(e: &AppError) {
     show_text(&format!("omnibot stopped: {e}"));
 }
 
 fn show_text(text: &str) {
     web_sys::console::error_1(&text.into());
-    if let Some(el) = web_sys::window()
-        .and_then(|w| w.document())
-        .and_then(|d| d.get_element_by_id("omnibot-error"))
-    {
+    let document = web_sys::window().and_then(|w| w.document());
+    if let Some(body) = document.as_ref().and_then(|d| d.body()) {
+        let _ = body.set_attribute("data-omnibot", "failed");
+    }
+    if let Some(el) = document.and_then(|d| d.get_element_by_id("omnibot-error")) {
         el.set_text_content(Some(text));
         if let Ok(el) = el.dyn_into::<web_sys::HtmlElement>() {
             el.set_hidden(false);

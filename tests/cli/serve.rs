@@ -31,6 +31,7 @@ fn serve_gives_the_pages_files_with_their_types_and_nothing_outside() {
     std::fs::write(page.join("index.html"), "<!doctype html>").unwrap();
     std::fs::write(page.join("omnibot_web_bg.wasm"), b"\0asm\x01\0\0\0").unwrap();
     std::fs::write(page.join("omnibot.js"), "export {}").unwrap();
+    std::fs::write(page.join("omnibot_web.js"), "export {}").unwrap();
     std::fs::write(dir.join("secret.txt"), "outside").unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_omnibot"))
         .args(["serve", page.to_str().unwrap(), "--port", "0"])
@@ -81,5 +82,41 @@ fn serve_without_a_built_page_says_how_to_build_it() {
             "error: {}: no web page here (no index.html); build it first with `bash web/build.sh`",
             dir.display()
         )
+    );
+}
+
+#[test]
+fn serve_refuses_the_pages_source_folder_which_has_no_module() {
+    let dir = temp_dir("serve-source");
+    std::fs::write(dir.join("index.html"), "<!doctype html>").unwrap();
+    let o = omnibot(&["serve", dir.to_str().unwrap(), "--port", "0"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(
+        String::from_utf8_lossy(&o.stderr).trim(),
+        format!(
+            "error: {}: the web page is not built here (no omnibot_web.js); build it with \
+             `bash web/build.sh` and serve its output (target/web-page)",
+            dir.display()
+        )
+    );
+}
+
+#[test]
+fn serve_on_a_port_in_use_says_so_and_how_to_pick_another() {
+    let dir = temp_dir("serve-busy");
+    for f in ["index.html", "omnibot_web.js", "omnibot_web_bg.wasm"] {
+        std::fs::write(dir.join(f), "x").unwrap();
+    }
+    let taken = std::net::TcpListener::bind(("127.0.0.1", 0)).unwrap();
+    let port = taken.local_addr().unwrap().port().to_string();
+    let o = omnibot(&["serve", dir.to_str().unwrap(), "--port", &port]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.starts_with(&format!("error: cannot listen on 127.0.0.1:{port}: "))
+            && err.trim_end().ends_with(
+                "(another server there? pick a port with --port P, or --port 0 for any free one)"
+            ),
+        "{err}"
     );
 }

@@ -47,17 +47,25 @@ def server():
         yield url
 
 
-@pytest.fixture
-def browser(tmp_path):
+def make_browser(profile_dir, *extra_args):
+    """Headless Chromium with its own profile folder (and `extra_args`)."""
     if shutil.which("chromedriver") is None or shutil.which("chromium") is None:
         missing("chromium and chromedriver are not installed (apt-get install chromium chromium-driver)")
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
     opts = chromium_options()
-    opts.add_argument(f"--user-data-dir={tmp_path / 'profile'}")
+    opts.add_argument(f"--user-data-dir={profile_dir}")
+    for a in extra_args:
+        opts.add_argument(a)
     driver = webdriver.Chrome(service=Service(shutil.which("chromedriver")), options=opts)
     driver.set_script_timeout(30)
+    return driver
+
+
+@pytest.fixture
+def browser(tmp_path):
+    driver = make_browser(tmp_path / "profile")
     yield driver
     driver.quit()
 
@@ -73,6 +81,19 @@ class Page:
         self.driver.get(self.base + query)
         self.wait(lambda s: s["ready"] and s["fps"] is not None, 60, "the first frames")
         return self
+
+    def failure(self, timeout_s: float = 30) -> str:
+        """The error the page shows once it has failed (`<body data-omnibot="failed">`)."""
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            text = self.driver.execute_script(
+                "return document.body.dataset.omnibot === 'failed'"
+                " ? document.getElementById('omnibot-error').textContent : null"
+            )
+            if text:
+                return text
+            time.sleep(0.2)
+        pytest.fail(f"the page did not fail within {timeout_s} s")
 
     def state(self) -> dict | None:
         return self.driver.execute_script("return window.omnibot ? window.omnibot.state() : null")

@@ -9,7 +9,7 @@ import time
 import pytest
 from selenium.webdriver.common.action_chains import ActionChains
 
-from conftest import Page
+from conftest import PAGE, Page, make_browser
 
 
 def dist(a, b) -> float:
@@ -142,6 +142,79 @@ def test_shipped_scenes_load_from_the_page(page: Page, name: str):
     t0 = s["t_s"]
     page.wait(lambda s: s["t_s"] > t0 + 1.0, 30, "a second of it")
     assert len(s["robots"]) >= 1
+
+
+def test_an_unknown_scene_in_the_address_starts_the_playground_and_says_why(page: Page):
+    page.open("?scene=nowhere.ron")
+    assert page.state()["scene"] == "playground"
+    shown = page.call("const e = document.getElementById('scene-error'); return e.hidden ? null : e.textContent")
+    assert shown.startswith("no shipped scene is called `nowhere.ron` (the shipped scenes: "), shown
+    # The page works on: another scene loads.
+    assert page.call("return window.omnibot.loadScene('fleet.ron')") is None
+
+
+def test_the_scene_list_follows_the_running_scene(page: Page):
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import Select
+
+    page.open("?scene=fleet")
+    select = Select(page.driver.find_element(By.ID, "scene"))
+    assert select.first_selected_option.get_attribute("value") == "fleet.ron"
+    # Key 4 loads the fourth shipped scene (figure-eight): the list shows it.
+    page.canvas().click()
+    ActionChains(page.driver).send_keys("4").perform()
+    page.wait(lambda s: s["scene"] == "figure-eight", 10, "figure-eight from key 4")
+    end = time.monotonic() + 5
+    while select.first_selected_option.get_attribute("value") != "figure-eight.ron":
+        assert time.monotonic() < end, select.first_selected_option.get_attribute("value")
+        time.sleep(0.1)
+    # Choosing fleet again from the list loads it again.
+    select.select_by_value("fleet.ron")
+    page.wait(lambda s: s["scene"] == "fleet", 10, "fleet from the list")
+    # A scene of one's own: the list says so.
+    page.call("return window.omnibot.loadSceneText(arguments[0], 'mine.ron')", SCENE)
+    page.wait(lambda s: s["scene"] == "pasted", 10, "the pasted scene")
+    end = time.monotonic() + 5
+    while select.first_selected_option.get_attribute("value") != "":
+        assert time.monotonic() < end
+        time.sleep(0.1)
+
+
+def test_without_webgl2_the_page_says_it_cannot_draw(tmp_path, server):
+    driver = make_browser(tmp_path / "profile", "--disable-webgl", "--disable-webgl2")
+    try:
+        driver.get(server)
+        text = Page(driver, server).failure()
+        assert text.startswith("omnibot stopped: cannot draw in this page: "), text
+        assert "xvfb" not in text
+    finally:
+        driver.quit()
+
+
+def test_a_folder_without_the_module_says_so_instead_of_loading_forever(tmp_path):
+    import shutil
+    import subprocess
+    import sys
+
+    for f in ["index.html", "omnibot.js", "omnibot.css"]:
+        shutil.copy(PAGE / f, tmp_path / f)
+    http = subprocess.Popen(
+        [sys.executable, "-u", "-m", "http.server", "0", "--bind", "127.0.0.1", "-d", str(tmp_path)],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    driver = make_browser(tmp_path / "profile")
+    try:
+        port = http.stdout.readline().split(" port ")[1].split(" ")[0]
+        url = f"http://127.0.0.1:{port}/"
+        driver.get(url)
+        text = Page(driver, url).failure()
+        assert text.startswith("omnibot could not start: the page's module (omnibot_web.js, omnibot_web_bg.wasm) did not load: "), text
+        assert text.endswith("is this folder the output of `bash web/build.sh`?"), text
+    finally:
+        driver.quit()
+        http.terminate()
+        http.wait(timeout=10)
 
 
 def test_an_unknown_scene_is_refused_with_the_list(page: Page):

@@ -58,6 +58,6 @@ pub fn window(opts: omnibot::app::DriveOptions) -> Result<(), Failure> {
         AppError::Window(_) | AppError::Scene(_) | AppError::Recording(_) => bad_input(e),
         AppError::Render(r) => render_failure(r),
         AppError::Sim(s) => sim_failure(s),
-        AppError::Write { .. } | AppError::Branch(_) => failed(e),
+        AppError::Write { .. } | AppError::Branch(_) | AppError::Web(_) => failed(e),
     })
 }

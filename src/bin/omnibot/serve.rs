@@ -13,8 +13,22 @@ pub fn serve(dir: &Path, port: u16) -> Result<(), Failure> {
             dir.display()
         )));
     }
-    let server = tiny_http::Server::http(("127.0.0.1", port))
-        .map_err(|e| failed(anyhow!("cannot listen on 127.0.0.1:{port}: {e}")))?;
+    // `web/` itself has an index.html: without the module the page would only say "loading".
+    for built in ["omnibot_web.js", "omnibot_web_bg.wasm"] {
+        if !dir.join(built).is_file() {
+            return Err(bad_input(anyhow!(
+                "{}: the web page is not built here (no {built}); build it with `bash web/build.sh` \
+                 and serve its output (target/web-page)",
+                dir.display()
+            )));
+        }
+    }
+    let server = tiny_http::Server::http(("127.0.0.1", port)).map_err(|e| {
+        failed(anyhow!(
+            "cannot listen on 127.0.0.1:{port}: {e} (another server there? pick a port with \
+             --port P, or --port 0 for any free one)"
+        ))
+    })?;
     let addr = server
         .server_addr()
         .to_ip()
