@@ -70,7 +70,6 @@ async function main() {
   const other = document.createElement('option');
   other.value = '';
   other.textContent = '(a scene of your own)';
-  other.disabled = true;
   select.append(other);
   for (const name of scenes()) {
     const o = document.createElement('option');

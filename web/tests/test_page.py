@@ -157,27 +157,26 @@ def test_the_scene_list_follows_the_running_scene(page: Page):
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support.ui import Select
 
+    def listed(want: str):
+        end = time.monotonic() + 5
+        while (v := page.call("return document.getElementById('scene').value")) != want:
+            assert time.monotonic() < end, f"the list shows {v!r}, not {want!r}"
+            time.sleep(0.1)
+
     page.open("?scene=fleet")
-    select = Select(page.driver.find_element(By.ID, "scene"))
-    assert select.first_selected_option.get_attribute("value") == "fleet.ron"
+    listed("fleet.ron")
     # Key 4 loads the fourth shipped scene (figure-eight): the list shows it.
     page.canvas().click()
     ActionChains(page.driver).send_keys("4").perform()
     page.wait(lambda s: s["scene"] == "figure-eight", 10, "figure-eight from key 4")
-    end = time.monotonic() + 5
-    while select.first_selected_option.get_attribute("value") != "figure-eight.ron":
-        assert time.monotonic() < end, select.first_selected_option.get_attribute("value")
-        time.sleep(0.1)
+    listed("figure-eight.ron")
     # Choosing fleet again from the list loads it again.
-    select.select_by_value("fleet.ron")
+    Select(page.driver.find_element(By.ID, "scene")).select_by_value("fleet.ron")
     page.wait(lambda s: s["scene"] == "fleet", 10, "fleet from the list")
     # A scene of one's own: the list says so.
     page.call("return window.omnibot.loadSceneText(arguments[0], 'mine.ron')", SCENE)
     page.wait(lambda s: s["scene"] == "pasted", 10, "the pasted scene")
-    end = time.monotonic() + 5
-    while select.first_selected_option.get_attribute("value") != "":
-        assert time.monotonic() < end
-        time.sleep(0.1)
+    listed("")
 
 
 def test_without_webgl2_the_page_says_it_cannot_draw(tmp_path, server):
