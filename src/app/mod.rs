@@ -4,7 +4,8 @@
 //!
 //! Physics runs at the scene's fixed dt in real time (an accumulator, 0.25×–8×), decoupled from the
 //! frame rate. Owns the window, input and camera; the simulation goes through [`Sim`]'s public
-//! API only, and drawing through [`Renderer`].
+//! API only, and drawing through [`Renderer`]. On wasm32 the same session runs in a web page's
+//! canvas (`web`, the page's side is `web/` at the repository's root).
 
 mod camera;
 mod control;
