@@ -302,7 +302,7 @@ impl App {
         let panel = &mut self.session.panel;
         let mut out = g.panel.ctx.run_ui(raw, |ui| {
             let names: Vec<&str> = SCENES.iter().map(|(n, _)| *n).collect();
-            requests = panel.ui(ui, &status, &super::help_text(), &names, timeline);
+            requests = panel.ui(ui, &status, super::help_text(), &names, timeline);
         });
         let panel_out = Output::take(&mut out);
         g.egui_state
@@ -393,9 +393,6 @@ impl App {
             self.session.branch()?;
         }
         if requests.toggle_recording {
-            #[cfg(target_arch = "wasm32")]
-            self.session.refuse_recording();
-            #[cfg(not(target_arch = "wasm32"))]
             self.session.toggle_recording()?;
         }
         if let Some(back) = requests.look_back_s {

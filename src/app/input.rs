@@ -16,7 +16,6 @@ impl Session {
                 }
             }
             KeyCode::KeyB => self.branch()?,
-            KeyCode::F9 if cfg!(target_arch = "wasm32") => self.refuse_recording(),
             KeyCode::F9 => self.toggle_recording()?,
             KeyCode::Period => self.single_step()?,
             KeyCode::Comma => {

@@ -233,28 +233,30 @@ omnibot drive — keys and mouse
   H                     this help          Esc  quit";
 
 /// The help as the panel shows it: in a web page without what only the native window has (Esc,
-/// files).
-fn help_text() -> std::borrow::Cow<'static, str> {
+/// files); made once.
+fn help_text() -> &'static str {
     if cfg!(not(target_arch = "wasm32")) {
-        return HELP.into();
+        return HELP;
     }
-    HELP.lines()
-        .map(|l| match l {
-            l if l.starts_with("omnibot drive") => {
-                "omnibot in a web page — keys and mouse".to_string()
-            }
-            l if l.contains("Esc  quit") => l.replace("Esc  quit", "").trim_end().to_string(),
-            l if ["F9 ", "F12 ", "V  "]
-                .iter()
-                .any(|k| l.trim_start().starts_with(k)) =>
-            {
-                format!("{l} (omnibot drive only)")
-            }
-            l => l.to_string(),
-        })
-        .collect::<Vec<_>>()
-        .join("\n")
-        .into()
+    static WEB_HELP: std::sync::LazyLock<String> = std::sync::LazyLock::new(|| {
+        HELP.lines()
+            .map(|l| match l {
+                l if l.starts_with("omnibot drive") => {
+                    "omnibot in a web page — keys and mouse".to_string()
+                }
+                l if l.contains("Esc  quit") => l.replace("Esc  quit", "").trim_end().to_string(),
+                l if ["F9 ", "F12 ", "V  "]
+                    .iter()
+                    .any(|k| l.trim_start().starts_with(k)) =>
+                {
+                    format!("{l} (omnibot drive only)")
+                }
+                l => l.to_string(),
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    });
+    &WEB_HELP
 }
 
 struct App {

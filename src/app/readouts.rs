@@ -130,9 +130,10 @@ impl Session {
     pub(super) fn state_json(&self) -> serde_json::Value {
         let snap = self.sim.view();
         let wall = self.clock.wall_start.elapsed().as_secs_f64();
+        // The page polls this: the median by selection, not a sort of up to 100 000 frame times.
         let mut ms = self.clock.frame_ms.clone();
-        ms.sort_by(f64::total_cmp);
-        let median = ms.get(ms.len() / 2).copied();
+        let mid = ms.len() / 2;
+        let median = (!ms.is_empty()).then(|| *ms.select_nth_unstable_by(mid, f64::total_cmp).1);
         serde_json::json!({
             "scene": self.scene.display_name(),
             "t_s": self.sim.time_s(),
@@ -282,7 +283,6 @@ impl Session {
     }
 
     /// F9 and the panel's record button in a page.
-    #[cfg_attr(not(target_arch = "wasm32"), allow(dead_code))]
     pub(super) fn refuse_recording(&mut self) {
         self.notice = Some((NO_FILES.to_string(), Instant::now()));
     }

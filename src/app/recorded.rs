@@ -312,6 +312,11 @@ impl Session {
     /// F9 and the panel: starts a recording of the session (into `--record`'s file, or a new
     /// file beside the screenshots), the run so far included, or finishes the one going on.
     pub(super) fn toggle_recording(&mut self) -> Result<(), AppError> {
+        // A web page writes no files: F9 and the panel are told so, here for both.
+        if cfg!(target_arch = "wasm32") {
+            self.refuse_recording();
+            return Ok(());
+        }
         if let Some(r) = self.records.recorder.take() {
             let path = r.finish(self.sim.progress().0)?;
             eprintln!("drive: recorded {}", path.display());
